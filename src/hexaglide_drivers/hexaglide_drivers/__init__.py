@@ -1,0 +1,1 @@
+"""hexaglide_drivers package."""
