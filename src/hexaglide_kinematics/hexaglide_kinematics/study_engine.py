@@ -1,0 +1,357 @@
+"""Batch engine of the design study: motion-law cases -> core calls in chunks -> per-case maxima -> per-law tables.
+
+One *case* is one thesis simulation (one grid point, one orientation offset, one law, two periods). A chunk holds
+whole cases (cases x samples poses) so that every case is reduced over time inside one core call; only the
+per-case maxima and the sample index where they occur are kept (memory ~ cases x chains, not poses).
+
+Periodicity: the imposed motion (eq. 4.1) is exactly periodic and every quantity here is an instantaneous function
+of (pose, twist, accel) (inverse kinematics and rigid-body inverse dynamics have no state), so the samples of the
+second and later periods repeat those of the first. By default only the N distinct phases of one period are
+evaluated (``periodic_shortcut=True``); ``periodic_shortcut=False`` evaluates all periods x N samples literally
+(the test suite checks both give identical maxima).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from .study_laws import LAWS, LawCases, MotionLaw, StudySpec, law_cases, sample_times, trajectory
+
+__all__ = ["ABS_QUANTITIES", "QUANTITY_INFO", "CaseReduction", "LawResult", "StudyResult", "run_study",
+           "evaluate_poses", "reduce_cases", "pose_at"]
+
+# quantities whose max |.| over time is the requirement (thesis eq. 4.3-4.6, Fig. 4-14)
+ABS_QUANTITIES: tuple[str, ...] = ("lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force")
+QUANTITY_INFO: dict[str, tuple[str, str, str]] = {
+    # key: (label, unit, thesis reference)
+    "stroke": ("max stroke max(lambda)-min(lambda)", "m", "eq. 4.2"),
+    "lamd": ("max |lambda_dot|", "m/s", "eq. 4.3"),
+    "lamdd": ("max |lambda_ddot|", "m/s^2", "eq. 4.3"),
+    "tau": ("max |tau| (actuating force)", "N", "eq. 4.4"),
+    "F_Ay": ("max |F_Ay| (slider reaction y)", "N", "eq. 4.5"),
+    "F_Az": ("max |F_Az| (slider reaction z)", "N", "eq. 4.5"),
+    "T_Ax": ("max |T_Ax| (slider reaction torque x)", "N m", "eq. 4.6"),
+    "T_Ay": ("max |T_Ay| (slider reaction torque y)", "N m", "eq. 4.6"),
+    "T_Az": ("max |T_Az| (slider reaction torque z)", "N m", "eq. 4.6"),
+    "U_force": ("max U-joint force magnitude |UA|", "N", "Fig. 4-14, App. C"),
+    "combined": ("max combined carriage load fv (actuator catalogue)", "-", "catalogue"),
+}
+STATUS_OK, STATUS_LIMIT, STATUS_UNREACHABLE = 0, 1, 2
+STATUS_NAMES = {STATUS_OK: "ok", STATUS_LIMIT: "limit violated", STATUS_UNREACHABLE: "unreachable"}
+
+
+def geometry_mirror(n_t: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Samples of one period whose POSE repeats: sin(2 pi k/N) = sin(2 pi (N/2 - k)/N).
+
+    Returns (subset, gather): evaluate pose-only quantities at ``subset`` (the samples with cos >= 0) and expand
+    with ``values_subset[gather]`` to all N samples. None when N is odd (no integer mirror sample).
+    """
+    if n_t % 2:
+        return None
+    k = np.arange(n_t)
+    c = np.cos(2.0 * np.pi * k / n_t)
+    keep = c >= -1e-12
+    mirror = np.where(keep, k, (n_t // 2 - k) % n_t)
+    subset = np.nonzero(keep)[0]
+    pos = np.full(n_t, -1)
+    pos[subset] = np.arange(subset.size)
+    gather = pos[mirror]
+    assert np.all(gather >= 0)
+    return subset, gather
+
+
+def _margins(robot, cs, lam: np.ndarray, uj: np.ndarray, pj: np.ndarray, dist: np.ndarray,
+             cond: np.ndarray) -> dict[str, np.ndarray]:
+    """The core's limit margins (limits.limit_margins, same keys and definitions) from already computed parts;
+    the test suite checks equality with robot.limit_margins."""
+    sm = robot.slider_margin
+    return {
+        "reach": cs.disc,
+        "stroke_low": lam - (robot.lam_min + sm),
+        "stroke_high": (robot.lam_max - sm) - lam,
+        "ujoint": robot.ujoint_max_angle - uj,
+        "platform_joint": robot.platform_joint_max_angle - pj,
+        "leg_clearance": dist - robot.min_leg_distance,
+        "conditioning": robot.max_jacobian_condition - cond,
+    }
+
+
+def _condition(Jinv: np.ndarray) -> np.ndarray:
+    finite = np.all(np.isfinite(Jinv), axis=(-2, -1))
+    cond = np.full(finite.shape, np.inf)
+    if np.any(finite):
+        cond[finite] = np.linalg.cond(Jinv[finite])
+    return cond
+
+
+def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+                   combined_fn: Callable[[dict], np.ndarray] | None = None,
+                   geometry: tuple[np.ndarray, np.ndarray] | None = None, n_cases: int | None = None
+                   ) -> dict[str, np.ndarray]:
+    """Every study quantity at every pose (M, 6) of the full rigid-body model, one core call per quantity.
+
+    Uses the core's functions with one shared chain state (kinematics.chain_state / slider_rates, the
+    limits functions with ``cs=``, robot.inverse_dynamics_detail). ``geometry`` = (subset, gather) of
+    :func:`geometry_mirror` evaluates the pose-only quantities (passive-joint angles, leg distances,
+    conditioning) once per distinct pose of a case-major (n_cases, N) batch.
+
+    Returns lam, lamd, lamdd, tau, F_Ay, F_Az, T_Ax, T_Ay, T_Az, U_force (M, 6); ujoint_angle, platform_angle
+    (M, 6) [rad]; leg_distance (M, 15) [m]; margins {name: (M, ...)} (>= 0 inside the limits); combined (M, 6).
+    """
+    from . import kinematics as kin
+    from . import limits as lim
+
+    pose = np.asarray(pose, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        cs = kin.chain_state(robot, pose)
+        lamd, lamdd, _, _ = kin.slider_rates(robot, cs, np.asarray(twist, float), np.asarray(accel, float))
+        det = robot.inverse_dynamics_detail(pose, twist, accel)
+        if geometry is not None and n_cases:
+            subset, gather = geometry
+            n_t = gather.size
+            sub_pose = pose.reshape(n_cases, n_t, 6)[:, subset].reshape(-1, 6)
+            cs_g = kin.chain_state(robot, sub_pose)
+
+            def expand(a):
+                a = a.reshape((n_cases, subset.size) + a.shape[1:])[:, gather]
+                return a.reshape((n_cases * n_t,) + a.shape[2:])
+        else:
+            cs_g = cs
+
+            def expand(a):
+                return a
+        uj, pj = lim.passive_joint_angles(robot, None, cs_g)
+        dist = lim.leg_distances(robot, None, cs_g)
+        cond = _condition(kin.jacobian_inv_from_state(robot, cs_g))
+        uj, pj, dist, cond = expand(uj), expand(pj), expand(dist), expand(cond)
+    lam = cs.lam
+    rf = np.asarray(det.rail_force)
+    rt = np.asarray(det.rail_torque)
+    out = {
+        "lam": lam, "lamd": lamd, "lamdd": lamdd, "tau": np.asarray(det.tau),
+        "F_Ay": rf[..., 0], "F_Az": rf[..., 1],
+        "T_Ax": rt[..., 0], "T_Ay": rt[..., 1], "T_Az": rt[..., 2],
+        "U_force": np.asarray(det.ujoint_force_norm),
+        "ujoint_angle": uj, "platform_angle": pj, "leg_distance": dist,
+        "margins": _margins(robot, cs, lam, uj, pj, dist, cond),
+    }
+    if combined_fn is not None:
+        out["combined"] = combined_fn(out)
+    return out
+
+
+@dataclass
+class CaseReduction:
+    """Per-case extrema (C, ...) and the sample index (into the time vector) where each occurs."""
+
+    absmax: dict[str, np.ndarray]
+    absarg: dict[str, np.ndarray]
+    lam_min: np.ndarray
+    lam_max: np.ndarray
+    lam_argmin: np.ndarray
+    lam_argmax: np.ndarray
+    ang_min: dict[str, np.ndarray]
+    ang_max: dict[str, np.ndarray]
+    ang_argmax: dict[str, np.ndarray]
+    dist_min: np.ndarray          # (C, 15)
+    dist_arg: np.ndarray
+    status: np.ndarray            # (C,) STATUS_*
+    worst_margin: dict[str, np.ndarray]   # name -> (C,) min margin over time and components
+    worst_arg: dict[str, np.ndarray]
+
+    @staticmethod
+    def concat(parts: Sequence["CaseReduction"]) -> "CaseReduction":
+        def cat_d(name):
+            keys = getattr(parts[0], name).keys()
+            return {k: np.concatenate([getattr(p, name)[k] for p in parts]) for k in keys}
+
+        def cat(name):
+            return np.concatenate([getattr(p, name) for p in parts])
+
+        return CaseReduction(cat_d("absmax"), cat_d("absarg"), cat("lam_min"), cat("lam_max"), cat("lam_argmin"),
+                             cat("lam_argmax"), cat_d("ang_min"), cat_d("ang_max"), cat_d("ang_argmax"),
+                             cat("dist_min"), cat("dist_arg"), cat("status"), cat_d("worst_margin"),
+                             cat_d("worst_arg"))
+
+
+def _argext(a: np.ndarray, fn) -> tuple[np.ndarray, np.ndarray]:
+    """Extremum over axis 1 (time) ignoring NaN; -> (values, indices). All-NaN rows give NaN, index 0."""
+    allnan = np.all(np.isnan(a), axis=1)
+    fill = -np.inf if fn is np.nanargmax else np.inf
+    b = np.where(np.isnan(a), fill, a)
+    idx = np.argmax(b, axis=1) if fn is np.nanargmax else np.argmin(b, axis=1)
+    val = np.take_along_axis(b, idx[:, None], axis=1)[:, 0]
+    val = np.where(allnan, np.nan, val)
+    return val, idx
+
+
+def reduce_cases(q: dict, n_cases: int, n_t: int, phase_index: np.ndarray | None = None) -> CaseReduction:
+    """Reduce per-pose quantities of ``n_cases`` x ``n_t`` poses (case-major) over time.
+
+    ``phase_index`` maps evaluated samples to the sample index reported (identity when None).
+    """
+    def shp(a):
+        return a.reshape((n_cases, n_t) + a.shape[1:])
+
+    def tix(idx):
+        return idx if phase_index is None else phase_index[idx]
+
+    absmax, absarg = {}, {}
+    keys = list(ABS_QUANTITIES) + (["combined"] if "combined" in q else [])
+    for k in keys:
+        v, i = _argext(np.abs(shp(q[k])), np.nanargmax)
+        absmax[k], absarg[k] = v, tix(i)
+    lam = shp(q["lam"])
+    lmin, imin = _argext(lam, np.nanargmin)
+    lmax, imax = _argext(lam, np.nanargmax)
+    ang_min, ang_max, ang_arg = {}, {}, {}
+    for k in ("ujoint_angle", "platform_angle"):
+        a = shp(q[k])
+        ang_min[k] = _argext(a, np.nanargmin)[0]
+        ang_max[k], i = _argext(a, np.nanargmax)
+        ang_arg[k] = tix(i)
+    dmin, darg = _argext(shp(q["leg_distance"]), np.nanargmin)
+    reach = np.all(np.isfinite(lam), axis=(1, 2)) & np.all(np.isfinite(shp(q["tau"])), axis=(1, 2))
+    worst, worst_arg = {}, {}
+    violated = np.zeros(n_cases, dtype=bool)
+    for name, m in q["margins"].items():
+        m = shp(np.asarray(m, dtype=float))
+        m = m.reshape(n_cases, n_t, -1).min(axis=2) if m.ndim > 2 else m
+        w, i = _argext(m, np.nanargmin)
+        worst[name], worst_arg[name] = w, tix(i)
+        violated |= (w < 0.0)
+    status = np.where(~reach, STATUS_UNREACHABLE, np.where(violated, STATUS_LIMIT, STATUS_OK)).astype(np.int8)
+    return CaseReduction(absmax, absarg, lmin, lmax, tix(imin), tix(imax), ang_min, ang_max, ang_arg, dmin,
+                         tix(darg), status, worst, worst_arg)
+
+
+@dataclass
+class LawResult:
+    law: MotionLaw
+    cases: LawCases
+    t: np.ndarray                 # (T,) reported sample times [s]
+    red: CaseReduction
+    frequency: float
+    elapsed: float = 0.0
+    n_evaluated_poses: int = 0
+
+    def usable(self, exclude_limit_violations: bool) -> np.ndarray:
+        st = self.red.status
+        return (st == STATUS_OK) if exclude_limit_violations else (st != STATUS_UNREACHABLE)
+
+    def pose_at(self, case: int, k: int) -> np.ndarray:
+        return pose_at(self.law, self.cases.offsets[case], self.cases.amplitude, self.frequency, self.t[k])
+
+
+def pose_at(law: MotionLaw, offset: np.ndarray, amplitude: float, frequency: float, t: float) -> np.ndarray:
+    """The platform pose of a case at time t (eq. 4.1)."""
+    p, _, _ = trajectory(law, np.asarray(offset)[None, :], amplitude, frequency, np.array([t]))
+    return p[0, 0]
+
+
+@dataclass
+class StudyResult:
+    spec: StudySpec
+    laws: list[LawResult]
+    robot_info: dict
+    elapsed: float
+    periodic_shortcut: bool
+    exclude_limit_violations: bool
+    margin_names: list[str] = field(default_factory=list)
+
+    @property
+    def n_cases(self) -> int:
+        return sum(lr.cases.n for lr in self.laws)
+
+
+def _chunks(n_cases: int, n_t: int, chunk_poses: int) -> Iterable[tuple[int, int]]:
+    per = max(1, chunk_poses // max(1, n_t))
+    for s in range(0, n_cases, per):
+        yield s, min(n_cases, s + per)
+
+
+def _period_samples(t_eval: np.ndarray, frequency: float) -> int:
+    """N when t_eval is exactly one period sampled at k/(N f), else -1."""
+    n = t_eval.shape[0]
+    if n >= 2 and abs(t_eval[1] - 1.0 / (n * frequency)) < 1e-12 / frequency and t_eval[0] == 0.0:
+        return n
+    return -1
+
+
+def _run_chunk(args):
+    robot, law, offsets, amplitude, frequency, t_eval, phase_index, combined_fn = args
+    c = offsets.shape[0]
+    pose, twist, accel = trajectory(law, offsets, amplitude, frequency, t_eval)
+    n_t = t_eval.shape[0]
+    geometry = geometry_mirror(n_t) if phase_index is None and n_t == _period_samples(t_eval, frequency) else None
+    q = evaluate_poses(robot, pose.reshape(-1, 6), twist.reshape(-1, 6), accel.reshape(-1, 6), combined_fn,
+                       geometry, c)
+    return reduce_cases(q, c, n_t, phase_index)
+
+
+def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk_poses: int = 60000,
+              periodic_shortcut: bool = True, exclude_limit_violations: bool = False,
+              combined_fn: Callable[[dict], np.ndarray] | None = None, progress: bool = False,
+              jobs: int = 1) -> StudyResult:
+    """Run the study of ``laws`` on ``robot`` (any object with the physics-core API of docs/CONTRACTS.md)."""
+    t0 = time.perf_counter()
+    t_all = sample_times(spec)
+    n_per = spec.samples_per_period
+    if periodic_shortcut:
+        t_eval = t_all[:n_per]
+        phase_index = None   # indices into the first period are valid indices into t_all as well
+    else:
+        t_eval = t_all
+        phase_index = None
+    all_cases = [(law, law_cases(law, spec)) for law in laws]
+    total = sum(lc.n for _, lc in all_cases)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=total, unit="case", desc="design study", dynamic_ncols=True)
+    tasks = []
+    for law, lc in all_cases:
+        for s, e in _chunks(lc.n, t_eval.shape[0], chunk_poses):
+            tasks.append((law, lc, s, e))
+    parts: dict[int, list] = {law.number: [] for law, _ in all_cases}
+
+    def job(task):
+        law, lc, s, e = task
+        return _run_chunk((robot, law, lc.offsets[s:e], lc.amplitude, spec.frequency, t_eval, phase_index,
+                           combined_fn))
+
+    if jobs > 1 and len(tasks) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        import multiprocessing as mp
+        ctx = mp.get_context("fork")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as ex:
+            futs = [ex.submit(_run_chunk, (robot, law, lc.offsets[s:e], lc.amplitude, spec.frequency, t_eval,
+                                            phase_index, combined_fn)) for law, lc, s, e in tasks]
+            for (law, lc, s, e), f in zip(tasks, futs):
+                parts[law.number].append(f.result())
+                if bar is not None:
+                    bar.update(e - s)
+    else:
+        for task in tasks:
+            parts[task[0].number].append(job(task))
+            if bar is not None:
+                bar.update(task[3] - task[2])
+    if bar is not None:
+        bar.close()
+    results = []
+    for law, lc in all_cases:
+        red = CaseReduction.concat(parts[law.number])
+        results.append(LawResult(law, lc, t_all, red, spec.frequency, n_evaluated_poses=lc.n * t_eval.shape[0]))
+    margin_names = list(results[0].red.worst_margin.keys()) if results else []
+    info = {
+        "name": getattr(robot, "name", ""), "source": getattr(robot, "source", ""),
+        "mass_set": getattr(robot, "mass_set", ""),
+        "payload_mass": float(getattr(getattr(robot, "payload", None), "mass", float("nan"))),
+        "home_pose": [float(v) for v in np.asarray(robot.home_pose)],
+    }
+    return StudyResult(spec, results, info, time.perf_counter() - t0, periodic_shortcut, exclude_limit_violations,
+                       margin_names)
