@@ -21,6 +21,10 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-ruckig</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,0 +1,196 @@
+"""The three ament_python packages are real ROS 2 packages: package.xml format 3 naming every exec_depend their Python
+imports need, setup.cfg installing executables into lib/<pkg> (where `ros2 run` looks), resource marker, share files,
+and the colcon install carrying config/ into share/<pkg>/config."""
+from __future__ import annotations
+
+import ast
+import configparser
+import os
+import re
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+import rosproc
+
+REPO = rosproc.REPO
+PACKAGES = rosproc.PACKAGES
+
+# import name -> acceptable package.xml keys (rosdep keys / ROS package names)
+PY_DEPS = {
+    "numpy": {"python3-numpy"},
+    "yaml": {"python3-yaml"},
+    "matplotlib": {"python3-matplotlib"},
+    "scipy": {"python3-scipy"},
+    "can": {"python3-can"},
+    "can_remote": {"python3-can-remote", "python3-can-remote-pip"},
+    "canopen": {"python3-canopen"},
+    "ruckig": {"python3-ruckig", "python3-ruckig-pip", "ruckig"},
+    "rosbags": {"python3-rosbags", "python3-rosbags-pip"},
+    "mcap": {"python3-mcap", "python3-mcap-pip"},
+    "mcap_ros2": {"python3-mcap-ros2-support", "python3-mcap-ros2-support-pip"},
+    "tqdm": {"python3-tqdm"},
+    "websockets": {"python3-websockets"},
+    "zstandard": {"python3-zstandard"},
+    "lz4": {"python3-lz4"},
+}
+SHIPPED_CONFIG_DIRS = ("", "sea_states", "raos", "floaters", "actuators")  # as globbed by the three setup.py
+ROS_PY = {"rclpy", "ament_index_python", "rosidl_runtime_py", "rpyutils", "rcl_interfaces", "builtin_interfaces",
+          "lifecycle_msgs", "rosgraph_msgs", "type_description_interfaces", "service_msgs", "unique_identifier_msgs",
+          "action_msgs"}
+
+
+def _is_ros_interface(mod: str) -> bool:
+    return mod in ROS_PY or mod.endswith(("_msgs", "_srvs", "_interfaces"))
+
+
+def _package_xml(pkg: str) -> ET.Element:
+    return ET.parse(REPO / "src" / pkg / "package.xml").getroot()
+
+
+def _depends(root: ET.Element, *tags: str) -> set[str]:
+    return {(e.text or "").strip() for t in tags for e in root.findall(t)}
+
+
+def _optional(node: ast.Try) -> bool:
+    """A try whose handlers catch ImportError (or broader): the imports inside are optional."""
+    for h in node.handlers:
+        names = []
+        if h.type is None:
+            return True
+        for t in (h.type.elts if isinstance(h.type, ast.Tuple) else [h.type]):
+            names.append(getattr(t, "id", getattr(t, "attr", "")))
+        if {"ImportError", "ModuleNotFoundError", "Exception", "BaseException"} & set(names):
+            return True
+    return False
+
+
+def required_imports(pkg: str) -> dict[str, list[str]]:
+    """Top-level modules imported (not optionally) by the package's own Python code -> where."""
+    found: dict[str, list[str]] = {}
+    for path in sorted((REPO / "src" / pkg / pkg).rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+
+        def visit(node: ast.AST, optional: bool) -> None:
+            for child in ast.iter_child_nodes(node):
+                opt = optional
+                if isinstance(child, ast.Try) and _optional(child):
+                    for b in child.body:
+                        visit_one(b, True)
+                    for part in (child.handlers, child.orelse, child.finalbody):
+                        for b in part:
+                            visit_one(b, optional)
+                    continue
+                visit_one(child, opt)
+
+        def visit_one(node: ast.AST, optional: bool) -> None:
+            mods: list[str] = []
+            if isinstance(node, ast.Import):
+                mods = [a.name.split(".")[0] for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                mods = [node.module.split(".")[0]]
+            if mods and not optional:
+                for m in mods:
+                    found.setdefault(m, []).append(f"{path.relative_to(REPO)}:{node.lineno}")
+            visit(node, optional)
+
+        visit(tree, False)
+    return found
+
+
+def _first_party_or_stdlib(mod: str, pkg: str) -> bool:
+    return mod == pkg or mod in sys.stdlib_module_names or mod == "__future__"
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_package_xml_format3_and_exec_depends_cover_imports(pkg):
+    root = _package_xml(pkg)
+    assert root.tag == "package" and root.get("format") == "3"
+    assert root.findtext("name") == pkg
+    assert root.findtext("export/build_type") == "ament_python"
+    for tag in ("version", "description", "maintainer", "license"):
+        assert (root.findtext(tag) or "").strip(), f"package.xml of {pkg} has no <{tag}>"
+    deps = _depends(root, "exec_depend", "depend")
+    missing = []
+    for mod, where in sorted(required_imports(pkg).items()):
+        if _first_party_or_stdlib(mod, pkg):
+            continue
+        if mod in PACKAGES or _is_ros_interface(mod):
+            need = {mod}
+        elif mod in PY_DEPS:
+            need = PY_DEPS[mod]
+        else:
+            missing.append(f"{mod} (imported at {where[0]}): unknown to this test; add it to PY_DEPS with its "
+                           f"rosdep key and to src/{pkg}/package.xml")
+            continue
+        if not need & deps:
+            missing.append(f"{mod} (imported at {where[0]}): add <exec_depend>{sorted(need)[0]}</exec_depend>")
+    assert not missing, f"src/{pkg}/package.xml:\n  " + "\n  ".join(missing)
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_ros_exec_depends_exist_in_this_ros_install(pkg):
+    """Every ROS (non-rosdep-python) exec_depend resolves in the ament index of the venv / install."""
+    env = rosproc.install_env()
+    prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
+    unknown = []
+    for dep in sorted(_depends(_package_xml(pkg), "exec_depend", "depend")):
+        if dep.startswith("python3-"):
+            continue
+        if not any((Path(p) / "share/ament_index/resource_index/packages" / dep).exists() for p in prefixes):
+            unknown.append(dep)
+    assert not unknown, f"{pkg}: exec_depends not found in any ament index: {unknown}"
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_setup_installs_executables_for_ros2_run(pkg):
+    cfg = configparser.ConfigParser()
+    cfg.read(REPO / "src" / pkg / "setup.cfg")
+    assert cfg.get("install", "install_scripts") == f"$base/lib/{pkg}"
+    assert cfg.get("develop", "script_dir") == f"$base/lib/{pkg}"
+    assert (REPO / "src" / pkg / "resource" / pkg).is_file(), "ament resource marker missing"
+    text = (REPO / "src" / pkg / "setup.py").read_text(encoding="utf-8")
+    entries = re.findall(r"['\"]\s*(\w+)\s*=\s*([\w.]+):(\w+)\s*['\"]", text)
+    assert entries, f"src/{pkg}/setup.py declares no console_scripts"
+    for exe, module, func in entries:
+        # the colcon install holds every declared executable where `ros2 run <pkg> <exe>` looks
+        path = rosproc.installed_executable(pkg, exe)
+        assert f"'{exe}'" in path.read_text() and module.startswith(pkg + ".")
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_install_share_has_package_marker_and_config(pkg):
+    share = rosproc.INSTALL / pkg / "share"
+    assert (share / "ament_index/resource_index/packages" / pkg).is_file()
+    assert (share / pkg / "package.xml").is_file()
+    # config/ of the repository ships into share/<pkg>/config (same files, same content)
+    src_cfg = REPO / "config"
+    wanted = sorted(f.relative_to(src_cfg) for sub in SHIPPED_CONFIG_DIRS for ext in ("*.yaml", "*.csv")
+                    for f in (src_cfg / sub).glob(ext))
+    assert any(str(w) == "hexaglide.yaml" for w in wanted)
+    for rel in wanted:
+        inst = share / pkg / "config" / rel
+        assert inst.is_file(), f"{inst} missing: rebuild with `cd ros2_ws && colcon build` (scripts/setup.sh)"
+        assert inst.read_bytes() == (src_cfg / rel).read_bytes(), f"{inst} is stale: rebuild"
+
+
+def test_installed_config_dirs_include_the_share_copy(tmp_path):
+    """The installed hexaglide_kinematics.configio searches share/<pkg>/config (via AMENT_PREFIX_PATH)."""
+    import subprocess
+
+    env = rosproc.ros_env(domain_id=1)
+    env["HEXAGLIDE_CONFIG_DIR"] = ""
+    code = ("import os, sys; from pathlib import Path\n"
+            "from hexaglide_kinematics import configio\n"
+            "dirs = [str(d) for d in configio.config_dirs()]\n"
+            "share = [d for d in dirs if '/share/hexaglide_kinematics/config' in d]\n"
+            "print(share[0] if share else 'NONE')\n"
+            "print(configio.find_config('hexaglide.yaml'))\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    share_dir, found = out.stdout.split()
+    assert share_dir.endswith("install/hexaglide_kinematics/share/hexaglide_kinematics/config")
+    assert Path(found).name == "hexaglide.yaml"
