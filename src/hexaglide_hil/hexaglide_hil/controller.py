@@ -1,0 +1,620 @@
+"""The HIL motion controller: one ``cycle(feedback) -> command`` per SYNC period (ARCHITECTURE.md, "The one loop").
+
+Pure numpy + ruckig, no ROS: the node (:mod:`hexaglide_hil.controller_node`) only swaps the latest-setpoint
+buffer (:meth:`Controller.submit`, called from the ROS thread) and drains the decimated record queue
+(:attr:`Controller.records`). Nothing in :meth:`Controller.cycle` waits on DDS or on a lock.
+
+One cycle, in order:
+
+1. read the slider feedback (CycleFeedback of hexaglide_drivers.master); a drive fault or a drive that left
+   Operation Enabled ends the motion (the master halts all six in the same cycle);
+2. take the latest *valid* setpoint and sample it at ``now + command_lead`` (the known loop delay: the command
+   written now is applied by the drives one SYNC later). Points are interpolated, beyond the last point the
+   setpoint is extrapolated (Taylor, at most ``supervisor.max_extrapolation``);
+3. inverse kinematics position/velocity/acceleration of the setpoint (eq. 2.8, 2.18, 2.19). The IK of every
+   point is evaluated, vectorized, when the message is validated; the cycle interpolates it;
+4. safety supervisor (:mod:`hexaglide_hil.supervisor`): target limits, setpoint stall -> jerk-limited stop and
+   hold, braking distance to the stroke ends, workspace of the commanded pose, command limits;
+5. ruckig step (:mod:`hexaglide_hil.slider_trajectory`), 6 DoF, per-slider v/a/j limits;
+6. forward kinematics of the commanded sliders (warm start from the last commanded pose), platform twist and
+   acceleration (robot.twist_from_sliders / accel_from_sliders);
+7. inverse dynamics (``none`` | ``merlet`` | ``full``, thesis Ch. 3) with the configured payload -> slider force
+   feedforward [N]; the commanded slider velocity is the velocity feedforward;
+8. CycleCommand (position, velocity, force) for the RPDOs.
+
+Fast path: while the generator reproduces the setpoint exactly (tracking inside the limits), the commanded sliders
+*are* the setpoint's IK, so steps 6-7 are the setpoint's own pose/twist/accel and its inverse dynamics, which are
+computed per message point with the IK and interpolated (identical to evaluating them per cycle, to the
+interpolation error of the point spacing). Whenever the command leaves the setpoint (soft start, stop, clamped
+limits, parking) the cycle evaluates FK, twist, acceleration and inverse dynamics itself.
+
+States: ``disarmed`` -> (arm, homed, enabled) ``waiting`` -> (first valid setpoint) ``soft_start`` ->
+``tracking``; stall/invalid target -> ``stopping`` -> ``holding`` -> (fresh setpoint) ``soft_start``;
+``parking`` -> ``parked``; ``estop`` and ``fault`` follow the measured sliders until recovered and re-armed.
+"""
+from __future__ import annotations
+
+import collections
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable
+
+import numpy as np
+
+from hexaglide_kinematics import rotations as rot
+from hexaglide_kinematics.configio import ConfigError, Section, load_yaml
+
+from .slider_trajectory import SliderLimits, SliderTrajectory
+from .supervisor import Setpoint, Supervisor, SupervisorConfig, Verdict
+
+try:  # the drive master's command type (docs/CONTRACTS.md)
+    from hexaglide_drivers.master import CycleCommand  # type: ignore
+except Exception:  # pragma: no cover - only while hexaglide_drivers.master is not importable
+    @dataclass
+    class CycleCommand:  # type: ignore[no-redef]
+        """Same fields as hexaglide_drivers.master.CycleCommand."""
+
+        position: np.ndarray
+        velocity: np.ndarray
+        force: np.ndarray
+
+FEEDFORWARD_MODES = ("none", "merlet", "full")
+N = 6
+
+DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, ESTOP, FAULT = (
+    "disarmed", "waiting", "soft_start", "tracking", "stopping", "holding", "parking", "parked", "estop", "fault")
+MOVING_STATES = (SOFT_START, TRACKING, STOPPING, PARKING)
+
+
+# ----------------------------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Parameters of the controller (``controller.ros__parameters`` in config/controller.yaml)."""
+
+    robot_config: str = "hexaglide.yaml"
+    include_payload: bool = True
+    feedforward: str = "full"
+    velocity_feedforward: bool = True
+    command_lead: float = 0.004         # setpoint sampled this far ahead: the known command loop delay [s]
+    feedback_delay: float = 0.004       # age of the slider feedback relative to the cycle start [s]
+    soft_start_scale: float = 0.3       # fraction of the v/a/j limits used by soft start and resume
+    park_scale: float = 0.3
+    park_pose: tuple = ()               # () = robot home pose
+    synchronization: str = "time"
+    limit_scale: float = 1.0            # commanded v/a/j limits = limit_scale x hexaglide.yaml limits
+    velocity_limit: tuple = ()          # optional per-slider overrides (6 values) [m/s, m/s^2, m/s^3]
+    acceleration_limit: tuple = ()
+    jerk_limit: tuple = ()
+    record_decimation: int = 5          # one record for the publishers every N cycles
+    transition_dynamics_every: int = 4  # off the setpoint: FK + inverse dynamics every N cycles (held between)
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "controller.yaml") -> "ControllerConfig":
+        sec = Section(data, where, "controller.ros__parameters")
+
+        def vec(key: str) -> tuple:
+            if not sec.has(key) or sec.raw(key) in (None, [], ()):
+                return ()
+            v = sec.vector(key, N)
+            if min(v) <= 0.0:
+                raise sec.fail(key, "6 numbers > 0", v)
+            return tuple(v)
+
+        park = () if not sec.has("park_pose") or sec.raw("park_pose") in (None, [], ()) else tuple(
+            sec.vector("park_pose", N))
+        return cls(
+            robot_config=sec.string("robot_config", "hexaglide.yaml"),
+            include_payload=sec.boolean("include_payload", True),
+            feedforward=sec.string("feedforward", "full", choices=FEEDFORWARD_MODES),
+            velocity_feedforward=sec.boolean("velocity_feedforward", True),
+            command_lead=sec.number("command_lead", 0.004, min=0.0, max=0.5),
+            feedback_delay=sec.number("feedback_delay", 0.004, min=0.0, max=0.5),
+            soft_start_scale=sec.number("soft_start_scale", 0.3, min=0.01, max=1.0),
+            park_scale=sec.number("park_scale", 0.3, min=0.01, max=1.0),
+            park_pose=park,
+            synchronization=sec.string("synchronization", "time", choices=("time", "phase", "none")),
+            limit_scale=sec.number("limit_scale", 1.0, min=0.01, max=1.0),
+            velocity_limit=vec("velocity_limit"),
+            acceleration_limit=vec("acceleration_limit"),
+            jerk_limit=vec("jerk_limit"),
+            record_decimation=sec.integer("record_decimation", 5, min=1, max=10000),
+            transition_dynamics_every=sec.integer("transition_dynamics_every", 4, min=1, max=100),
+            supervisor=SupervisorConfig.from_section(sec.section("supervisor", {})),
+        )
+
+    def slider_limits(self, robot: Any) -> SliderLimits:
+        """Commanded limits: hexaglide.yaml limits x limit_scale, or the per-slider overrides (never above)."""
+        out = []
+        for over, base, name in ((self.velocity_limit, robot.v_max, "velocity_limit"),
+                                 (self.acceleration_limit, robot.a_max, "acceleration_limit"),
+                                 (self.jerk_limit, robot.j_max, "jerk_limit")):
+            base = np.asarray(base, dtype=float) * self.limit_scale
+            if over:
+                o = np.asarray(over, dtype=float)
+                if np.any(o > np.asarray(base) / self.limit_scale + 1e-12):
+                    raise ConfigError(f"controller.yaml: controller.ros__parameters.{name}: expected values <= the "
+                                      f"robot limits {list(np.asarray(base) / self.limit_scale)}, got {list(o)}")
+                base = o
+            out.append(base)
+        return SliderLimits(*out)
+
+
+def load_controller_config(path: str = "controller.yaml", overrides: dict | None = None) -> ControllerConfig:
+    """Read ``controller: ros__parameters:`` from config/controller.yaml (overrides merged over it)."""
+    data, resolved = load_yaml(path)
+    try:
+        params = dict(data["controller"]["ros__parameters"])
+    except (KeyError, TypeError):
+        raise ConfigError(f"{resolved.name}: controller.ros__parameters: missing required key") from None
+    if overrides:
+        for k, v in overrides.items():
+            if isinstance(v, dict) and isinstance(params.get(k), dict):
+                params[k] = {**params[k], **v}
+            else:
+                params[k] = v
+    return ControllerConfig.from_dict(params, resolved.name)
+
+
+# ----------------------------------------------------------------------------------------------- records
+@dataclass
+class CycleRecord:
+    """What one cycle did, for the publishers (built without copies of large data)."""
+
+    t: float
+    cycle: int
+    state: str
+    lam_meas: np.ndarray
+    lamd_meas: np.ndarray
+    force_meas: np.ndarray
+    lam_cmd: np.ndarray
+    lamd_cmd: np.ndarray
+    lamdd_cmd: np.ndarray
+    force_ff: np.ndarray
+    pose_cmd: np.ndarray
+    twist_cmd: np.ndarray
+    accel_cmd: np.ndarray
+    pose_ref_meas: np.ndarray | None    # commanded pose the measurement should match (delay-aligned)
+    compute_s: float
+    reason: str
+
+
+class CycleTiming:
+    """Compute-time and period statistics of the cycle (ring buffers, no allocation per cycle)."""
+
+    def __init__(self, dt: float, size: int = 4096):
+        self.dt = dt
+        self.compute = np.zeros(size)
+        self.period = np.zeros(size)
+        self.n = 0
+        self.missed = 0
+        self._last_start: float | None = None
+
+    def add(self, start: float, compute: float) -> None:
+        i = self.n % self.compute.shape[0]
+        self.compute[i] = compute
+        if self._last_start is not None:
+            p = start - self._last_start
+            self.period[i] = p
+            if p > 1.5 * self.dt:
+                self.missed += int(round(p / self.dt)) - 1
+        self._last_start = start
+        self.n += 1
+
+    def summary(self) -> dict[str, float]:
+        m = min(self.n, self.compute.shape[0])
+        if m == 0:
+            return {"cycles": 0, "missed_deadlines": 0, "compute_p50_us": 0.0, "compute_p99_us": 0.0,
+                    "compute_max_us": 0.0, "period_jitter_p99_us": 0.0}
+        c = self.compute[:m] * 1e6
+        per = self.period[:m][self.period[:m] > 0.0]
+        jit = np.abs(per - self.dt) * 1e6 if per.size else np.zeros(1)
+        return {"cycles": self.n, "missed_deadlines": self.missed,
+                "compute_p50_us": float(np.percentile(c, 50)), "compute_p99_us": float(np.percentile(c, 99)),
+                "compute_max_us": float(c.max()), "period_jitter_p99_us": float(np.percentile(jit, 99))}
+
+
+# ----------------------------------------------------------------------------------------------- pose setpoints
+class PoseDifferentiator:
+    """Velocity/acceleration estimate for ``PoseStamped`` setpoints (backward differences of the stamps)."""
+
+    def __init__(self, max_gap: float = 0.1):
+        self.max_gap = max_gap
+        self._prev: tuple[float, np.ndarray, np.ndarray] | None = None
+
+    def __call__(self, t: float, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pose = np.asarray(pose, dtype=float)
+        twist = np.zeros(N)
+        accel = np.zeros(N)
+        prev = self._prev
+        if prev is not None and 0.0 < t - prev[0] <= self.max_gap and np.all(np.isfinite(pose)):
+            h = t - prev[0]
+            rates = (pose - prev[1]) / h
+            rates[3:] = (rates[3:] * h + math.pi) % (2 * math.pi) / h - math.pi / h   # wrap angle steps
+            twist[:3] = rates[:3]
+            twist[3:] = rot.omega_from_rpy_rates(pose[3:], rates[3:])
+            accel = (twist - prev[2]) / h
+        self._prev = (t, pose, twist)
+        return twist, accel
+
+
+# ----------------------------------------------------------------------------------------------- controller
+class Controller:
+    """Cycle function of the HIL controller; see the module docstring for the order of operations."""
+
+    def __init__(self, robot: Any, cfg: ControllerConfig, dt: float = 0.004,
+                 clock: Callable[[], float] = time.time):
+        if cfg.feedforward not in FEEDFORWARD_MODES:
+            raise ConfigError(f"feedforward: expected one of {FEEDFORWARD_MODES}, got {cfg.feedforward!r}")
+        self.robot = robot
+        self.cfg = cfg
+        self.dt = float(dt)
+        self.clock = clock
+        self.limits = cfg.slider_limits(robot)
+        self.soft_limits = self.limits.scaled(cfg.soft_start_scale)
+        self.park_limits = self.limits.scaled(cfg.park_scale)
+        self.supervisor = Supervisor(robot, self.limits, cfg.supervisor, self.dt)
+        self.gen = SliderTrajectory(self.limits, self.dt, cfg.synchronization)
+        self.offset = SliderTrajectory(self.soft_limits, self.dt, cfg.synchronization)
+        self.feedforward = cfg.feedforward
+        park = np.asarray(cfg.park_pose if cfg.park_pose else robot.home_pose, dtype=float)
+        rep = robot.check(park)
+        if not bool(rep.ok):
+            raise ConfigError(f"controller.yaml: controller.ros__parameters.park_pose: expected a pose inside the "
+                              f"workspace, got {park.tolist()}: {rep.summary(3)}")
+        self.park_pose = park
+        self.park_lam = np.asarray(robot.ik(park), dtype=float)
+
+        self.state = DISARMED
+        self.reason = "not armed"
+        self.homed = False
+        self.enabled = False
+        self._latest: Setpoint | None = None        # swapped by submit() (ROS thread), read once per cycle
+        self._initialised = False
+        self._pose_cmd = np.asarray(robot.home_pose, dtype=float).copy()
+        self._twist_cmd = np.zeros(N)
+        self._accel_cmd = np.zeros(N)
+        self._force = np.zeros(N)
+        self._prev_lamdd: np.ndarray | None = None
+        self._hold_since = 0.0
+        self._requests: collections.deque = collections.deque()
+        self._cycle = 0
+        self._slow = 0
+        lag = int(round((cfg.command_lead + cfg.feedback_delay) / self.dt))
+        self._pose_hist: collections.deque = collections.deque(maxlen=max(lag, 0) + 1)
+        self.records: collections.deque = collections.deque(maxlen=2048)
+        self.timing = CycleTiming(self.dt)
+        self.events: collections.deque = collections.deque(maxlen=256)   # (t, text) state changes, rejections
+        self.violations = 0          # command backstop hits (must stay 0)
+        self.last_feedback = None
+
+    # -------------------------------------------------------------------- ROS-thread side
+    def submit(self, sp: Setpoint) -> Verdict:
+        """Validate a setpoint message and, if valid, make it the latest target (atomic reference swap).
+
+        Evaluated here, outside the cycle and vectorized over the message's points: IK position, velocity,
+        acceleration (supervisor) and the inverse dynamics of the setpoint for the feedforward fast path.
+        """
+        now = self.clock()
+        verdict = self.supervisor.validate_setpoint(sp, self._latest, now)
+        if not verdict.ok:
+            self.events.append((now, f"setpoint rejected: {verdict.reason}"))
+            return verdict
+        good = verdict.setpoint
+        tau = self._dynamics(good.poses, good.twists, good.accels)
+        if not np.all(np.isfinite(tau)):
+            v = Verdict(False, "inverse dynamics of the setpoint not finite")
+            self.events.append((now, f"setpoint rejected: {v.reason}"))
+            return v
+        good = replace(good, tau=tau)
+        if good.t.shape[0] > 1:
+            good = replace(good, coef=self._quintic(good))
+        self._latest = good
+        return verdict
+
+    def set_feedforward(self, mode: str) -> None:
+        if mode not in FEEDFORWARD_MODES:
+            raise ValueError(f"feedforward: expected one of {FEEDFORWARD_MODES}, got {mode!r}")
+        self.feedforward = mode
+        self._latest = None          # the fast path's precomputed forces belong to the old mode
+        self.events.append((self.clock(), f"feedforward -> {mode}"))
+
+    def arm(self) -> tuple[bool, str]:
+        """Allow motion (from the next cycle) if the drives are homed and enabled."""
+        fb = self.last_feedback
+        if fb is None:
+            return False, "no drive feedback yet"
+        if not getattr(fb, "homed", False):
+            return False, "not homed: call home first"
+        if not getattr(fb, "all_enabled", False):
+            return False, "drives not in Operation Enabled"
+        if self.state in (ESTOP, FAULT):
+            return False, f"in {self.state}: recover first"
+        self._requests.append("arm")
+        return True, "arming"
+
+    def disarm(self) -> tuple[bool, str]:
+        self._requests.append("disarm")
+        return True, "stopping and disarming"
+
+    def estop(self) -> None:
+        self._requests.append("estop")
+
+    def recover(self) -> None:
+        self._requests.append("recover")
+
+    def park(self) -> None:
+        self._requests.append("park")
+
+    # -------------------------------------------------------------------- helpers
+    def _dynamics(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        if self.feedforward == "none":
+            return np.zeros(np.shape(pose)[:-1] + (N,))
+        with np.errstate(all="ignore"):
+            return np.asarray(self.robot.inverse_dynamics(pose, twist, accel, model=self.feedforward), dtype=float)
+
+    def _set_state(self, state: str, reason: str, now: float) -> None:
+        if state != self.state:
+            self.events.append((now, f"{self.state} -> {state}: {reason}"))
+        self.state = state
+        self.reason = reason
+
+    @staticmethod
+    def _quintic(sp: Setpoint) -> np.ndarray:
+        """Quintic Hermite coefficients (K-1, 6, 6) of the slider IK between points: C2, consistent pos/vel/acc."""
+        h = np.diff(sp.t)[:, None]
+        p0, p1 = sp.lam[:-1], sp.lam[1:]
+        v0, v1 = sp.lamd[:-1] * h, sp.lamd[1:] * h
+        a0, a1 = sp.lamdd[:-1] * h * h, sp.lamdd[1:] * h * h
+        dp = p1 - p0
+        c3 = 10 * dp - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+        c4 = -15 * dp + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+        c5 = 6 * dp - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+        return np.stack([p0, v0, 0.5 * a0, c3, c4, c5], axis=1)
+
+    def _sample(self, sp: Setpoint, t: float):
+        """Setpoint at time t: (lam, lamd, lamdd, tau, pose, twist, accel) or None when stale.
+
+        Between points the slider IK follows a quintic Hermite polynomial (positions, velocities and
+        accelerations of both points matched, so the generator can reproduce it exactly); the platform pose,
+        twist, acceleration and the feedforward are interpolated linearly. Beyond the points: Taylor
+        extrapolation, at most ``supervisor.max_extrapolation``.
+        """
+        ts = sp.t
+        h_max = self.cfg.supervisor.max_extrapolation
+        if ts.shape[0] > 1 and ts[0] <= t <= ts[-1]:
+            k = min(int(np.searchsorted(ts, t, side="right")) - 1, ts.shape[0] - 2)
+            h = ts[k + 1] - ts[k]
+            s = (t - ts[k]) / h
+            c = sp.coef[k]
+            s2, s3 = s * s, s * s * s
+            lam = c[0] + s * c[1] + s2 * c[2] + s3 * c[3] + s2 * s2 * c[4] + s2 * s3 * c[5]
+            lamd = (c[1] + 2 * s * c[2] + 3 * s2 * c[3] + 4 * s3 * c[4] + 5 * s2 * s2 * c[5]) / h
+            lamdd = (2 * c[2] + 6 * s * c[3] + 12 * s2 * c[4] + 20 * s3 * c[5]) / (h * h)
+            w0 = 1.0 - s
+            return (lam, lamd, lamdd, sp.tau[k] * w0 + sp.tau[k + 1] * s,
+                    sp.poses[k] * w0 + sp.poses[k + 1] * s, sp.twists[k] * w0 + sp.twists[k + 1] * s,
+                    sp.accels[k] * w0 + sp.accels[k + 1] * s)
+        k = 0 if t < ts[0] else ts.shape[0] - 1
+        h = t - ts[k]
+        if abs(h) > h_max:
+            return None
+        lam = sp.lam[k] + sp.lamd[k] * h + 0.5 * sp.lamdd[k] * h * h
+        lamd = sp.lamd[k] + sp.lamdd[k] * h
+        pose = sp.poses[k].copy()
+        pose[:3] += sp.twists[k][:3] * h + 0.5 * sp.accels[k][:3] * h * h
+        pose[3:] += rot.rpy_rates_from_omega(pose[3:], sp.twists[k][3:]) * h
+        twist = sp.twists[k] + sp.accels[k] * h
+        tau = sp.tau[k]
+        if ts.shape[0] > 1 and k > 0:   # linear extrapolation of the feedforward from the last two points
+            tau = tau + (sp.tau[k] - sp.tau[k - 1]) * (h / (ts[k] - ts[k - 1]))
+        return lam, lamd, sp.lamdd[k], tau, pose, twist, sp.accels[k]
+
+    def _hold_command(self, lam: np.ndarray) -> CycleCommand:
+        return CycleCommand(position=np.asarray(lam, dtype=float).copy(), velocity=np.zeros(N), force=np.zeros(N))
+
+    def _follow_measured(self, fb: Any) -> None:
+        """Keep the generator on the measured sliders (drives not under our control)."""
+        pos = np.asarray(fb.position, dtype=float)
+        if np.all(np.isfinite(pos)):
+            self.gen.reset(pos)
+            self._initialised = True
+
+    def _handle_requests(self, fb: Any, now: float) -> None:
+        while self._requests:
+            req = self._requests.popleft()
+            if req == "estop":
+                self._set_state(ESTOP, "e-stop", now)
+            elif req == "recover":
+                if self.state in (ESTOP, FAULT):
+                    self._set_state(DISARMED, "recovered: arm again", now)
+            elif req == "arm":
+                if self.state in (DISARMED, PARKED) and fb.homed and fb.all_enabled:
+                    self._follow_measured(fb)
+                    self._prev_lamdd = None
+                    self._set_state(WAITING, "armed: waiting for a valid setpoint", now)
+            elif req == "disarm":
+                if self.state in MOVING_STATES or self.state in (WAITING, HOLDING):
+                    self._set_state(STOPPING, "disarm requested", now)
+                    self._disarm_after_stop = True
+            elif req == "park":
+                if self.state in (WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKED):
+                    self._set_state(PARKING, "park requested", now)
+
+    _disarm_after_stop = False
+
+    # -------------------------------------------------------------------- the cycle
+    def cycle(self, fb: Any) -> CycleCommand:
+        """One control cycle (see module docstring). Never raises for bad data; never blocks."""
+        t_start = time.perf_counter()
+        now = self.clock()
+        self._cycle += 1
+        self.last_feedback = fb
+        self.homed = bool(getattr(fb, "homed", False))
+        self.enabled = bool(getattr(fb, "all_enabled", False))
+        lam_meas = np.asarray(fb.position, dtype=float)
+        self._handle_requests(fb, now)
+
+        # 1. drive health: a fault or a drive leaving Operation Enabled ends the motion
+        faults = list(getattr(fb, "faults", []) or [])
+        if self.state not in (DISARMED, ESTOP, FAULT) and (faults or not self.enabled):
+            self._set_state(FAULT, "drive fault: " + ("; ".join(faults) if faults else "drive not enabled"), now)
+        if self.state in (DISARMED, ESTOP, FAULT) and not self.enabled:
+            self._follow_measured(fb)
+        if not self._initialised:
+            self._follow_measured(fb)
+            if not self._initialised:
+                return self._finish(fb, t_start, now, None, np.zeros(N))
+
+        sp = self._latest
+        target = None
+        if sp is not None:
+            target = self._sample(sp, now + self.cfg.command_lead)
+        fresh = sp is not None and target is not None and now - sp.received <= self.cfg.supervisor.stall_timeout
+        st = self.state
+
+        # 2. state transitions on the setpoint
+        if st == WAITING and fresh:
+            self._start_catch_up(target, now, "soft start from the measured pose")
+        elif st == HOLDING and fresh and sp.received > self._hold_since and not self._disarm_after_stop:
+            self._start_catch_up(target, now, "setpoint stream resumed")
+        elif st in (SOFT_START, TRACKING) and not fresh:
+            self._stop(now, "setpoint stall: no valid setpoint for "
+                            f"{(now - sp.received) if sp is not None else float('inf'):.3f} s")
+        if self.state in (SOFT_START, TRACKING):
+            ok, why, lam_t = self.supervisor.check_target(target[0], target[1], target[2])
+            if not ok:
+                self._stop(now, why)
+            else:
+                target = (lam_t,) + tuple(target[1:])
+
+        # 3. generator step
+        st = self.state
+        fast = False
+        if st == TRACKING:
+            res = self.gen.step(target[0], target[1], target[2])
+            s = res.state
+            fast = (not res.fallback and float(np.max(np.abs(s.position - target[0]))) < 1e-9
+                    and float(np.max(np.abs(s.velocity - target[1]))) < 1e-7)
+        elif st == SOFT_START:
+            off = self.offset.step(np.zeros(N), np.zeros(N), np.zeros(N))
+            o = off.state
+            res = self.gen.step(target[0] + o.position, target[1] + o.velocity, target[2] + o.acceleration)
+            if off.finished or off.fallback:
+                self._set_state(TRACKING, "tracking", now)
+        elif st == STOPPING:
+            res = self.gen.stop_step()
+            if res.finished:
+                self._hold_since = now
+                if self._disarm_after_stop:
+                    self._disarm_after_stop = False
+                    self._set_state(DISARMED, "disarmed", now)
+                else:
+                    self._set_state(HOLDING, "holding: " + self.reason, now)
+        elif st == PARKING:
+            res = self.gen.step(self.park_lam, np.zeros(N), np.zeros(N), self.park_limits)
+            if res.finished:
+                self._set_state(PARKED, "parked", now)
+                self._hold_since = now
+        else:  # waiting, holding, parked, disarmed (enabled), estop/fault (following measured)
+            res = None
+            self.gen.hold()
+        s = self.gen.state
+        if res is not None and res.fallback:
+            self.events.append((now, f"trajectory fallback stop: {res.error}"))
+            if self.state not in (STOPPING,):
+                self._stop(now, f"trajectory generator failed ({res.error}): safe stop")
+
+        # 4. braking distance to the stroke ends (independent of ruckig)
+        if self.state in (SOFT_START, TRACKING, PARKING):
+            brake, why = self.supervisor.must_brake(s.position, s.velocity, s.acceleration)
+            if brake:
+                self._stop(now, why)
+
+        # 5. platform state of the command and feedforward
+        if fast:
+            pose_c, twist_c, accel_c, tau = target[4], target[5], target[6], target[3]
+        else:
+            pose_c, twist_c, accel_c, tau = self._platform_and_dynamics(s, now)
+        if self.state in (SOFT_START, TRACKING, PARKING) and not fast:
+            ok, why = self.supervisor.check_workspace(pose_c)
+            if not ok:
+                self._stop(now, why)
+        return self._finish(fb, t_start, now, (s, pose_c, twist_c, accel_c), tau)
+
+    def _start_catch_up(self, target, now: float, why: str) -> None:
+        """Soft start / resume: a jerk-limited offset from the generator state to the moving setpoint decays to 0."""
+        s = self.gen.state
+        self.offset.reset(s.position - target[0], s.velocity - target[1], s.acceleration - target[2])
+        self._set_state(SOFT_START, why, now)
+
+    def _stop(self, now: float, why: str) -> None:
+        if self.state in (SOFT_START, TRACKING, PARKING, WAITING, HOLDING):
+            self._set_state(STOPPING, why, now)
+
+    def _platform_and_dynamics(self, s, now: float):
+        """FK of the commanded sliders (warm start), twist, acceleration and inverse dynamics."""
+        moving = bool(np.any(s.velocity != 0.0) or np.any(s.acceleration != 0.0))
+        if not moving and not np.any(self._twist_cmd) and not np.any(self._accel_cmd) \
+                and np.array_equal(getattr(self, "_static_lam", None), s.position):
+            return self._pose_cmd, self._twist_cmd, self._accel_cmd, self._static_tau
+        self._slow += 1
+        if moving and self._slow % self.cfg.transition_dynamics_every:
+            return self._pose_cmd, self._twist_cmd, self._accel_cmd, self._force
+        try:
+            res = self.robot.fk_solve(s.position, guess=self._pose_cmd, tol=1e-10, max_iter=8)
+            ok = bool(res.converged)
+        except Exception:  # noqa: BLE001 - any FK failure is a safe stop, never an exception in the cycle
+            ok = False
+        if not ok:
+            if self.state in (SOFT_START, TRACKING, PARKING):
+                self._stop(now, "forward kinematics of the command did not converge")
+            return self._pose_cmd, np.zeros(N), np.zeros(N), self._force
+        pose = res.pose
+        with np.errstate(all="ignore"):
+            twist = self.robot.twist_from_sliders(pose, s.velocity) if moving else np.zeros(N)
+            accel = self.robot.accel_from_sliders(pose, twist, s.acceleration) if moving else np.zeros(N)
+        tau = self._dynamics(pose, twist, accel)
+        if not np.all(np.isfinite(tau)):
+            tau = np.zeros(N)
+        self._pose_cmd, self._twist_cmd, self._accel_cmd = pose, twist, accel
+        if not moving:
+            self._static_lam, self._static_tau = s.position.copy(), tau
+        return pose, twist, accel, tau
+
+    def _finish(self, fb: Any, t_start: float, now: float, out, tau: np.ndarray) -> CycleCommand:
+        s = self.gen.state
+        under_control = self.enabled and self.state not in (ESTOP, FAULT)
+        if out is not None:
+            _, pose_c, twist_c, accel_c = out
+            self._pose_cmd, self._twist_cmd, self._accel_cmd = pose_c, twist_c, accel_c
+        ok, why = self.supervisor.command_within_limits(s.position, s.velocity, s.acceleration, self._prev_lamdd)
+        if not ok:   # backstop: never send a command outside the limits
+            self.violations += 1
+            self.events.append((now, f"command backstop: {why}"))
+            lam = np.minimum(np.maximum(self.gen.state.position, self.supervisor.hard_lo), self.supervisor.hard_hi)
+            self.gen.reset(lam if np.all(np.isfinite(lam)) else np.asarray(fb.position, dtype=float))
+            s = self.gen.state
+            self._stop(now, f"command backstop: {why}")
+        if under_control:
+            vel = s.velocity.copy() if self.cfg.velocity_feedforward else np.zeros(N)
+            force = np.asarray(tau, dtype=float)
+            cmd = CycleCommand(position=s.position.copy(), velocity=vel, force=force)
+        else:
+            cmd = self._hold_command(fb.position)
+            force = np.zeros(N)
+        self._prev_lamdd = s.acceleration.copy() if under_control else None
+        self._force = force
+        self._pose_hist.append(self._pose_cmd)
+        compute = time.perf_counter() - t_start
+        self.timing.add(t_start, compute)
+        if self._cycle % self.cfg.record_decimation == 0:
+            ref = self._pose_hist[0] if len(self._pose_hist) == self._pose_hist.maxlen else None
+            self.records.append(CycleRecord(
+                now, self._cycle, self.state, np.asarray(fb.position, dtype=float),
+                np.asarray(getattr(fb, "velocity", np.zeros(N)), dtype=float),
+                np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float),
+                cmd.position, s.velocity, s.acceleration, cmd.force, self._pose_cmd, self._twist_cmd,
+                self._accel_cmd, ref, compute, self.reason))
+        return cmd

@@ -1,0 +1,308 @@
+"""Safety supervisor of the HIL controller: setpoint validation, per-cycle limit checks, gating.
+
+Independent of ruckig (which does not enforce position limits): every setpoint message is validated before it
+can become the controller's target, every cycle's target and command are checked against the slider stroke
+(with margin), the passive-joint ranges, the leg clearance and the Jacobian conditioning (``robot.check``,
+hexaglide_kinematics.limits) and the per-slider velocity/acceleration/jerk limits, and a braking-distance
+check stops the sliders before they could run past the stroke ends.
+
+Pure numpy, no ROS. The controller (:mod:`hexaglide_hil.controller`) decides *what* to do with a verdict (hold
+the last valid target, jerk-limited stop); this module decides *whether* something is acceptable and says why.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from hexaglide_kinematics.configio import Section
+
+from .slider_trajectory import SliderLimits
+
+BASE_FRAME = "hexaglide_base"
+
+
+# ----------------------------------------------------------------------------------------------- setpoints
+@dataclass(frozen=True)
+class Setpoint:
+    """A setpoint message in controller form: K >= 1 points of pose/twist/accel at absolute times ``t`` [s].
+
+    ``t`` is on the controller clock (ROS time of the header stamp plus the point's time_from_start).
+    ``lam``/``lamd``/``lamdd`` are filled in by :meth:`Supervisor.validate_setpoint` (IK of every point).
+    """
+
+    stamp: float
+    frame_id: str
+    t: np.ndarray          # (K,)
+    poses: np.ndarray      # (K, 6)
+    twists: np.ndarray     # (K, 6)
+    accels: np.ndarray     # (K, 6)
+    received: float        # controller clock at reception [s]
+    source: str = "trajectory"
+    lam: np.ndarray | None = None
+    lamd: np.ndarray | None = None
+    lamdd: np.ndarray | None = None
+    tau: np.ndarray | None = None         # (K, 6) feedforward of each point, filled by the controller
+    coef: np.ndarray | None = None        # (K-1, 6, 6) slider interpolation polynomials, filled by the controller
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t[-1])
+
+
+@dataclass
+class Verdict:
+    ok: bool
+    reason: str = ""
+    setpoint: Setpoint | None = None
+
+
+# ----------------------------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """Supervisor parameters (``supervisor:`` in config/controller.yaml)."""
+
+    frame_id: str = BASE_FRAME
+    stall_timeout: float = 0.1          # no valid setpoint for this long -> jerk-limited stop and hold [s]
+    max_extrapolation: float = 0.05     # a setpoint is extrapolated (pose + v h + a h^2/2) at most this far [s]
+    max_future: float = 0.5             # a header stamp further ahead of the controller clock is rejected [s]
+    max_step: float = 0.01              # largest slider-space discontinuity between consecutive valid setpoints [m]
+    follow_factor: float = 1.25         # setpoint slider v/a beyond factor x limit are rejected (below: clamped)
+    stroke_margin: float | None = None  # None: robot.slider_margin from hexaglide.yaml
+    workspace_check_every: int = 5      # robot.check of a commanded pose off the setpoint every N cycles
+    limit_tolerance: float = 1e-6       # relative tolerance of the command limit checks
+
+    @classmethod
+    def from_section(cls, sec: Section) -> "SupervisorConfig":
+        margin = sec.raw("stroke_margin", None)
+        return cls(
+            frame_id=sec.string("frame_id", BASE_FRAME),
+            stall_timeout=sec.number("stall_timeout", 0.1, min=0.0, min_exclusive=True),
+            max_extrapolation=sec.number("max_extrapolation", 0.05, min=0.0),
+            max_future=sec.number("max_future", 0.5, min=0.0),
+            max_step=sec.number("max_step", 0.01, min=0.0, min_exclusive=True),
+            follow_factor=sec.number("follow_factor", 1.25, min=1.0),
+            stroke_margin=None if margin is None else sec.number("stroke_margin", min=0.0),
+            workspace_check_every=sec.integer("workspace_check_every", 5, min=1, max=1000),
+            limit_tolerance=sec.number("limit_tolerance", 1e-6, min=0.0),
+        )
+
+
+# ----------------------------------------------------------------------------------------------- helpers
+def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np.ndarray) -> np.ndarray:
+    """Upper bound of the distance travelled by a jerk-limited stop from velocity ``v``, acceleration ``a``.
+
+    Phase 1 brings an acceleration that increases |v| to zero (|v| grows by a^2/2j), phase 2 brakes from the
+    resulting speed V with jerk j and acceleration a_max: d = V sqrt(V/j) if V < a^2/j, else V^2/2a + V a/2j.
+    """
+    speed = np.abs(v)
+    a_s = np.maximum(a * np.sign(v), 0.0)
+    t1 = a_s / j_max
+    V = speed + a_s * a_s / (2.0 * j_max)
+    d1 = V * t1
+    d2 = np.where(V < a_max * a_max / j_max, V * np.sqrt(V / j_max),
+                  V * V / (2.0 * a_max) + V * a_max / (2.0 * j_max))
+    return d1 + d2
+
+
+def _first_bad(mask: np.ndarray) -> int:
+    idx = np.flatnonzero(mask.reshape(-1))
+    return int(idx[0]) if idx.size else -1
+
+
+# ----------------------------------------------------------------------------------------------- supervisor
+class Supervisor:
+    """Validates setpoints and checks targets/commands against every limit of the robot."""
+
+    def __init__(self, robot: Any, limits: SliderLimits, cfg: SupervisorConfig, dt: float):
+        self.robot = robot
+        self.limits = limits
+        self.cfg = cfg
+        self.dt = float(dt)
+        margin = robot.slider_margin if cfg.stroke_margin is None else cfg.stroke_margin
+        self.margin = float(margin)
+        self.lo = np.asarray(robot.lam_min, dtype=float) + self.margin     # soft stroke (targets live inside)
+        self.hi = np.asarray(robot.lam_max, dtype=float) - self.margin
+        self.hard_lo = np.asarray(robot.lam_min, dtype=float)              # mechanical stroke ends
+        self.hard_hi = np.asarray(robot.lam_max, dtype=float)
+        self.names = [f"slider_{i + 1}" for i in range(6)]
+        self.counters: dict[str, int] = {}
+        self.last_reason = ""
+        self._cycle = 0
+
+    def _count(self, key: str) -> None:
+        self.counters[key] = self.counters.get(key, 0) + 1
+
+    # -------------------------------------------------------------------- setpoint messages (ROS thread)
+    def validate_setpoint(self, sp: Setpoint, prev: Setpoint | None, now: float) -> Verdict:
+        """Accept or reject a setpoint message; on acceptance the returned setpoint carries its IK.
+
+        Rejects: wrong frame, NaN/inf, stamps going backwards or too far ahead, stale on arrival, poses outside
+        the workspace (reach, stroke with margin, passive joints, leg clearance, conditioning), slider
+        velocities/accelerations beyond ``follow_factor`` x the limits, and steps the limits cannot follow.
+        """
+        v = self._validate(sp, prev, now)
+        if not v.ok:
+            self._count("rejected")
+            self.last_reason = v.reason
+        else:
+            self._count("accepted")
+        return v
+
+    def _validate(self, sp: Setpoint, prev: Setpoint | None, now: float) -> Verdict:
+        cfg = self.cfg
+        if sp.frame_id != cfg.frame_id:
+            return Verdict(False, f"wrong frame_id {sp.frame_id!r} (expected {cfg.frame_id!r})")
+        t = np.asarray(sp.t, dtype=float).reshape(-1)
+        K = t.shape[0]
+        arrays = (sp.poses, sp.twists, sp.accels)
+        if K == 0 or any(np.shape(x) != (K, 6) for x in arrays):
+            return Verdict(False, f"malformed setpoint: {K} times, shapes {[np.shape(x) for x in arrays]}")
+        if not (math.isfinite(sp.stamp) and np.all(np.isfinite(t))):
+            return Verdict(False, "non-finite time stamp")
+        for name, x in zip(("pose", "twist", "acceleration"), arrays):
+            if not np.all(np.isfinite(x)):
+                k = _first_bad(~np.isfinite(x)) // 6
+                return Verdict(False, f"non-finite {name} in point {k}")
+        if K > 1 and np.any(np.diff(t) <= 0.0):
+            return Verdict(False, "point times not strictly increasing")
+        if prev is not None and t[0] < prev.t[0] - 1e-9:
+            return Verdict(False, f"time going backwards: stamp {t[0] - prev.t[0]:+.4f} s relative to the last "
+                                  f"valid setpoint")
+        if t[0] > now + cfg.max_future:
+            return Verdict(False, f"stamp {t[0] - now:+.3f} s in the future (max {cfg.max_future} s): clock mismatch")
+        if now - t[-1] > cfg.stall_timeout:
+            return Verdict(False, f"stale on arrival: last point {now - t[-1]:.3f} s old "
+                                  f"(timeout {cfg.stall_timeout} s)")
+        # workspace: reach, stroke with margin, passive joints, leg clearance, conditioning
+        poses = np.asarray(sp.poses, dtype=float)
+        if np.any(np.abs(poses[:, 3:]) > math.pi):
+            k = _first_bad(np.any(np.abs(poses[:, 3:]) > math.pi, axis=1))
+            return Verdict(False, f"orientation beyond +-pi in point {k}")
+        rep = self.robot.check(poses)
+        ok = np.atleast_1d(rep.ok)
+        if not np.all(ok):
+            k = _first_bad(~ok)
+            return Verdict(False, f"outside the workspace at point {k}: {rep.summary(3)}")
+        with np.errstate(all="ignore"):
+            lam = self.robot.ik(poses)
+            lamd = self.robot.ik_velocity(poses, sp.twists)
+            lamdd = self.robot.ik_acceleration(poses, sp.twists, sp.accels)
+        if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(lamd)) and np.all(np.isfinite(lamdd))):
+            return Verdict(False, "inverse kinematics failed (no reach)")
+        out = np.any((lam < self.lo) | (lam > self.hi), axis=1)
+        if np.any(out):
+            k = _first_bad(out)
+            return Verdict(False, f"slider stroke (margin {self.margin} m) exceeded at point {k}")
+        f = cfg.follow_factor
+        for name, val, lim in (("velocity", lamd, self.limits.v_max), ("acceleration", lamdd, self.limits.a_max)):
+            bad = np.abs(val) > f * lim
+            if np.any(bad):
+                i = _first_bad(bad)
+                k, s = divmod(i, 6)
+                return Verdict(False, f"{self.names[s]} {name} {val[k, s]:.3g} exceeds {f} x limit {lim[s]:.3g} "
+                                      f"at point {k}: the limits cannot follow")
+        if K > 1:
+            dlam = np.abs(np.diff(lam, axis=0))
+            allowed = f * self.limits.v_max * np.diff(t)[:, None] + cfg.max_step
+            bad = dlam > allowed
+            if np.any(bad):
+                k, s = divmod(_first_bad(bad), 6)
+                return Verdict(False, f"step of {dlam[k, s]:.4f} m on {self.names[s]} between points {k} and "
+                                      f"{k + 1}: the limits cannot follow")
+        if prev is not None and prev.lam is not None and now - prev.received <= cfg.stall_timeout:
+            ref = self.sample_sliders(prev, float(t[0]))
+            if ref is not None:
+                step = np.abs(lam[0] - ref)
+                s = int(np.argmax(step))
+                if step[s] > cfg.max_step:
+                    return Verdict(False, f"step of {step[s]:.4f} m on {self.names[s]} from the last valid setpoint "
+                                          f"(max {cfg.max_step} m): the limits cannot follow")
+        return Verdict(True, "", replace(sp, t=t, poses=poses, lam=lam, lamd=lamd, lamdd=lamdd))
+
+    def sample_sliders(self, sp: Setpoint, t: float) -> np.ndarray | None:
+        """Slider positions of a validated setpoint at time ``t`` (linear in the points, Taylor beyond)."""
+        if sp.lam is None:
+            return None
+        ts = sp.t
+        if t <= ts[0]:
+            h = max(t - ts[0], -self.cfg.max_extrapolation)
+            return sp.lam[0] + sp.lamd[0] * h + 0.5 * sp.lamdd[0] * h * h
+        if t >= ts[-1]:
+            h = min(t - ts[-1], self.cfg.max_extrapolation)
+            return sp.lam[-1] + sp.lamd[-1] * h + 0.5 * sp.lamdd[-1] * h * h
+        k = int(np.searchsorted(ts, t)) - 1
+        w = (t - ts[k]) / (ts[k + 1] - ts[k])
+        return sp.lam[k] * (1.0 - w) + sp.lam[k + 1] * w
+
+    # -------------------------------------------------------------------- per cycle
+    def check_target(self, lam: np.ndarray, lamd: np.ndarray, lamdd: np.ndarray) -> tuple[bool, str, np.ndarray]:
+        """Per-cycle check of the sampled target in slider space.
+
+        Returns (ok, reason, lam_clamped): a position slightly outside the stroke-with-margin (extrapolation) is
+        clamped into it; a non-finite target or one whose velocity/acceleration exceeds ``follow_factor`` x the
+        limits is refused.
+        """
+        s = float(lam.sum() + lamd.sum() + lamdd.sum())
+        if not math.isfinite(s):
+            self._count("target_invalid")
+            return False, "non-finite target (IK failed)", lam
+        f = self.cfg.follow_factor
+        if np.any(np.abs(lamd) > f * self.limits.v_max) or np.any(np.abs(lamdd) > f * self.limits.a_max):
+            self._count("target_invalid")
+            return False, "target velocity/acceleration beyond the limits", lam
+        clamped = np.minimum(np.maximum(lam, self.lo), self.hi)
+        return True, "", clamped
+
+    def must_brake(self, lam: np.ndarray, lamd: np.ndarray, lamdd: np.ndarray) -> tuple[bool, str]:
+        """True when a jerk-limited stop started next cycle could no longer stay inside the stroke.
+
+        Uses the position one cycle ahead plus :func:`stopping_distance`; the allowed zone is the stroke minus
+        half the margin (targets live inside stroke minus the full margin).
+        """
+        lim = self.limits
+        p_next = lam + lamd * self.dt
+        d = stopping_distance(lamd, lamdd, lim.a_max, lim.j_max)
+        stop = p_next + np.sign(lamd) * d
+        half = 0.5 * self.margin
+        bad = (stop > self.hard_hi - half) | (stop < self.hard_lo + half)
+        if np.any(bad):
+            s = _first_bad(bad)
+            self._count("brake_stroke")
+            return True, f"{self.names[s]} would stop at {stop[s]:.4f} m, beyond the stroke [{self.hard_lo[s]:.3f}, " \
+                         f"{self.hard_hi[s]:.3f}] m minus {half:.3f} m: braking"
+        return False, ""
+
+    def check_workspace(self, pose: np.ndarray, force: bool = False) -> tuple[bool, str]:
+        """robot.check of a commanded pose that is not a validated setpoint (every ``workspace_check_every``
+        cycles, or when forced). Poses on the setpoint were checked, point by point, when it was validated."""
+        self._cycle += 1
+        if not force and self._cycle % self.cfg.workspace_check_every:
+            return True, ""
+        if not np.all(np.isfinite(pose)):
+            self._count("workspace")
+            return False, "commanded pose not finite (forward kinematics failed)"
+        rep = self.robot.check(pose)
+        if not bool(rep.ok):
+            self._count("workspace")
+            return False, f"commanded pose outside the workspace: {rep.summary(3)}"
+        return True, ""
+
+    def command_within_limits(self, lam: np.ndarray, lamd: np.ndarray, lamdd: np.ndarray,
+                              prev_lamdd: np.ndarray | None) -> tuple[bool, str]:
+        """Final backstop on the command: stroke, |v| <= v_max, |a| <= a_max, |da/dt| <= j_max."""
+        tol = 1.0 + self.cfg.limit_tolerance
+        lim = self.limits
+        if not math.isfinite(float(lam.sum() + lamd.sum() + lamdd.sum())):
+            return False, "non-finite command"
+        if np.any(lam < self.hard_lo) or np.any(lam > self.hard_hi):
+            return False, "command outside the slider stroke"
+        if np.any(np.abs(lamd) > lim.v_max * tol + 1e-12):
+            return False, "command velocity beyond the limit"
+        if np.any(np.abs(lamdd) > lim.a_max * tol + 1e-9):
+            return False, "command acceleration beyond the limit"
+        if prev_lamdd is not None and np.any(np.abs(lamdd - prev_lamdd) > lim.j_max * self.dt * tol + 1e-9):
+            return False, "command jerk beyond the limit"
+        return True, ""
