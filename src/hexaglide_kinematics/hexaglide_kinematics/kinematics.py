@@ -1,12 +1,18 @@
-"""Inverse and forward kinematics of the 6-PUS Hexaglide (thesis Chapter 2), vectorized over batches."""
+"""Inverse and forward kinematics of the 6-PUS Hexaglide (thesis Chapter 2).
+
+Batches go through the operator-only kernels in structure-of-arrays numpy form; a single pose (shape ``(6,)``) goes
+through the same kernels in Python floats (the real-time path). Both return numpy arrays.
+"""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .rotations import cross, matrix_to_rpy, rotvec_to_matrix, rpy_to_matrix
+from . import kernels as K
+from .rotations import matrix_to_rpy, rotvec_to_matrix, rpy_to_matrix
 
 if TYPE_CHECKING:  # pragma: no cover
     from .model import RobotModel
@@ -29,7 +35,7 @@ class FKResult:
 
 
 class ChainState(NamedTuple):
-    """Per-chain geometry of a pose (thesis Table 2-1)."""
+    """Per-chain geometry of a batch of poses (thesis Table 2-1), array-of-structures layout."""
 
     R: np.ndarray      # (..., 3, 3)
     b: np.ndarray      # (..., 6, 3) b_i = R b'_i (base frame)
@@ -39,99 +45,127 @@ class ChainState(NamedTuple):
     disc: np.ndarray   # (..., 6) l^2 - |d|^2 + (d.u)^2; < 0 means the leg cannot reach
 
 
-def chain_state(model: "RobotModel", pose: np.ndarray) -> ChainState:
-    """Eq. 2.4 d_i = p + R b'_i - a_i, eq. 2.8 (generalised to any rail direction u_i), eq. 2.16 n_i."""
-    pose = np.asarray(pose, dtype=float)
-    R = rpy_to_matrix(pose[..., 3:6])
-    b = np.einsum("...jk,ik->...ij", R, model.b_body)
-    d = pose[..., None, 0:3] + b - model.a
-    du = np.einsum("...ik,ik->...i", d, model.u)
-    disc = model.leg_length ** 2 - np.einsum("...ik,...ik->...i", d, d) + du * du
+def is_single(pose: np.ndarray) -> bool:
+    return pose.shape == (6,)
+
+
+# ----------------------------------------------------------------------------- batch (SoA numpy) path
+
+def soa_pose(pose: np.ndarray) -> tuple[tuple, tuple]:
+    """(R entries, p) of a batch of poses, each component of shape (..., 1) to broadcast over the chains."""
+    R = K.rotation(np.sin, np.cos, pose[..., 3:4], pose[..., 4:5], pose[..., 5:6])
+    return R, (pose[..., 0:1], pose[..., 1:2], pose[..., 2:3])
+
+
+def soa_vec(x: np.ndarray) -> tuple:
+    """Six-vector batch (..., 6) -> tuple of six (..., 1) components."""
+    return tuple(x[..., k:k + 1] for k in range(6))
+
+
+def soa_ik(model: "RobotModel", pose: np.ndarray) -> tuple:
+    """(R, lam, e, b, disc) in SoA form for a batch of poses."""
+    R, p = soa_pose(pose)
     with np.errstate(invalid="ignore"):
-        lam = du + model.branch * np.sqrt(disc)
-    e = d - lam[..., None] * model.u
-    n = e / model.leg_length[:, None]
-    return ChainState(R, b, lam, e, n, disc)
+        lam, e, b, disc = K.chain_ik(R, p, model.chain_const, np.sqrt)
+    return R, lam, e, b, disc
 
 
-def ik(model: "RobotModel", pose: np.ndarray) -> tuple[np.ndarray, ChainState]:
-    """Slider positions (eq. 2.8); NaN where the leg cannot reach the pose."""
-    cs = chain_state(model, pose)
-    return cs.lam, cs
+def chain_state(model: "RobotModel", pose: np.ndarray) -> ChainState:
+    """Eq. 2.4 d_i = p + R b'_i - a_i, eq. 2.8 (any rail direction u_i), eq. 2.16 n_i, for a batch."""
+    pose = np.asarray(pose, dtype=float)
+    R, lam, e, b, disc = soa_ik(model, pose)
+    Rm = np.stack(R, axis=-1)[..., 0, :].reshape(pose.shape[:-1] + (3, 3))
+    e_a = np.stack(e, axis=-1)
+    return ChainState(Rm, np.stack(b, axis=-1), lam, e_a, e_a / model.leg_length[:, None], disc)
 
 
 def jacobian_inv_from_state(model: "RobotModel", cs: ChainState) -> np.ndarray:
-    """J^-1 rows [n_i^T, (b_i x n_i)^T] / (n_i . u_i) (eq. 2.14, 2.15, 2.17 with J_q = diag(n_i . u_i))."""
-    nu = np.einsum("...ik,ik->...i", cs.n, model.u)
-    rows = np.concatenate([cs.n, cross(cs.b, cs.n)], axis=-1)
-    return rows / nu[..., None]
+    """J^-1 rows [n_i^T, (b_i x n_i)^T] / (n_i . u_i) (eq. 2.14-2.17) from an AoS chain state."""
+    e = tuple(cs.e[..., k] for k in range(3))
+    b = tuple(cs.b[..., k] for k in range(3))
+    return np.stack(K.jinv_row(e, b, model.chain_const), axis=-1)
+
+
+# ----------------------------------------------------------------------------- scalar (Python float) path
+
+def scalar_pose(pose) -> tuple[tuple, tuple]:
+    x, y, z, roll, pitch, yaw = pose.tolist() if isinstance(pose, np.ndarray) else (float(v) for v in pose)
+    return K.rotation(math.sin, math.cos, roll, pitch, yaw), (x, y, z)
+
+
+def scalar_ik(model: "RobotModel", R: tuple, p: tuple) -> list:
+    sq = K.safe_sqrt
+    return [K.chain_ik(R, p, c, sq) for c in model.chain_const_scalar]
+
+
+# ----------------------------------------------------------------------------- public algorithms
+
+def ik(model: "RobotModel", pose: np.ndarray) -> np.ndarray:
+    """Slider positions (eq. 2.8); NaN where the leg cannot reach the pose."""
+    pose = np.asarray(pose, dtype=float)
+    if is_single(pose):
+        R, p = scalar_pose(pose)
+        return np.array([ch[0] for ch in scalar_ik(model, R, p)])
+    return soa_ik(model, pose)[1]
 
 
 def jacobian_inv(model: "RobotModel", pose: np.ndarray) -> np.ndarray:
-    return jacobian_inv_from_state(model, chain_state(model, pose))
+    """J^-1 (..., 6, 6): lamd = J^-1 S-dot (eq. 2.17-2.18)."""
+    pose = np.asarray(pose, dtype=float)
+    if is_single(pose):
+        R, p = scalar_pose(pose)
+        return np.array([K.jinv_row(ch[1], ch[2], c)
+                         for ch, c in zip(scalar_ik(model, R, p), model.chain_const_scalar)])
+    _, _, e, b, _ = soa_ik(model, pose)
+    return np.stack(K.jinv_row(e, b, model.chain_const), axis=-1)
 
 
-def point_kinematics(cs: ChainState, twist: np.ndarray, accel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity and acceleration of each B_i (eq. 3.16): v + w x b, a + wd x b + w x (w x b)."""
-    v, w = twist[..., None, 0:3], twist[..., None, 3:6]
-    acc, wd = accel[..., None, 0:3], accel[..., None, 3:6]
-    wb = cross(np.broadcast_to(w, cs.b.shape), cs.b)
-    vB = v + wb
-    aB = acc + cross(np.broadcast_to(wd, cs.b.shape), cs.b) + cross(np.broadcast_to(w, cs.b.shape), wb)
-    return vB, aB
-
-
-def slider_rates(model: "RobotModel", cs: ChainState, twist: np.ndarray,
-                 accel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(lamd, lamdd, e-dot, e-ddot) from the constraint |A_i0 B_i|^2 = l_i^2.
-
-    Differentiating e.e = l^2 once gives e.(vB - lamd u) = 0, i.e. eq. 2.9c/2.18; twice gives
-    lamdd = (e.aB + |e-dot|^2) / (e.u), which is eq. 2.19 (J^-1 S-dd + d(J^-1)/dt S-d) in closed form.
-    """
-    vB, aB = point_kinematics(cs, twist, accel)
-    eu = np.einsum("...ik,ik->...i", cs.e, model.u)
-    lamd = np.einsum("...ik,...ik->...i", cs.e, vB) / eu
-    edot = vB - lamd[..., None] * model.u
-    lamdd = (np.einsum("...ik,...ik->...i", cs.e, aB) + np.einsum("...ik,...ik->...i", edot, edot)) / eu
-    eddot = aB - lamdd[..., None] * model.u
-    return lamd, lamdd, edot, eddot
-
-
-def ik_acceleration(model: "RobotModel", pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> np.ndarray:
-    cs = chain_state(model, pose)
+def slider_rates(model: "RobotModel", pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> tuple:
+    """(lam, lamd, lamdd) of a pose, twist and acceleration (eq. 2.8, 2.18, 2.19)."""
+    pose = np.asarray(pose, dtype=float)
     twist = np.asarray(twist, dtype=float)
     accel = np.asarray(accel, dtype=float)
-    return slider_rates(model, cs, twist, accel)[1]
+    if is_single(pose) and twist.shape == (6,) and accel.shape == (6,):
+        R, p = scalar_pose(pose)
+        tw, ac = tuple(twist.tolist()), tuple(accel.tolist())
+        out = []
+        for (lam, e, b, _), c in zip(scalar_ik(model, R, p), model.chain_const_scalar):
+            lamd, lamdd, _, _ = K.chain_rates(e, b, c, tw, ac)
+            out.append((lam, lamd, lamdd))
+        return tuple(np.array(col) for col in zip(*out))
+    shape = np.broadcast_shapes(pose.shape, twist.shape, accel.shape)
+    pose, twist, accel = (np.broadcast_to(x, shape) for x in (pose, twist, accel))
+    _, lam, e, b, _ = soa_ik(model, pose)
+    lamd, lamdd, _, _ = K.chain_rates(e, b, model.chain_const, soa_vec(twist), soa_vec(accel))
+    return lam, lamd, lamdd
 
 
 def fk_solve(model: "RobotModel", lam: np.ndarray, guess: np.ndarray | None = None, *, tol: float = 1e-12,
              max_iter: int = 30) -> FKResult:
-    """Newton-Raphson on r(X) = ik(X) - lam with the Jacobian (thesis 3.2 notes FK is needed for control).
+    """Newton-Raphson on r(X) = ik(X) - lam with the Jacobian (the thesis notes FK is needed for control, 3.2).
 
-    The step is taken in twist space (dS = -J r) and applied to the orientation as R <- exp(dw) R, so it stays
-    well defined near any Euler-angle configuration. Converges quadratically near the guess. Entries that do not
-    reach ``tol`` within ``max_iter`` (or leave the reachable set) are flagged ``converged = False``.
+    The step dS = -J r is taken in twist space and applied to the orientation as R <- exp([dw]x) R, so it is well
+    defined near any Euler-angle configuration; quadratic convergence near the guess (default: home). Entries that
+    do not reach ``tol`` within ``max_iter``, or leave the reachable set, are flagged ``converged = False``.
     """
     lam = np.asarray(lam, dtype=float)
+    if lam.shape == (6,) and (guess is None or np.shape(guess) == (6,)):
+        return _fk_scalar(model, lam, model.home_pose if guess is None else np.asarray(guess, float), tol, max_iter)
     batch = lam.shape[:-1]
-    if guess is None:
-        pose = np.broadcast_to(model.home_pose, batch + (6,)).copy()
-    else:
-        pose = np.broadcast_to(np.asarray(guess, dtype=float), batch + (6,)).copy()
+    start = model.home_pose if guess is None else np.asarray(guess, dtype=float)
+    pose = np.broadcast_to(start, batch + (6,)).copy()
     R = rpy_to_matrix(pose[..., 3:6])
     p = pose[..., 0:3].copy()
     converged = np.zeros(batch, dtype=bool)
     residual = np.full(batch, np.inf)
     it = 0
     for it in range(1, max_iter + 1):
-        pose_now = np.concatenate([p, matrix_to_rpy(R)], axis=-1)
-        cs = chain_state(model, pose_now)
+        cs = chain_state(model, np.concatenate([p, matrix_to_rpy(R)], axis=-1))
         r = cs.lam - lam
         residual = np.max(np.abs(r), axis=-1)
-        ok = residual <= tol
+        converged = residual <= tol
         bad = ~np.isfinite(residual)
-        converged = ok
-        if np.all(ok | bad):
+        if np.all(converged | bad):
             break
         Jinv = jacobian_inv_from_state(model, cs)
         r_safe = np.where(np.isfinite(r), r, 0.0)
@@ -139,9 +173,32 @@ def fk_solve(model: "RobotModel", lam: np.ndarray, guess: np.ndarray | None = No
             dS = np.linalg.solve(Jinv, -r_safe[..., None])[..., 0]
         except np.linalg.LinAlgError:   # a singular entry in the batch: least squares for all of them
             dS = -np.einsum("...ij,...j->...i", np.linalg.pinv(np.nan_to_num(Jinv)), r_safe)
-        dS = np.where((ok | bad)[..., None], 0.0, dS)
+        dS = np.where((converged | bad)[..., None], 0.0, dS)
         p = p + dS[..., 0:3]
         R = np.einsum("...ij,...jk->...ik", rotvec_to_matrix(dS[..., 3:6]), R)
     pose = np.concatenate([p, matrix_to_rpy(R)], axis=-1)
-    converged = converged & np.isfinite(residual)
-    return FKResult(pose=pose, converged=converged, iterations=it, residual=residual)
+    return FKResult(pose=pose, converged=converged & np.isfinite(residual), iterations=it, residual=residual)
+
+
+def _fk_scalar(model: "RobotModel", lam: np.ndarray, guess: np.ndarray, tol: float, max_iter: int) -> FKResult:
+    target = lam.tolist()
+    R, p = scalar_pose(guess)
+    res = math.inf
+    it = 0
+    for it in range(1, max_iter + 1):
+        chains = scalar_ik(model, R, p)
+        r = [ch[0] - t for ch, t in zip(chains, target)]
+        res = max(abs(v) for v in r)
+        if not math.isfinite(res) or res <= tol:
+            break
+        rows = [K.jinv_row(ch[1], ch[2], c) for ch, c in zip(chains, model.chain_const_scalar)]
+        try:
+            dS = K.solve6(rows, [-v for v in r])
+        except ZeroDivisionError:
+            res = math.nan
+            break
+        p = (p[0] + dS[0], p[1] + dS[1], p[2] + dS[2])
+        R = K.rotvec_rotation(R, dS[3], dS[4], dS[5])
+    ok = math.isfinite(res) and res <= tol
+    return FKResult(pose=np.array(p + K.rpy_of(R)), converged=np.array(ok), iterations=it,
+                    residual=np.array(res if math.isfinite(res) else math.inf))

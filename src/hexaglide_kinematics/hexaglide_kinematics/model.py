@@ -91,6 +91,54 @@ class RobotModel:
         """Platform + payload, the rigid body the legs carry."""
         return combine_bodies([self.platform, self.payload], "platform+payload")
 
+    # Constants in the layouts the kernels use (see kernels.py): SoA arrays of shape (6,) and per-chain floats.
+    @functools.cached_property
+    def chain_const(self) -> tuple:
+        return (self.a[:, 0], self.a[:, 1], self.a[:, 2], self.b_body[:, 0], self.b_body[:, 1], self.b_body[:, 2],
+                self.u[:, 0], self.u[:, 1], self.u[:, 2], self.leg_length, self.branch)
+
+    @functools.cached_property
+    def chain_const_scalar(self) -> list[tuple]:
+        return [tuple(float(x[i]) for x in self.chain_const) for i in range(self.n)]
+
+    @functools.cached_property
+    def leg_const(self) -> tuple:
+        return (self.leg_mass, self.leg_inertia_perp, self.leg_com_fraction, self.leg_length ** 2)
+
+    @functools.cached_property
+    def leg_const_scalar(self) -> list[tuple]:
+        return [tuple(float(x[i]) for x in self.leg_const) for i in range(self.n)]
+
+    @staticmethod
+    def _body_tuple(body: RigidBody) -> tuple:
+        I = body.inertia
+        return (float(body.mass), *(float(c) for c in body.com), float(I[0, 0]), float(I[0, 1]), float(I[0, 2]),
+                float(I[1, 1]), float(I[1, 2]), float(I[2, 2]))
+
+    @functools.cached_property
+    def moving_body_tuple(self) -> tuple:
+        return self._body_tuple(self.moving_body)
+
+    @functools.cached_property
+    def payload_tuple(self) -> tuple:
+        return self._body_tuple(self.payload)
+
+    @functools.cached_property
+    def gravity_tuple(self) -> tuple:
+        return tuple(float(x) for x in self.gravity)
+
+    @functools.cached_property
+    def gravity_along_rail(self) -> np.ndarray:
+        return self.u @ self.gravity
+
+    @functools.cached_property
+    def gravity_along_rail_list(self) -> list[float]:
+        return [float(x) for x in self.gravity_along_rail]
+
+    @functools.cached_property
+    def slider_mass_list(self) -> list[float]:
+        return [float(x) for x in self.slider_mass]
+
     @property
     def slider_names(self) -> list[str]:
         return [f"slider_{i + 1}" for i in range(self.n)]
@@ -107,7 +155,7 @@ class RobotModel:
     # ------------------------------------------------------------------ kinematics
     def ik(self, pose: np.ndarray) -> np.ndarray:
         """Slider positions lambda (..., 6) [m] of a pose (eq. 2.4-2.8); NaN where a leg cannot reach."""
-        return _kin.ik(self, pose)[0]
+        return _kin.ik(self, pose)
 
     def jacobian_inv(self, pose: np.ndarray) -> np.ndarray:
         """Inverse Jacobian J^-1 = J_q^-1 J_p^-1 (eq. 2.13-2.17): lamd = J^-1 @ twist, shape (..., 6, 6)."""
@@ -115,11 +163,15 @@ class RobotModel:
 
     def ik_velocity(self, pose: np.ndarray, twist: np.ndarray) -> np.ndarray:
         """Slider velocities (eq. 2.18)."""
-        return np.einsum("...ij,...j->...i", self.jacobian_inv(pose), np.asarray(twist, dtype=float))
+        return _kin.slider_rates(self, pose, twist, np.zeros(6))[1]
 
     def ik_acceleration(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> np.ndarray:
         """Slider accelerations lamdd = J^-1 S-dd + d(J^-1)/dt S-d (eq. 2.19)."""
-        return _kin.ik_acceleration(self, pose, twist, accel)
+        return _kin.slider_rates(self, pose, twist, accel)[2]
+
+    def slider_state(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> tuple:
+        """(lambda, lambda-dot, lambda-ddot) in one pass (eq. 2.8, 2.18, 2.19)."""
+        return _kin.slider_rates(self, pose, twist, accel)
 
     def twist_from_sliders(self, pose: np.ndarray, lamd: np.ndarray) -> np.ndarray:
         """Platform twist S-d = J lamd."""
@@ -172,7 +224,7 @@ class RobotModel:
                          wrench: np.ndarray | None = None) -> np.ndarray:
         """Actuating forces tau (..., 6) [N] along the rails; ``model`` = "full" or "merlet" (eq. 3.29)."""
         if model == "full":
-            return _dyn.inverse_dynamics_full(self, pose, twist, accel, wrench).tau
+            return _dyn.tau_full(self, pose, twist, accel, wrench)
         if model == "merlet":
             return _dyn.inverse_dynamics_merlet(self, pose, twist, accel, wrench)
         raise ValueError(f"model: expected 'full' or 'merlet', got {model!r}")

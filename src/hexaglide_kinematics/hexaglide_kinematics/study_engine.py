@@ -64,71 +64,43 @@ def geometry_mirror(n_t: int) -> tuple[np.ndarray, np.ndarray] | None:
     return subset, gather
 
 
-def _margins(robot, cs, lam: np.ndarray, uj: np.ndarray, pj: np.ndarray, dist: np.ndarray,
-             cond: np.ndarray) -> dict[str, np.ndarray]:
-    """The core's limit margins (limits.limit_margins, same keys and definitions) from already computed parts;
-    the test suite checks equality with robot.limit_margins."""
-    sm = robot.slider_margin
-    return {
-        "reach": cs.disc,
-        "stroke_low": lam - (robot.lam_min + sm),
-        "stroke_high": (robot.lam_max - sm) - lam,
-        "ujoint": robot.ujoint_max_angle - uj,
-        "platform_joint": robot.platform_joint_max_angle - pj,
-        "leg_clearance": dist - robot.min_leg_distance,
-        "conditioning": robot.max_jacobian_condition - cond,
-    }
-
-
-def _condition(Jinv: np.ndarray) -> np.ndarray:
-    finite = np.all(np.isfinite(Jinv), axis=(-2, -1))
-    cond = np.full(finite.shape, np.inf)
-    if np.any(finite):
-        cond[finite] = np.linalg.cond(Jinv[finite])
-    return cond
-
-
 def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
                    combined_fn: Callable[[dict], np.ndarray] | None = None,
                    geometry: tuple[np.ndarray, np.ndarray] | None = None, n_cases: int | None = None
                    ) -> dict[str, np.ndarray]:
-    """Every study quantity at every pose (M, 6) of the full rigid-body model, one core call per quantity.
+    """Every study quantity at every pose (M, 6) of the full rigid-body model, through the public core API only
+    (robot.ik, ik_velocity, ik_acceleration, inverse_dynamics_detail, limit_margins), one call each per batch.
 
-    Uses the core's functions with one shared chain state (kinematics.chain_state / slider_rates, the
-    limits functions with ``cs=``, robot.inverse_dynamics_detail). ``geometry`` = (subset, gather) of
-    :func:`geometry_mirror` evaluates the pose-only quantities (passive-joint angles, leg distances,
-    conditioning) once per distinct pose of a case-major (n_cases, N) batch.
+    ``geometry`` = (subset, gather) of :func:`geometry_mirror` evaluates the pose-only limit margins once per
+    distinct pose of a case-major (n_cases, N) batch. Passive-joint angles and leg distances are read off the
+    core's margins (angle = limit - margin, distance = margin + min distance); the test suite checks this
+    against robot.passive_joint_angles / robot.leg_distances.
 
     Returns lam, lamd, lamdd, tau, F_Ay, F_Az, T_Ax, T_Ay, T_Az, U_force (M, 6); ujoint_angle, platform_angle
     (M, 6) [rad]; leg_distance (M, 15) [m]; margins {name: (M, ...)} (>= 0 inside the limits); combined (M, 6).
     """
-    from . import kinematics as kin
-    from . import limits as lim
-
     pose = np.asarray(pose, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        cs = kin.chain_state(robot, pose)
-        lamd, lamdd, _, _ = kin.slider_rates(robot, cs, np.asarray(twist, float), np.asarray(accel, float))
+        lam = np.asarray(robot.ik(pose))
+        lamd = np.asarray(robot.ik_velocity(pose, twist))
+        lamdd = np.asarray(robot.ik_acceleration(pose, twist, accel))
         det = robot.inverse_dynamics_detail(pose, twist, accel)
         if geometry is not None and n_cases:
             subset, gather = geometry
             n_t = gather.size
             sub_pose = pose.reshape(n_cases, n_t, 6)[:, subset].reshape(-1, 6)
-            cs_g = kin.chain_state(robot, sub_pose)
+            marg = robot.limit_margins(sub_pose)
 
             def expand(a):
+                a = np.asarray(a)
                 a = a.reshape((n_cases, subset.size) + a.shape[1:])[:, gather]
                 return a.reshape((n_cases * n_t,) + a.shape[2:])
+            margins = {k: expand(v) for k, v in marg.items()}
         else:
-            cs_g = cs
-
-            def expand(a):
-                return a
-        uj, pj = lim.passive_joint_angles(robot, None, cs_g)
-        dist = lim.leg_distances(robot, None, cs_g)
-        cond = _condition(kin.jacobian_inv_from_state(robot, cs_g))
-        uj, pj, dist, cond = expand(uj), expand(pj), expand(dist), expand(cond)
-    lam = cs.lam
+            margins = {k: np.asarray(v) for k, v in robot.limit_margins(pose).items()}
+    uj = robot.ujoint_max_angle - margins["ujoint"]
+    pj = robot.platform_joint_max_angle - margins["platform_joint"]
+    dist = margins["leg_clearance"] + robot.min_leg_distance
     rf = np.asarray(det.rail_force)
     rt = np.asarray(det.rail_torque)
     out = {
@@ -137,7 +109,7 @@ def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray
         "T_Ax": rt[..., 0], "T_Ay": rt[..., 1], "T_Az": rt[..., 2],
         "U_force": np.asarray(det.ujoint_force_norm),
         "ujoint_angle": uj, "platform_angle": pj, "leg_distance": dist,
-        "margins": _margins(robot, cs, lam, uj, pj, dist, cond),
+        "margins": margins,
     }
     if combined_fn is not None:
         out["combined"] = combined_fn(out)
