@@ -22,7 +22,7 @@ import numpy as np
 from .study_laws import LAWS, LawCases, MotionLaw, StudySpec, law_cases, sample_times, trajectory
 
 __all__ = ["ABS_QUANTITIES", "QUANTITY_INFO", "CaseReduction", "LawResult", "StudyResult", "run_study",
-           "evaluate_poses", "reduce_cases", "pose_at"]
+           "evaluate_poses", "reduce_cases", "pose_at", "run_case_loop", "geometry_mirror"]
 
 # quantities whose max |.| over time is the requirement (thesis eq. 4.3-4.6, Fig. 4-14)
 ABS_QUANTITIES: tuple[str, ...] = ("lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force")
@@ -327,3 +327,43 @@ def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk
     }
     return StudyResult(spec, results, info, time.perf_counter() - t0, periodic_shortcut, exclude_limit_violations,
                        margin_names)
+
+
+def run_case_loop(robot, law: MotionLaw, offset: np.ndarray, amplitude: float, frequency: float,
+                  t: np.ndarray) -> dict[str, np.ndarray]:
+    """Reference: ONE case, a straightforward per-pose Python loop over the core's single-pose calls.
+
+    Independent of the batch path (no chunking, no mirror, no margin arithmetic): robot.ik, ik_velocity,
+    ik_acceleration, inverse_dynamics_detail, passive_joint_angles, leg_distances and check per pose.
+    Returns the per-chain maxima of the same quantities (absmax per key, lam_min, lam_max, angle maxima, minimum
+    leg distance per pair, ok flag). Used by the tests and by the benchmark's speed-up figure.
+    """
+    acc = {k: np.full(6, -np.inf) for k in ABS_QUANTITIES}
+    lam_min, lam_max = np.full(6, np.inf), np.full(6, -np.inf)
+    uj_max, pj_max = np.full(6, -np.inf), np.full(6, -np.inf)
+    dmin = np.full(15, np.inf)
+    ok = True
+    reach = True
+    for tk in t:
+        p, v, a = trajectory(law, np.asarray(offset)[None, :], amplitude, frequency, np.array([tk]))
+        p, v, a = p[0, 0], v[0, 0], a[0, 0]
+        lam = robot.ik(p)
+        if not np.all(np.isfinite(lam)):
+            reach = False
+            continue
+        lamd = robot.ik_velocity(p, v)
+        lamdd = robot.ik_acceleration(p, v, a)
+        det = robot.inverse_dynamics_detail(p, v, a)
+        uj, pj = robot.passive_joint_angles(p)
+        d = robot.leg_distances(p)
+        ok = ok and bool(robot.check(p).ok)
+        vals = {"lamd": lamd, "lamdd": lamdd, "tau": det.tau, "F_Ay": det.rail_force[:, 0],
+                "F_Az": det.rail_force[:, 1], "T_Ax": det.rail_torque[:, 0], "T_Ay": det.rail_torque[:, 1],
+                "T_Az": det.rail_torque[:, 2], "U_force": det.ujoint_force_norm}
+        for k, x in vals.items():
+            acc[k] = np.maximum(acc[k], np.abs(x))
+        lam_min, lam_max = np.minimum(lam_min, lam), np.maximum(lam_max, lam)
+        uj_max, pj_max = np.maximum(uj_max, uj), np.maximum(pj_max, pj)
+        dmin = np.minimum(dmin, d)
+    return {**acc, "lam_min": lam_min, "lam_max": lam_max, "ujoint_angle": uj_max, "platform_angle": pj_max,
+            "leg_distance": dmin, "ok": ok and reach, "reach": reach}
