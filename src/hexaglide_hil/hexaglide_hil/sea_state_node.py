@@ -1,0 +1,301 @@
+"""`sea_state` node: wave-motion setpoints (pose + twist + acceleration) for the Hexaglide controller.
+
+Publishes ``trajectory_msgs/MultiDOFJointTrajectory`` on ``/hexaglide/setpoint/trajectory`` (point 0 = now, then
+future points every ``preview_step_s`` up to ``preview_horizon_s`` so the controller can compensate its loop delay)
+and ``geometry_msgs/PoseStamped`` on ``/hexaglide/setpoint/pose`` at ``rate_hz`` (default 100 Hz), status on
+``/diagnostics``. The source (thesis motion law, regular wave, JONSWAP sea state, CSV playback) is built from the
+parameters (config/sea_state.yaml; embedded default: JONSWAP Hs 6 m, Tp 10 s at 1:75) and the whole motion is checked
+against the robot's limits BEFORE anything is published: a refused motion logs the reason, publishes an ERROR
+diagnostic, and the process exits with code 2.
+
+Timing: a wall-clock timer triggers publishing; the setpoint is computed from the steady-clock time elapsed since the
+motion started, so late or dropped timer ticks never distort the motion. Until the motion starts (first subscriber,
+``start_delay``, or the ``/hexaglide/sea_state/start`` service when ``autostart`` is false) the start pose is held
+and published at rest. A finite motion ends at rest (cosine ramp-out); then publishing stops (exit 0 when
+``exit_when_done``).
+"""
+from __future__ import annotations
+
+import copy
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from .setpoint_msgs import BASE_FRAME, POSE_TOPIC, TRAJECTORY_TOPIC, make_pose_stamped, make_trajectory
+from .setpoint_sources import MotionRefused, SetpointSource, build_source, ensure_feasible
+
+EXIT_REFUSED = 2
+EXIT_CONFIG = 3
+
+# Embedded defaults (= config/sea_state.yaml). Nested keys become dotted ROS parameter names.
+DEFAULTS: dict[str, Any] = {
+    "source": "jonswap", "preset": "", "rate_hz": 100.0, "preview_horizon_s": 0.05, "preview_step_s": 0.01,
+    "frame_id": BASE_FRAME, "publish_pose": True, "duration": 600.0, "ramp_time": 5.0, "ramp_out_time": -1.0,
+    "offset": [0.0] * 6, "autostart": True, "wait_for_subscribers": True, "start_delay": 0.0,
+    "exit_when_done": False, "robot_config": "", "check_dt": 0.01, "limit_fraction": 0.9,
+    "slider_velocity_limit": 0.0, "slider_acceleration_limit": 0.0, "diagnostics_period": 1.0,
+    "scale": 75.0, "rao": "raos/spar_oc3_illustrative.yaml", "reference_point_offset": [0.0, 0.0, 10.0],
+    "motion_law": {"name": "law1", "frequency": 0.7, "amplitude": 0.0},
+    "regular": {"height": 6.0, "period": 10.0, "phase": 0.0, "depth": 320.0},
+    "jonswap": {"hs": 6.0, "tp": 10.0, "gamma": 0.0, "seed": 1, "depth": 320.0, "f_min": 0.0, "f_max": 0.0,
+                "n_components": 0},
+    "csv": {"file": "", "angle_unit": "rad", "smoothing_window": 0.05, "scale": 1.0},
+}
+#: keys describing the sea state itself (what a preset may replace)
+SEA_KEYS = ("source", "duration", "ramp_time", "ramp_out_time", "offset", "scale", "rao", "reference_point_offset",
+            "motion_law", "regular", "jonswap", "csv")
+
+
+def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+class SeaStateNode(Node):
+    def __init__(self) -> None:
+        super().__init__("sea_state")
+        self.exit_code: int | None = None
+        flat = _flatten(DEFAULTS)
+        for name, default in flat.items():   # dynamic typing: 1 and 1.0, [0, 0, ...] and [0.0, ...] both accepted;
+            self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))   # validated below
+        p = {name: self.get_parameter(name).value for name in flat}
+        self.cfg = self._nest(p)
+        self.state = "init"
+        self.message = ""
+        self.source: SetpointSource | None = None
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        try:
+            self._setup()
+        except MotionRefused as exc:
+            self._refuse(str(exc), EXIT_REFUSED)
+            return
+        except Exception as exc:  # config errors (ConfigError names the key), bad CSV, ...
+            self._refuse(f"cannot build the sea state: {exc}", EXIT_CONFIG)
+            return
+
+    # ------------------------------------------------------------------ setup
+    @staticmethod
+    def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for name, v in flat.items():
+            parts = name.split(".")
+            d = out
+            for part in parts[:-1]:
+                d = d.setdefault(part, {})
+            d[parts[-1]] = list(v) if isinstance(v, (list, tuple)) or hasattr(v, "tolist") else v
+        return out
+
+    def _setup(self) -> None:
+        from hexaglide_kinematics import load_robot
+        from hexaglide_kinematics.configio import load_yaml
+
+        cfg = self.cfg
+        spec = {k: cfg[k] for k in SEA_KEYS}
+        if cfg["preset"]:
+            data, path = load_yaml(cfg["preset"] if "/" in cfg["preset"] or cfg["preset"].endswith(".yaml")
+                                   else f"sea_states/{cfg['preset']}.yaml")
+            data = data.get("sea_state", data)
+            unknown = sorted(set(data) - set(SEA_KEYS))
+            if unknown:
+                raise ValueError(f"{path.name}: unknown key(s) {unknown}; expected some of {list(SEA_KEYS)}")
+            spec = _deep_merge(spec, data)
+            self.get_logger().info(f"preset {path}")
+        self.rate = float(cfg["rate_hz"])
+        if not (0.5 <= self.rate <= 2000.0):
+            raise ValueError(f"rate_hz: expected a number in [0.5, 2000] Hz, got {self.rate}")
+        horizon, step = float(cfg["preview_horizon_s"]), float(cfg["preview_step_s"])
+        if horizon < 0 or (horizon > 0 and step <= 0) or horizon > 5.0:
+            raise ValueError(f"preview_horizon_s / preview_step_s: expected 0 <= horizon <= 5 s and step > 0, "
+                             f"got {horizon}, {step}")
+        n_prev = int(np.floor(horizon / step + 1e-9)) if horizon > 0 else 0
+        self.offsets = np.arange(n_prev + 1) * (step if n_prev else 0.0)
+        self.frame_id = str(cfg["frame_id"])
+        robot = load_robot(cfg["robot_config"] or None)
+        self.robot = robot
+        self.source = build_source(spec, robot, where="sea_state")
+        t0 = time.monotonic()
+        rep = ensure_feasible(robot, self.source, dt=float(cfg["check_dt"]), fraction=float(cfg["limit_fraction"]),
+                              velocity=cfg["slider_velocity_limit"] or None,
+                              acceleration=cfg["slider_acceleration_limit"] or None)
+        self.get_logger().info(f"{rep.message} (checked in {time.monotonic() - t0:.2f} s)")
+        self.message = rep.message
+        self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, TRAJECTORY_TOPIC,
+                                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                                         history=HistoryPolicy.KEEP_LAST))
+        self.pose_pub = self.create_publisher(PoseStamped, POSE_TOPIC, 10) if cfg["publish_pose"] else None
+        self.start_srv = self.create_service(Trigger, "/hexaglide/sea_state/start", self._on_start)
+        self.stop_srv = self.create_service(Trigger, "/hexaglide/sea_state/stop", self._on_stop)
+        self.state = "waiting"
+        self.t_start: float | None = None      # steady-clock time of motion t = 0
+        self.t_hold = 0.0                       # motion time held while waiting / after stop
+        self.start_requested = bool(cfg["autostart"])
+        self.ready_since: float | None = None
+        self.ticks = 0
+        self.late_ticks = 0
+        self.last_tick: float | None = None
+        self.timer = self.create_timer(1.0 / self.rate, self._tick)
+        self.diag_timer = self.create_timer(max(0.1, float(cfg["diagnostics_period"])), self._publish_diagnostics)
+        self.get_logger().info(f"publishing {self.source.describe()} at {self.rate:g} Hz with "
+                               f"{len(self.offsets) - 1} preview point(s) up to {self.offsets[-1]:.3f} s")
+
+    # ------------------------------------------------------------------ refusal
+    def _refuse(self, text: str, code: int) -> None:
+        self.state = "refused"
+        self.message = text
+        self.exit_code = code
+        self.get_logger().error(text)
+        # give /diagnostics subscribers time to see the refusal before exiting
+        self._refuse_left = 6
+        self.create_timer(0.25, self._refuse_tick)
+        self._publish_diagnostics()
+
+    def _refuse_tick(self) -> None:
+        self._publish_diagnostics()
+        self._refuse_left -= 1
+        if self._refuse_left <= 0:
+            raise SystemExit(self.exit_code)
+
+    # ------------------------------------------------------------------ services
+    def _on_start(self, request, response):
+        if self.state in ("waiting",):
+            self.start_requested = True
+            response.success, response.message = True, "sea state starts"
+        else:
+            response.success, response.message = False, f"cannot start: state is {self.state}"
+        return response
+
+    def _on_stop(self, request, response):
+        if self.state == "running":
+            # freeze: hold the current pose at rest; the controller's stall handling is not needed
+            self.t_hold = self._motion_time(time.monotonic())
+            self.state = "stopped"
+            response.success, response.message = True, f"stopped at t = {self.t_hold:.3f} s (holding at rest)"
+        else:
+            response.success, response.message = False, f"nothing to stop: state is {self.state}"
+        return response
+
+    # ------------------------------------------------------------------ publishing
+    def _motion_time(self, now: float) -> float:
+        return 0.0 if self.t_start is None else now - self.t_start
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self.last_tick is not None and now - self.last_tick > 1.5 / self.rate:
+            self.late_ticks += 1
+        self.last_tick = now
+        src = self.source
+        if self.state == "waiting":
+            subs_ok = (not self.cfg["wait_for_subscribers"]) or self.traj_pub.get_subscription_count() > 0 or (
+                self.pose_pub is not None and self.pose_pub.get_subscription_count() > 0)
+            if self.start_requested and subs_ok:
+                if self.ready_since is None:
+                    self.ready_since = now
+                if now - self.ready_since >= float(self.cfg["start_delay"]):
+                    self.t_start = now
+                    self.state = "running"
+                    self.get_logger().info("motion started")
+            self._publish(0.0, at_rest=True)
+            return
+        if self.state == "stopped":
+            self._publish(self.t_hold, at_rest=True)
+            return
+        if self.state != "running":
+            return
+        t = self._motion_time(now)
+        if src.duration is not None and t >= src.duration:
+            self._publish(src.duration, at_rest=True)
+            self.state = "done"
+            self.timer.cancel()
+            self.get_logger().info(f"motion finished after {src.duration:.3f} s ({self.ticks} messages, "
+                                   f"{self.late_ticks} late ticks)")
+            self._publish_diagnostics()
+            if self.cfg["exit_when_done"]:
+                self.exit_code = 0
+                raise SystemExit(0)
+            return
+        self._publish(t)
+
+    def _publish(self, t: float, at_rest: bool = False) -> None:
+        stamp_ns = self.get_clock().now().nanoseconds
+        if at_rest:
+            pose, _, _ = self.source.sample(np.array([t]))
+            k = len(self.offsets)
+            poses = np.repeat(pose, k, axis=0)
+            twists = np.zeros((k, 6))
+            accels = np.zeros((k, 6))
+        else:
+            poses, twists, accels = self.source.sample(t + self.offsets)
+        self.traj_pub.publish(make_trajectory(stamp_ns, self.frame_id, self.offsets, poses, twists, accels))
+        if self.pose_pub is not None:
+            self.pose_pub.publish(make_pose_stamped(stamp_ns, self.frame_id, poses[0]))
+        self.ticks += 1
+
+    def _publish_diagnostics(self) -> None:
+        level = {"refused": DiagnosticStatus.ERROR}.get(self.state, DiagnosticStatus.OK)
+        st = DiagnosticStatus(level=level, name="sea_state: setpoints", hardware_id="hexaglide")
+        st.message = self.message if self.state == "refused" else f"{self.state}"
+        values = {"state": self.state, "detail": self.message}
+        if self.source is not None:
+            values["source"] = self.source.describe()
+            values["duration_s"] = "endless" if self.source.duration is None else f"{self.source.duration:.3f}"
+        if self.state in ("running", "stopped", "done", "waiting") and self.source is not None:
+            t = self.t_hold if self.state == "stopped" else (
+                self.source.duration if self.state == "done" else self._motion_time(time.monotonic()))
+            values.update(t_motion_s=f"{t:.3f}", messages=str(self.ticks), late_ticks=str(self.late_ticks),
+                          rate_hz=f"{self.rate:g}")
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [st]
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = SeaStateNode()
+        rclpy.spin(node)
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        if node is not None:
+            if node.exit_code is not None:
+                code = node.exit_code
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
