@@ -228,6 +228,19 @@ def missing_entry_reason(pkg: str, exe: str) -> str | None:
     return f"{pkg}/{exe}: entry module {src.relative_to(REPO)} does not exist yet"
 
 
+def _check_entry_installed(pkg: str, exe: str) -> None:
+    """Fail clearly when the executable's entry module is not in the install (stale build) instead of a traceback."""
+    try:
+        module = entry_module(pkg, exe)
+    except (KeyError, OSError):
+        return
+    rel = module.replace(".", "/")
+    roots = list((INSTALL / pkg / "lib").glob("python3*/site-packages"))
+    if roots and not any((r / f"{rel}.py").is_file() or (r / rel / "__init__.py").is_file() for r in roots):
+        raise FileNotFoundError(f"{module} (entry of {pkg}/{exe}) is not installed under {INSTALL / pkg}: "
+                                f"the build is stale or the module does not exist; {SETUP_HINT}")
+
+
 def params(**values: Any) -> list[str]:
     """``--ros-args`` parameter list: params(rate=50.0, frame_id='x', on=True) -> ['-p', 'rate:=50.0', ...]."""
     out: list[str] = []
@@ -408,6 +421,7 @@ def start_installed(pkg: str, exe: str, args: Iterable[Any] = (), env: Mapping[s
                     log_dir: Path | None = None, cwd: str | os.PathLike | None = None) -> ManagedProcess:
     """Run ros2_ws/install/<pkg>/lib/<pkg>/<exe> [args] [--ros-args ros_args] with ros_env() unless env is given."""
     path = installed_executable(pkg, exe)
+    _check_entry_installed(pkg, exe)
     cmd = [str(path), *[str(a) for a in args]]
     if ros_args:
         cmd += ["--ros-args", *[str(a) for a in ros_args]]
