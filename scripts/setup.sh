@@ -84,7 +84,7 @@ py_ok() {  # $1: interpreter; true when it runs and is >= 3.11
 if [[ ! -x "$VENV/bin/python" ]] || ! "$VENV/bin/python" -c 'import sys' >/dev/null 2>&1; then
     PY="${HEXAGLIDE_PYTHON:-}"
     if [[ -z "$PY" ]]; then
-        for cand in python3.11 python3; do
+        for cand in python3.11 /usr/bin/python3.11 python3; do
             if command -v "$cand" >/dev/null 2>&1 && py_ok "$cand"; then PY="$(command -v "$cand")"; break; fi
         done
     fi

@@ -194,3 +194,23 @@ def test_installed_config_dirs_include_the_share_copy(tmp_path):
     share_dir, found = out.stdout.split()
     assert share_dir.endswith("install/hexaglide_kinematics/share/hexaglide_kinematics/config")
     assert Path(found).name == "hexaglide.yaml"
+
+
+def test_sources_compile_on_python_3_12(tmp_path):
+    """Ubuntu 24.04's system Jazzy runs Python 3.12: every project source must at least compile there."""
+    import shutil
+    import subprocess
+
+    import glob
+
+    cands = [shutil.which("python3.12"), "/usr/bin/python3.12",
+             *sorted(glob.glob(os.path.expanduser("~/.pyenv/versions/3.12*/bin/python3.12")))]
+    py312 = next((c for c in cands if c and os.path.exists(c) and subprocess.run([c, "-c", "import sys; assert sys.version_info[:2] == (3, 12)"],
+                                                           capture_output=True).returncode == 0), None)
+    if py312 is None:
+        pytest.skip("no working python3.12 on this machine")
+    out = subprocess.run([py312, "-W", "error::SyntaxWarning", "-m", "compileall", "-q", "-x", r"/(build|install|log)/",
+                          "src", "tests", "bench", "scripts"],
+                         cwd=REPO, env={**os.environ, "PYTHONPYCACHEPREFIX": str(tmp_path)},
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
