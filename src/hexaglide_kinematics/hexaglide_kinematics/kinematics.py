@@ -140,13 +140,22 @@ def slider_rates(model: "RobotModel", pose: np.ndarray, twist: np.ndarray, accel
     return lam, lamd, lamdd
 
 
+MAX_STEP = 0.1      # largest Newton step [m or rad] per iteration; keeps cold solves out of unreachable regions
+
+
+def _clamp_step(dS: np.ndarray) -> np.ndarray:
+    big = np.max(np.abs(dS), axis=-1, keepdims=True)
+    return dS * np.minimum(1.0, MAX_STEP / np.maximum(big, 1e-300))
+
+
 def fk_solve(model: "RobotModel", lam: np.ndarray, guess: np.ndarray | None = None, *, tol: float = 1e-12,
              max_iter: int = 30) -> FKResult:
     """Newton-Raphson on r(X) = ik(X) - lam with the Jacobian (the thesis notes FK is needed for control, 3.2).
 
     The step dS = -J r is taken in twist space and applied to the orientation as R <- exp([dw]x) R, so it is well
-    defined near any Euler-angle configuration; quadratic convergence near the guess (default: home). Entries that
-    do not reach ``tol`` within ``max_iter``, or leave the reachable set, are flagged ``converged = False``.
+    defined near any Euler-angle configuration; steps are clamped to MAX_STEP and halved while they would leave the
+    reachable set. Quadratic convergence near the guess (default: home). Entries that do not reach ``tol`` within
+    ``max_iter``, or start outside the reachable set, are flagged ``converged = False``.
     """
     lam = np.asarray(lam, dtype=float)
     if lam.shape == (6,) and (guess is None or np.shape(guess) == (6,)):
@@ -156,39 +165,51 @@ def fk_solve(model: "RobotModel", lam: np.ndarray, guess: np.ndarray | None = No
     pose = np.broadcast_to(start, batch + (6,)).copy()
     R = rpy_to_matrix(pose[..., 3:6])
     p = pose[..., 0:3].copy()
-    converged = np.zeros(batch, dtype=bool)
-    residual = np.full(batch, np.inf)
-    it = 0
-    for it in range(1, max_iter + 1):
+
+    def evaluate(p, R):
         cs = chain_state(model, np.concatenate([p, matrix_to_rpy(R)], axis=-1))
         r = cs.lam - lam
-        residual = np.max(np.abs(r), axis=-1)
-        converged = residual <= tol
-        bad = ~np.isfinite(residual)
-        if np.all(converged | bad):
+        return cs, r, np.max(np.abs(r), axis=-1)
+
+    cs, r, residual = evaluate(p, R)
+    it = 0
+    for it in range(1, max_iter + 1):
+        active = np.isfinite(residual) & (residual > tol)
+        if not np.any(active):
             break
         Jinv = jacobian_inv_from_state(model, cs)
-        r_safe = np.where(np.isfinite(r), r, 0.0)
+        r_safe = np.where(active[..., None], r, 0.0)
+        Jinv = np.where(active[..., None, None], Jinv, np.eye(6))
         try:
             dS = np.linalg.solve(Jinv, -r_safe[..., None])[..., 0]
         except np.linalg.LinAlgError:   # a singular entry in the batch: least squares for all of them
             dS = -np.einsum("...ij,...j->...i", np.linalg.pinv(np.nan_to_num(Jinv)), r_safe)
-        dS = np.where((converged | bad)[..., None], 0.0, dS)
-        p = p + dS[..., 0:3]
-        R = np.einsum("...ij,...jk->...ik", rotvec_to_matrix(dS[..., 3:6]), R)
+        dS = _clamp_step(dS)
+        for _ in range(12):            # backtrack where the step would leave the reachable set
+            p_try = p + dS[..., 0:3]
+            R_try = np.einsum("...ij,...jk->...ik", rotvec_to_matrix(dS[..., 3:6]), R)
+            cs_try, r_try, res_try = evaluate(p_try, R_try)
+            lost = active & ~np.isfinite(res_try)
+            if not np.any(lost):
+                break
+            dS = np.where(lost[..., None], 0.5 * dS, dS)
+        keep = active & np.isfinite(res_try)
+        p = np.where(keep[..., None], p_try, p)
+        R = np.where(keep[..., None, None], R_try, R)
+        cs, r, residual = evaluate(p, R)
     pose = np.concatenate([p, matrix_to_rpy(R)], axis=-1)
-    return FKResult(pose=pose, converged=converged & np.isfinite(residual), iterations=it, residual=residual)
+    return FKResult(pose=pose, converged=np.isfinite(residual) & (residual <= tol), iterations=it,
+                    residual=residual)
 
 
 def _fk_scalar(model: "RobotModel", lam: np.ndarray, guess: np.ndarray, tol: float, max_iter: int) -> FKResult:
     target = lam.tolist()
     R, p = scalar_pose(guess)
-    res = math.inf
+    chains = scalar_ik(model, R, p)
+    r = [ch[0] - t for ch, t in zip(chains, target)]
+    res = max(abs(v) for v in r)
     it = 0
     for it in range(1, max_iter + 1):
-        chains = scalar_ik(model, R, p)
-        r = [ch[0] - t for ch, t in zip(chains, target)]
-        res = max(abs(v) for v in r)
         if not math.isfinite(res) or res <= tol:
             break
         rows = [K.jinv_row(ch[1], ch[2], c) for ch, c in zip(chains, model.chain_const_scalar)]
@@ -197,8 +218,21 @@ def _fk_scalar(model: "RobotModel", lam: np.ndarray, guess: np.ndarray, tol: flo
         except ZeroDivisionError:
             res = math.nan
             break
-        p = (p[0] + dS[0], p[1] + dS[1], p[2] + dS[2])
-        R = K.rotvec_rotation(R, dS[3], dS[4], dS[5])
+        big = max(abs(v) for v in dS)
+        if big > MAX_STEP:
+            dS = [v * (MAX_STEP / big) for v in dS]
+        for _ in range(12):
+            p_try = (p[0] + dS[0], p[1] + dS[1], p[2] + dS[2])
+            R_try = K.rotvec_rotation(R, dS[3], dS[4], dS[5])
+            chains_try = scalar_ik(model, R_try, p_try)
+            r_try = [ch[0] - t for ch, t in zip(chains_try, target)]
+            res_try = max(abs(v) for v in r_try)
+            if math.isfinite(res_try):
+                break
+            dS = [0.5 * v for v in dS]
+        if not math.isfinite(res_try):
+            break
+        p, R, chains, r, res = p_try, R_try, chains_try, r_try, res_try
     ok = math.isfinite(res) and res <= tol
     return FKResult(pose=np.array(p + K.rpy_of(R)), converged=np.array(ok), iterations=it,
                     residual=np.array(res if math.isfinite(res) else math.inf))

@@ -420,8 +420,24 @@ def load_robot(path: str | os.PathLike | None = None, *, payload: bool = True) -
     # Derived geometry: b'_i, leg lengths, branches (eq. 2.8 with lambda = 0 at home), home leg directions.
     b_body = B_home - tcp
     d = B_home - a
-    leg_length = np.linalg.norm(d, axis=1)
+    dist = np.linalg.norm(d, axis=1)
     du = np.einsum("ij,ij->i", d, u)
+    if geo.has("leg_lengths"):
+        # Given leg lengths: put the slider where the leg reaches B_i at home (eq. 2.8, the branch that keeps the
+        # slider on the same side as A_i) and move the rail origin A_i there, so lambda = 0 at home.
+        leg_length = np.array(geo.vector("leg_lengths", N_CHAINS))
+        reach = leg_length ** 2 - dist ** 2 + du ** 2
+        for i in range(N_CHAINS):
+            if reach[i] < 0.0:
+                need = float(np.sqrt(max(dist[i] ** 2 - du[i] ** 2, 0.0)))
+                raise ConfigError(f"{where}: {geo.key('leg_lengths')}[{i}]: leg {i + 1} cannot reach B_{i + 1} from "
+                                  f"its rail: expected a length >= {need:.4f} m, got {leg_length[i]}")
+        lam_home = du - np.sign(du) * np.sqrt(reach)
+        a = a + lam_home[:, None] * u
+        d = B_home - a
+        du = np.einsum("ij,ij->i", d, u)
+    else:
+        leg_length = dist
     branch = np.where(du > 0.0, -1.0, 1.0)
     for i in range(N_CHAINS):
         if leg_length[i] < 1e-6:
