@@ -19,7 +19,7 @@ controller:
     acceleration_limit: []           # [m/s^2]
     jerk_limit: []                   # [m/s^3]
     record_decimation: 5             # cycles per record handed to the publishers (250 Hz / 5 = 50 Hz)
-    transition_dynamics_every: 4     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
+    transition_dynamics_every: 1     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
     publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command
     marker_rate: 10.0                # [Hz] /hexaglide/markers
     diagnostics_rate: 2.0            # [Hz] /diagnostics

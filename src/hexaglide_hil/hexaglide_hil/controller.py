@@ -87,7 +87,7 @@ class ControllerConfig:
     acceleration_limit: tuple = ()
     jerk_limit: tuple = ()
     record_decimation: int = 5          # one record for the publishers every N cycles
-    transition_dynamics_every: int = 4  # off the setpoint: FK + inverse dynamics every N cycles (held between)
+    transition_dynamics_every: int = 1  # off the setpoint: FK + inverse dynamics every N cycles (held between)
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
 
     @classmethod
@@ -120,7 +120,7 @@ class ControllerConfig:
             acceleration_limit=vec("acceleration_limit"),
             jerk_limit=vec("jerk_limit"),
             record_decimation=sec.integer("record_decimation", 5, min=1, max=10000),
-            transition_dynamics_every=sec.integer("transition_dynamics_every", 4, min=1, max=100),
+            transition_dynamics_every=sec.integer("transition_dynamics_every", 1, min=1, max=100),
             supervisor=SupervisorConfig.from_section(sec.section("supervisor", {})),
         )
 
@@ -297,7 +297,13 @@ class Controller:
         acceleration (supervisor) and the inverse dynamics of the setpoint for the feedforward fast path.
         """
         now = self.clock()
-        verdict = self.supervisor.validate_setpoint(sp, self._latest, now)
+        latest = self._latest
+        if (sp.source == "pose" and latest is not None and latest.source == "trajectory"
+                and now - latest.received <= self.cfg.supervisor.stall_timeout):
+            # a source publishing both: the trajectory (exact twist/accel, preview points) takes precedence
+            self.supervisor._count("pose_ignored")
+            return Verdict(True, "ignored: trajectory setpoints take precedence")
+        verdict = self.supervisor.validate_setpoint(sp, latest, now)
         if not verdict.ok:
             self.events.append((now, f"setpoint rejected: {verdict.reason}"))
             return verdict
