@@ -126,31 +126,43 @@ def _tau_full_scalar(model: "RobotModel", pose, twist, accel, wrench) -> np.ndar
     tw = tuple(np.asarray(twist, dtype=float).tolist())
     ac = tuple(np.asarray(accel, dtype=float).tolist())
     g = model.gravity_tuple
-    cols, keep = [], []
-    S = [0.0] * 6
+    chain_ik, chain_rates, leg_force, sqrt = K.chain_ik, K.chain_rates, K.leg_normal_force, K.safe_sqrt
+    rows = ([], [], [], [], [], [])          # the 6x6 matrix [n_i; b_i x n_i] by rows (components)
+    keep = []
+    Fx = Fy = Fz = Mx = My = Mz = 0.0        # sums of the legs' normal forces and their moments about the TCP
     for c, lc in zip(model.chain_const_scalar, model.leg_const_scalar):
-        _, e, b, _ = K.chain_ik(R, p, c, K.safe_sqrt)
-        _, lamdd, _, eddot = K.chain_rates(e, b, c, tw, ac)
-        fBp, L = K.leg_normal_force(e, eddot, lamdd, c, lc, g)
+        _, e, b, _ = chain_ik(R, p, c, sqrt)
+        _, lamdd, _, eddot = chain_rates(e, b, c, tw, ac)
+        (fx, fy, fz), L = leg_force(e, eddot, lamdd, c, lc, g)
+        bx, by, bz = b
         inv_l = 1.0 / c[9]
-        n = (e[0] * inv_l, e[1] * inv_l, e[2] * inv_l)
-        bn, bf = _cross(b, n), _cross(b, fBp)
-        cols.append(n + bn)
-        for k, v in enumerate(fBp + bf):
-            S[k] += v
-        keep.append((n, fBp, L, lamdd))
+        nx, ny, nz = e[0] * inv_l, e[1] * inv_l, e[2] * inv_l
+        rows[0].append(nx)
+        rows[1].append(ny)
+        rows[2].append(nz)
+        rows[3].append(by * nz - bz * ny)
+        rows[4].append(bz * nx - bx * nz)
+        rows[5].append(bx * ny - by * nx)
+        Fx += fx
+        Fy += fy
+        Fz += fz
+        Mx += by * fz - bz * fy
+        My += bz * fx - bx * fz
+        Mz += bx * fy - by * fx
+        keep.append((nx, ny, nz, fx, fy, fz, L, lamdd))
     W = K.body_wrench(R, tw, ac, model.moving_body_tuple, g)
-    wext = (0.0,) * 6 if wrench is None else np.asarray(wrench, dtype=float).tolist()
-    rhs = [wext[k] - W[k] - S[k] for k in range(6)]
+    we = (0.0,) * 6 if wrench is None else np.asarray(wrench, dtype=float).tolist()
+    rhs = [we[0] - W[0] - Fx, we[1] - W[1] - Fy, we[2] - W[2] - Fz,
+           we[3] - W[3] - Mx, we[4] - W[4] - My, we[5] - W[5] - Mz]
     try:
-        t = K.solve6([[cols[i][k] for i in range(6)] for k in range(6)], rhs)
+        t = K.solve6(rows, rhs)
     except ZeroDivisionError:
         return np.full(6, math.nan)
     out = []
-    for i, ((n, fBp, L, lamdd), c) in enumerate(zip(keep, model.chain_const_scalar)):
-        fa = [L[k] - fBp[k] - t[i] * n[k] for k in range(3)]
-        out.append(model.slider_mass_list[i] * (lamdd - model.gravity_along_rail_list[i])
-                   + fa[0] * c[6] + fa[1] * c[7] + fa[2] * c[8])
+    for (nx, ny, nz, fx, fy, fz, L, lamdd), ti, c, ms, gu in zip(keep, t, model.chain_const_scalar,
+                                                                 model.slider_mass_list, model.gravity_along_rail_list):
+        out.append(ms * (lamdd - gu) + (L[0] - fx - ti * nx) * c[6] + (L[1] - fy - ti * ny) * c[7]
+                   + (L[2] - fz - ti * nz) * c[8])
     return np.array(out)
 
 
