@@ -26,6 +26,7 @@ sea_state:
     slider_velocity_limit: 0.0      # [m/s] override of the robot model's limit (0: robot model)
     slider_acceleration_limit: 0.0  # [m/s^2] override (0: robot model)
     diagnostics_period: 1.0    # [s]
+    refusal_linger_s: 3.0      # [s] keep publishing the ERROR diagnostic this long before exiting (code 2)
     # --- waves (regular, jonswap)
     scale: 75.0                # Froude length scale 1:scale (full -> model); 1:75 maps Tp 10 s to 1.15 s
     rao: raos/spar_oc3_illustrative.yaml

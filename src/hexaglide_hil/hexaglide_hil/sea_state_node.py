@@ -45,6 +45,7 @@ DEFAULTS: dict[str, Any] = {
     "offset": [0.0] * 6, "autostart": True, "wait_for_subscribers": True, "start_delay": 0.0,
     "exit_when_done": False, "robot_config": "", "check_dt": 0.01, "limit_fraction": 0.9,
     "slider_velocity_limit": 0.0, "slider_acceleration_limit": 0.0, "diagnostics_period": 1.0,
+    "refusal_linger_s": 3.0,
     "scale": 75.0, "rao": "raos/spar_oc3_illustrative.yaml", "reference_point_offset": [0.0, 0.0, 10.0],
     "motion_law": {"name": "law1", "frequency": 0.7, "amplitude": 0.0},
     "regular": {"height": 6.0, "period": 10.0, "phase": 0.0, "depth": 320.0},
@@ -170,8 +171,9 @@ class SeaStateNode(Node):
         self.message = text
         self.exit_code = code
         self.get_logger().error(text)
-        # give /diagnostics subscribers time to see the refusal before exiting
-        self._refuse_left = 6
+        # give /diagnostics subscribers time to discover us and see the refusal before exiting
+        linger = self.cfg.get("refusal_linger_s", 3.0)
+        self._refuse_left = max(1, int(round(float(linger) / 0.25))) if isinstance(linger, (int, float)) else 12
         self.create_timer(0.25, self._refuse_tick)
         self._publish_diagnostics()
 
