@@ -129,6 +129,8 @@ class ControllerNode(Node):
         self.ctl = Controller(self.robot, self.cfg, float(self.dcfg.cycle_period), clock=time.time)
         self.master = DriveMaster(self.dcfg)
         self._stop = threading.Event()
+        self._cycle_stop = threading.Event()
+        self._home_lock = threading.Lock()
         self._configured = threading.Event()
         self._run_thread: threading.Thread | None = None
         self._boot_error = ""
@@ -172,7 +174,7 @@ class ControllerNode(Node):
 
     # -------------------------------------------------------------------- drives
     def _boot(self) -> None:
-        """Configure the drives (retrying until they answer), start the SYNC-timed cycle thread."""
+        """Configure the drives (retrying until they answer), home when allowed, start the SYNC-timed cycle."""
         while not self._stop.is_set():
             try:
                 self.master.configure()
@@ -185,19 +187,33 @@ class ControllerNode(Node):
             return
         self._boot_error = ""
         self._configured.set()
+        # absolute encoders home without motion; drive homing (motion) only on request or auto_home
+        if self.dcfg.homing.method == "absolute" or self.p["auto_home"]:
+            try:
+                self.master.home()
+            except Exception as exc:  # noqa: BLE001
+                self._boot_error = f"homing failed: {exc}"
+                self.get_logger().error(self._boot_error)
+        self._start_cycle()
+        self.get_logger().info(f"drives configured (homed: {self.master.homed}); control cycle running")
+        if self.p["auto_arm"] and self.master.homed:
+            ok, msg = self._do_arm()
+            self.get_logger().info(f"auto arm: {msg}")
+
+    def _start_cycle(self) -> None:
+        self._cycle_stop = threading.Event()
         self._run_thread = threading.Thread(target=self._run, name="control_cycle", daemon=True)
         self._run_thread.start()
-        self.get_logger().info("drives configured; control cycle running")
-        if self.p["auto_home"] or self.p["auto_arm"]:
-            ok, msg = self._do_home()
-            self.get_logger().info(f"auto home: {msg}")
-            if ok and self.p["auto_arm"]:
-                ok, msg = self._do_arm()
-                self.get_logger().info(f"auto arm: {msg}")
+        self._wait_feedback(lambda fb: True, 2.0)
+
+    def _stop_cycle(self) -> None:
+        self._cycle_stop.set()
+        if self._run_thread is not None:
+            self._run_thread.join(timeout=5.0)
 
     def _run(self) -> None:
         try:
-            self.master.run(self.ctl.cycle, self._stop)
+            self.master.run(self.ctl.cycle, self._cycle_stop)
         except Exception as exc:  # noqa: BLE001
             self.get_logger().error(f"control cycle stopped: {exc}")
             self.ctl.events.append((time.time(), f"control cycle stopped: {exc}"))
@@ -212,15 +228,22 @@ class ControllerNode(Node):
         return False
 
     def _do_home(self) -> tuple[bool, str]:
+        """Home per drives.yaml; the master homes with the cycle stopped (drives not enabled)."""
         if not self._configured.is_set():
             return False, self._boot_error or "drives not configured yet"
-        try:
-            self.master.home()
-        except Exception as exc:  # noqa: BLE001
-            return False, f"homing failed: {exc}"
-        if not self._wait_feedback(lambda fb: bool(fb.homed), 5.0):
-            return False, "homing did not complete"
-        return True, "homed"
+        if self.master.homed:
+            return True, "homed"
+        if self.ctl.state not in ("disarmed", "fault", "estop"):
+            return False, f"cannot home while {self.ctl.state}: disarm first"
+        with self._home_lock:
+            self._stop_cycle()
+            try:
+                self.master.home()
+            except Exception as exc:  # noqa: BLE001
+                return False, f"homing failed: {exc}"
+            finally:
+                self._start_cycle()
+        return (True, "homed") if self.master.homed else (False, "homing did not complete")
 
     def _do_arm(self) -> tuple[bool, str]:
         if not self._configured.is_set():
@@ -390,15 +413,17 @@ class ControllerNode(Node):
         st.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
         arr.status.append(st)
         tim = ctl.timing.summary()
-        mt = getattr(self.master, "timing", None)
-        mtd = {}
-        if mt is not None:
-            mtd = mt if isinstance(mt, dict) else (mt.summary() if hasattr(mt, "summary") else
-                                                    {k: v for k, v in vars(mt).items() if not k.startswith("_")})
-        for key in ("missed_deadlines", "period_jitter_p99_us", "cycles"):
-            for cand in (key, key.replace("_us", "")):
-                if cand in mtd and isinstance(mtd[cand], (int, float)):
-                    tim[key] = mtd[cand] * (1e6 if cand.endswith("p99") and not key.endswith("_us") else 1)
+        try:   # the master owns the SYNC period: its figures are the authority on deadlines and jitter
+            mt = self.master.timing.stats()
+            tim["cycles"] = int(mt.get("cycles", tim["cycles"]))
+            tim["missed_deadlines"] = int(mt.get("missed", tim["missed_deadlines"]))
+            if "jitter_ms" in mt:
+                tim["period_jitter_p99_us"] = float(mt["jitter_ms"]["p99"]) * 1e3
+            if "compute_ms" in mt:
+                tim["cycle_io_p99_us"] = float(mt["compute_ms"]["p99"]) * 1e3
+            tim["missed_fraction"] = float(mt.get("missed_fraction", 0.0))
+        except Exception:  # noqa: BLE001 - master not running yet
+            pass
         ts = DiagnosticStatus(name="hexaglide/controller/timing", hardware_id="hexaglide",
                               level=DiagnosticStatus.OK, message="cycle timing")
         ts.values = [KeyValue(key=k, value=(f"{v:.1f}" if isinstance(v, float) else str(v))) for k, v in tim.items()]
@@ -416,7 +441,7 @@ class ControllerNode(Node):
                     s = d
                 else:
                     s.name = str(d.get("name", "hexaglide/drives"))
-                    s.level = bytes([int(d.get("level", 0))]) if isinstance(s.level, bytes) else int(d.get("level", 0))
+                    s.level = bytes([int(d.get("level", 0))])
                     s.message = str(d.get("message", ""))
                     s.hardware_id = str(d.get("hardware_id", "hexaglide"))
                     vals = d.get("values", {})
@@ -447,8 +472,7 @@ class ControllerNode(Node):
             except Exception:  # noqa: BLE001
                 pass
         self._stop.set()
-        if self._run_thread is not None:
-            self._run_thread.join(timeout=2.0)
+        self._stop_cycle()
         try:
             self.master.shutdown()
         except Exception:  # noqa: BLE001

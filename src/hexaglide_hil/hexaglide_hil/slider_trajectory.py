@@ -122,7 +122,8 @@ class SliderTrajectory:
         self._otg = ruckig.Ruckig(N_SLIDERS, self.dt)
         self._inp = ruckig.InputParameter(N_SLIDERS)
         self._out = ruckig.OutputParameter(N_SLIDERS)
-        self._inp.synchronization = sync[synchronization]
+        self._sync = sync[synchronization]
+        self._inp.synchronization = self._sync
         self._state = SliderState()
         self._interface: object = None
         self.failures = 0
@@ -182,6 +183,7 @@ class SliderTrajectory:
             # A target that is reachable within one cycle is reached exactly at the end of the cycle (no
             # min-time overshoot-and-coast, which makes a chased moving target oscillate by millimetres).
             self._inp.minimum_duration = self.dt
+            self._inp.synchronization = self._sync
             self._interface = ruckig.ControlInterface.Position
         self._load_current()
         self._inp.target_position = p.tolist()
@@ -204,6 +206,8 @@ class SliderTrajectory:
         if self._interface is not ruckig.ControlInterface.Velocity:
             self._inp.control_interface = ruckig.ControlInterface.Velocity
             self._inp.minimum_duration = None
+            # every slider stops as fast as it can: a synchronized stop would lengthen the braking distances
+            self._inp.synchronization = ruckig.Synchronization.No
             self._interface = ruckig.ControlInterface.Velocity
         self._load_current()
         self._inp.target_velocity = [0.0] * N_SLIDERS
@@ -245,9 +249,11 @@ class SliderTrajectory:
         da = np.clip(a_des - a, -lim.j_max * dt, lim.j_max * dt)
         a_new = a + da
         v_new = v + 0.5 * (a + a_new) * dt
-        stopped = (np.sign(v_new) != np.sign(v)) & (v != 0.0) | (np.abs(v_new) < 1e-9) & (np.abs(a_new) < lim.j_max * dt)
-        v_new = np.where(stopped, 0.0, v_new)
-        a_new = np.where(stopped, 0.0, a_new)
+        crossed = ((np.sign(v_new) != np.sign(v)) & (v != 0.0)) | (np.abs(v_new) < 1e-9)
+        # at (or past) standstill: hold v = 0 and ramp the remaining acceleration out at the jerk limit
+        v_new = np.where(crossed, 0.0, v_new)
+        a_new = np.where(crossed, a + np.clip(-a, -lim.j_max * dt, lim.j_max * dt), a_new)
+        stopped = crossed & (a_new == 0.0)
         p_new = s.position + 0.5 * (v + v_new) * dt
         self._state = SliderState(p_new, v_new, a_new, (a_new - a) / dt)
-        return StepResult(self._state, bool(np.all(stopped | (v_new == 0.0))), False, True, reason)
+        return StepResult(self._state, bool(np.all(stopped)), False, True, reason)

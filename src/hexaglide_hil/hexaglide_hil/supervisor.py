@@ -91,20 +91,30 @@ class SupervisorConfig:
 
 
 # ----------------------------------------------------------------------------------------------- helpers
-def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np.ndarray) -> np.ndarray:
-    """Upper bound of the distance travelled by a jerk-limited stop from velocity ``v``, acceleration ``a``.
+def _brake_from(V: np.ndarray, a_max: np.ndarray, j_max: np.ndarray) -> np.ndarray:
+    """Distance of a jerk-limited stop from speed V at zero acceleration."""
+    return np.where(V < a_max * a_max / j_max, V * np.sqrt(V / j_max),
+                    V * V / (2.0 * a_max) + V * a_max / (2.0 * j_max))
 
-    Phase 1 brings an acceleration that increases |v| to zero (|v| grows by a^2/2j), phase 2 brakes from the
-    resulting speed V with jerk j and acceleration a_max: d = V sqrt(V/j) if V < a^2/j, else V^2/2a + V a/2j.
+
+def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Upper bounds (forward, backward) of the excursion of a jerk-limited stop from velocity v, acceleration a.
+
+    Forward (along ``d = sign(v)``, or sign(a) at rest): an acceleration a_s along d must first be ramped out
+    (speed grows by a_s^2/2j over a_s/j), then the slider brakes from V = |v| + a_s^2/2j with jerk j and a_max:
+    V sqrt(V/j) if V < a^2/j, else V^2/2a + V a/2j. Backward: a braking acceleration a_b larger than the speed
+    can absorb reverses the slider with at most a_b^2/2j, which is then stopped the same way.
     """
+    d = np.where(v != 0.0, np.sign(v), np.sign(a))
     speed = np.abs(v)
-    a_s = np.maximum(a * np.sign(v), 0.0)
-    t1 = a_s / j_max
+    a_s = np.maximum(a * d, 0.0)
     V = speed + a_s * a_s / (2.0 * j_max)
-    d1 = V * t1
-    d2 = np.where(V < a_max * a_max / j_max, V * np.sqrt(V / j_max),
-                  V * V / (2.0 * a_max) + V * a_max / (2.0 * j_max))
-    return d1 + d2
+    fwd = V * (a_s / j_max) + _brake_from(V, a_max, j_max)
+    a_b = np.maximum(-a * d, 0.0)
+    Vb = a_b * a_b / (2.0 * j_max)
+    back = Vb * (a_b / j_max) + _brake_from(Vb, a_max, j_max)
+    return fwd, back
 
 
 def _first_bad(mask: np.ndarray) -> int:
@@ -264,10 +274,13 @@ class Supervisor:
         """
         lim = self.limits
         p_next = lam + lamd * self.dt
-        d = stopping_distance(lamd, lamdd, lim.a_max, lim.j_max)
-        stop = p_next + np.sign(lamd) * d
+        fwd, back = stopping_distance(lamd, lamdd, lim.a_max, lim.j_max)
+        d = np.where(lamd != 0.0, np.sign(lamd), np.sign(lamdd))
+        hi = np.maximum(p_next + d * fwd, p_next - d * back)
+        lo = np.minimum(p_next + d * fwd, p_next - d * back)
         half = 0.5 * self.margin
-        bad = (stop > self.hard_hi - half) | (stop < self.hard_lo + half)
+        bad = (hi > self.hard_hi - half) | (lo < self.hard_lo + half)
+        stop = np.where(hi > self.hard_hi - half, hi, lo)
         if np.any(bad):
             s = _first_bad(bad)
             self._count("brake_stroke")
