@@ -55,6 +55,15 @@ def jinv_row(e: tuple, b: tuple, c: tuple) -> tuple:
     return (ex / eu, ey / eu, ez / eu, (by * ez - bz * ey) / eu, (bz * ex - bx * ez) / eu, (bx * ey - by * ex) / eu)
 
 
+def chain_velocity(e: tuple, b: tuple, c: tuple, twist: tuple) -> Num:
+    """Slider velocity lamd = e.(v + w x b) / e.u (eq. 2.18, the row of J^-1 times S-dot)."""
+    ex, ey, ez = e
+    bx, by, bz = b
+    vx, vy, vz, wx, wy, wz = twist
+    return ((ex * (vx + wy * bz - wz * by) + ey * (vy + wz * bx - wx * bz) + ez * (vz + wx * by - wy * bx))
+            / (ex * c[6] + ey * c[7] + ez * c[8]))
+
+
 def chain_rates(e: tuple, b: tuple, c: tuple, twist: tuple, accel: tuple) -> tuple:
     """Slider velocity and acceleration from |e|^2 = l^2 (eq. 2.9c/2.18 and 2.19 in closed form).
 

@@ -148,6 +148,20 @@ def _clamp_step(dS: np.ndarray) -> np.ndarray:
     return dS * np.minimum(1.0, MAX_STEP / np.maximum(big, 1e-300))
 
 
+def slider_velocity(model: "RobotModel", pose: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """lamd = J^-1 S-dot (eq. 2.18)."""
+    pose = np.asarray(pose, dtype=float)
+    twist = np.asarray(twist, dtype=float)
+    if is_single(pose) and twist.shape == (6,):
+        R, p = scalar_pose(pose)
+        tw = tuple(twist.tolist())
+        return np.array([K.chain_velocity(ch[1], ch[2], c, tw)
+                         for ch, c in zip(scalar_ik(model, R, p), model.chain_const_scalar)])
+    shape = np.broadcast_shapes(pose.shape, twist.shape)
+    _, _, e, b, _ = soa_ik(model, np.broadcast_to(pose, shape))
+    return K.chain_velocity(e, b, model.chain_const, soa_vec(np.broadcast_to(twist, shape)))
+
+
 def fk_solve(model: "RobotModel", lam: np.ndarray, guess: np.ndarray | None = None, *, tol: float = 1e-12,
              max_iter: int = 30) -> FKResult:
     """Newton-Raphson on r(X) = ik(X) - lam with the Jacobian (the thesis notes FK is needed for control, 3.2).

@@ -163,7 +163,7 @@ class RobotModel:
 
     def ik_velocity(self, pose: np.ndarray, twist: np.ndarray) -> np.ndarray:
         """Slider velocities (eq. 2.18)."""
-        return _kin.slider_rates(self, pose, twist, np.zeros(6))[1]
+        return _kin.slider_velocity(self, pose, twist)
 
     def ik_acceleration(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> np.ndarray:
         """Slider accelerations lamdd = J^-1 S-dd + d(J^-1)/dt S-d (eq. 2.19)."""
