@@ -320,14 +320,21 @@ class ManagedProcess:
         except PermissionError:
             return False
 
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL (each to this pid's process group); returns the exit code."""
+    def stop(self, timeout: float = 10.0, group: bool = True) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL (each to this pid's process group; ``group=False``: SIGINT to the pid
+        only, so a bring-up can shut its children down in order); returns the exit code."""
+        descendants = _descendants(self.pid)  # before the leader dies and its children get reparented
         if self.popen.poll() is not None:
             self.stopped_by = self.stopped_by or "exited"
         else:
             for sig, name, wait_s in ((signal.SIGINT, "SIGINT", timeout), (signal.SIGTERM, "SIGTERM", 5.0),
                                       (signal.SIGKILL, "SIGKILL", 5.0)):
-                if not self._signal_group(sig):
+                if sig == signal.SIGINT and not group:
+                    try:
+                        self.popen.send_signal(sig)
+                    except ProcessLookupError:
+                        pass
+                elif not self._signal_group(sig):
                     try:
                         self.popen.send_signal(sig)
                     except ProcessLookupError:
@@ -345,6 +352,8 @@ class ManagedProcess:
             while self._signal_group(0) and time.monotonic() < t_end:
                 time.sleep(0.05)
             self._signal_group(signal.SIGKILL)
+        # descendants that left the group (own session/group) are ended by pid too
+        _end_pids(descendants)
         _unregister(self)
         return self.popen.wait(5.0)
 
@@ -358,6 +367,55 @@ class ManagedProcess:
 
     def __exit__(self, *exc: Any) -> None:
         self.stop()
+
+
+def _start_time(pid: int) -> str | None:
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            fields = fh.read().rsplit(b")", 1)[1].split()
+        return None if fields[0] == b"Z" else fields[19].decode()
+    except (OSError, IndexError):
+        return None
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """All live descendants of ``pid`` (from /proc/<pid>/task/*/children) -> their start time (pid-reuse guard)."""
+    out: dict[int, str] = {}
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            try:
+                kids = [int(x) for x in (task / "children").read_text().split()]
+            except OSError:
+                continue
+            for k in kids:
+                st = _start_time(k)
+                if st is not None and k not in out:
+                    out[k] = st
+                    todo.append(k)
+    return out
+
+
+def _end_pids(pids: dict[int, str], grace: float = 3.0) -> None:
+    """SIGTERM, then SIGKILL, the processes still alive with the same start time."""
+    alive = lambda: [p for p, st in pids.items() if _start_time(p) == st]  # noqa: E731
+    left = alive()
+    if not left:
+        return
+    for p in left:
+        try:
+            os.kill(p, signal.SIGTERM)
+        except OSError:
+            pass
+    t_end = time.monotonic() + grace
+    while alive() and time.monotonic() < t_end:
+        time.sleep(0.05)
+    for p in alive():
+        try:
+            os.kill(p, signal.SIGKILL)
+        except OSError:
+            pass
 
 
 _running: list[ManagedProcess] = []

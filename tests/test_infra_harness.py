@@ -133,3 +133,22 @@ def test_failed_test_report_would_carry_logs(proc_manager):
     (title, text), = proc_manager.logs()
     assert "echo" in title and "hello from child" in text
     assert p.stop() == 0 and p.stopped_by == "exited"
+
+
+def test_stop_ends_descendants_that_left_the_group(proc_manager):
+    """A grandchild in its own session (as a bring-up might start it) is still ended by pid at stop()."""
+    code = textwrap.dedent("""
+        import subprocess, sys, time
+        child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(300)'], start_new_session=True)
+        print('grandchild', child.pid, flush=True)
+        try:
+            time.sleep(300)
+        except KeyboardInterrupt:
+            pass
+    """)
+    p = proc_manager.start_cmd([sys.executable, "-c", code], name="spawner")
+    grandchild = int(p.wait_for_log(r"grandchild (\d+)", timeout=20).group(1))
+    assert os.getpgid(grandchild) != p.pgid
+    p.stop(timeout=10, group=False)
+    assert p.stopped_by == "SIGINT" and p.clean_exit()
+    wait_for(lambda: not _pid_alive(grandchild), 5.0, message=f"grandchild {grandchild} survived stop()")
