@@ -8,8 +8,8 @@ Cummins (1962): the radiation force is ``A_inf x'' + int_0^t K(t - tau) x'(tau) 
 ``F_r = C z`` whose impulse response is ``K(t) = C exp(A t) B``. Method used here (impulse-invariant Kung /
 Hankel-SVD realization, Kung 1978; see Taghipour, Perez & Moan 2008 for its use on radiation kernels):
 
-1. K(t) is sampled at ``t_k = k Ts`` from the table by (1) (trapezoidal rule; B is taken 0 at omega = 0 and
-   beyond the table).
+1. K(t) is sampled at ``t_k = k Ts`` from the table by (1), B linear between table points (exact per-segment
+   cosine transform, no aliasing), 0 at omega = 0 and beyond the table.
 2. Hankel matrix ``H_ij = K((i + j) Ts)``; SVD ``H = U S V^T``; for order n the observability and controllability
    factors ``O = U_n S_n^1/2``, ``Q = S_n^1/2 V_n^T`` give ``C = O[0]``, ``B = Q[:, 0]`` and
    ``A_d = pinv(O[:-1]) O[1:]`` (shift invariance), so that ``K(k Ts) = C A_d^k B``.
@@ -23,12 +23,13 @@ errors (``kernel_nrmse``, ``damping_nrmse``). Plain numpy, no ROS.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["retardation_kernel", "added_mass_from_damping", "expm", "kung_realization", "fit_radiation",
+__all__ = ["retardation_kernel", "added_mass_from_damping", "expm", "hankel_svd", "kung_realization", "fit_radiation",
            "RadiationFit", "RadiationModel", "convolve_kernel"]
 
 
@@ -46,28 +47,45 @@ def _table(omega, b) -> tuple[np.ndarray, np.ndarray]:
 
 
 def retardation_kernel(omega, b, t) -> np.ndarray:
-    """K(t) by eq. (1) from a damping table B(omega) (trapezoidal rule over the table; 0 outside)."""
+    """K(t) by eq. (1) from a damping table B(omega), B linear between the table points and 0 outside.
+
+    The cosine transform of the piecewise-linear B is evaluated exactly per segment (no time aliasing, which a
+    trapezoidal sum on the table grid would cause with period 2 pi / d omega)::
+
+        int_w0^w1 B cos(w t) dw = [B sin(w t) / t + s cos(w t) / t^2]_w0^w1,   s = (b1 - b0) / (w1 - w0)
+    """
     w, bb = _table(omega, b)
+    if bb[-1] != 0.0:  # close the table: B falls linearly to 0 over one more interval
+        w = np.concatenate((w, [w[-1] + (w[-1] - w[-2])]))
+        bb = np.concatenate((bb, [0.0]))
     t = np.asarray(t, dtype=float)
-    dw = np.diff(w)
-    weights = np.zeros_like(w)
-    weights[:-1] += 0.5 * dw
-    weights[1:] += 0.5 * dw
-    return (2.0 / math.pi) * np.cos(np.multiply.outer(t, w)) @ (weights * bb)
+    tt = np.abs(t).reshape(-1)
+    out = np.empty(tt.shape)
+    w0, w1, b0, b1 = w[:-1], w[1:], bb[:-1], bb[1:]
+    slope = (b1 - b0) / (w1 - w0)
+    small = tt * w[-1] < 1e-6
+    out[small] = np.sum(0.5 * (b0 + b1) * (w1 - w0))
+    ts = tt[~small][:, None]
+    if ts.size:
+        sin_part = (b1 * np.sin(w1 * ts) - b0 * np.sin(w0 * ts)) / ts
+        # cos(w1 t) - cos(w0 t) = -2 sin((w1 + w0) t / 2) sin((w1 - w0) t / 2), stable for small t
+        cos_diff = -2.0 * np.sin(0.5 * (w1 + w0) * ts) * np.sin(0.5 * (w1 - w0) * ts)
+        out[~small] = np.sum(sin_part + slope * cos_diff / ts ** 2, axis=1)
+    return (2.0 / math.pi) * out.reshape(t.shape)
 
 
-def added_mass_from_damping(omega_tab, b_tab, omega, a_inf: float, t_max: float | None = None,
-                            n_t: int = 4000) -> np.ndarray:
+def added_mass_from_damping(omega_tab, b_tab, omega, a_inf: float, t_max: float = 600.0,
+                            dt: float | None = None) -> np.ndarray:
     """Frequency-dependent added mass from the damping table (Kramers-Kronig, Ogilvie 1964):
-    ``A(w) = A_inf - (1/w) int_0^inf K(t) sin(w t) dt``."""
+    ``A(w) = A_inf - (1/w) int_0^inf K(t) sin(w t) dt`` (trapezoidal rule up to ``t_max``)."""
     w_tab, _ = _table(omega_tab, b_tab)
-    if t_max is None:
-        t_max = 60.0 * 2.0 * math.pi / max(w_tab[1], 1e-6)
-    t = np.linspace(0.0, t_max, n_t)
-    k = retardation_kernel(omega_tab, b_tab, t)
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    if dt is None:
+        dt = math.pi / (8.0 * max(w_tab[-1], float(omega.max())))
+    t = np.arange(0.0, t_max + dt, dt)
+    k = retardation_kernel(omega_tab, b_tab, t)
     s = np.sin(np.multiply.outer(omega, t)) * k
-    integral = np.sum(0.5 * (s[:, 1:] + s[:, :-1]) * np.diff(t), axis=1)
+    integral = np.sum(0.5 * (s[:, 1:] + s[:, :-1]) * dt, axis=1)
     return a_inf - integral / omega
 
 
@@ -88,21 +106,27 @@ def expm(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def kung_realization(k_samples: np.ndarray, ts: float, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete realization (A_d, B, C) of order ``order`` with ``k_samples[j] ~= C A_d^j B`` (Hankel SVD)."""
+def hankel_svd(k_samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """SVD of the Hankel matrix H_ij = K[i + j] (i, j < len / 2)."""
     h = np.asarray(k_samples, dtype=float)
     m = h.size // 2
+    idx = np.arange(m)
+    return np.linalg.svd(h[idx[:, None] + idx[None, :]])
+
+
+def kung_realization(k_samples: np.ndarray, ts: float, order: int, svd=None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete realization (A_d, B, C) of order ``order`` with ``k_samples[j] ~= C A_d^j B`` (Hankel SVD)."""
+    m = np.asarray(k_samples).size // 2
     if order < 1 or order >= m:
         raise ValueError(f"kung_realization: order: expected 1 <= order < {m}, got {order}")
-    idx = np.arange(m)
-    hank = h[idx[:, None] + idx[None, :]]
-    u, s, vt = np.linalg.svd(hank)
+    u, s, vt = svd if svd is not None else hankel_svd(k_samples)
     sq = np.sqrt(s[:order])
     obs = u[:, :order] * sq
     ctr = sq[:, None] * vt[:order]
     c = obs[0].copy()
     b = ctr[:, 0].copy()
-    ad = np.linalg.pinv(obs[:-1]) @ obs[1:]
+    ad = np.linalg.lstsq(obs[:-1], obs[1:], rcond=None)[0]
     return ad, b, c
 
 
@@ -171,8 +195,24 @@ def fit_radiation(omega, b, ts: float | None = None, t_max: float | None = None,
     """Fit the state-space radiation model of one damping table B(omega) (module doc, steps 1-4).
 
     ``ts`` defaults to pi / (4 omega_max) of the table (4 samples per period of the highest tabulated frequency),
-    ``t_max`` to the time where |K| has decayed below 0.1 % of its peak (at most 400 samples).
+    ``t_max`` to the time where |K| has decayed below 0.1 % of its peak (at most 300 samples). Results are cached
+    per table (the same table is often fitted for several couplings and runs).
     """
+    key = (np.asarray(omega, float).tobytes(), np.asarray(b, float).tobytes(), ts, t_max, max_order, tol)
+    hit = _FIT_CACHE.get(key)
+    if hit is not None:
+        return copy.deepcopy(hit)
+    fit = _fit_radiation(omega, b, ts, t_max, max_order, tol)
+    if len(_FIT_CACHE) > 64:
+        _FIT_CACHE.clear()
+    _FIT_CACHE[key] = copy.deepcopy(fit)
+    return fit
+
+
+_FIT_CACHE: dict = {}
+
+
+def _fit_radiation(omega, b, ts, t_max, max_order, tol) -> RadiationFit:
     w, bb = _table(omega, b)
     if np.all(bb == 0):
         raise ValueError("fit_radiation: the damping table is identically zero (no radiation to fit)")
@@ -183,14 +223,15 @@ def fit_radiation(omega, b, ts: float | None = None, t_max: float | None = None,
         kp = np.abs(retardation_kernel(w, bb, t_probe))
         above = np.nonzero(kp > 1e-3 * kp.max())[0]
         t_max = t_probe[min(above[-1] + 1, t_probe.size - 1)] * 1.5
-    n_s = int(min(400, max(40, math.ceil(t_max / ts))))
+    n_s = int(min(300, max(40, math.ceil(t_max / ts))))
     n_s += n_s % 2
     t = np.arange(n_s) * ts
     k = retardation_kernel(w, bb, t)
     knorm = float(np.linalg.norm(k))
     best: RadiationFit | None = None
+    svd = hankel_svd(k)
     for order in range(2, min(max_order, n_s // 2 - 1) + 1):
-        ad, bv, cv = kung_realization(k, ts, order)
+        ad, bv, cv = kung_realization(k, ts, order, svd)
         a = _d2c(ad, ts)
         if a is None:
             continue

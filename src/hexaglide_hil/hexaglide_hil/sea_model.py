@@ -1,0 +1,501 @@
+"""HIL sea model: the floater driven by waves and the measured aerodynamic wrench, as rig setpoints (no ROS).
+
+Chain per step (real time = model-scale time):
+
+    measured balance wrench --(inertial compensation, :mod:`inertial_compensation`)--> aerodynamic wrench [model]
+      --(Froude: force * n^3, moment * n^4)--> full-scale F_aero
+    F_exc(t) (regular / JONSWAP through the excitation coefficients, cosine ramp) + F_aero
+      --> :class:`~hexaglide_hil.floater.FloaterModel` (Cummins, full scale, dt_full = dt_model * sqrt(n))
+      --> floater motion x at the SWL reference point --(Froude, TCP mapping)--> TCP pose/twist/accel [model]
+      --> prediction (integrate ahead, input held / waves known) by the compensated delay, clamp, safe stop.
+
+TCP mapping (documented in docs/sea_model.md): the rig TCP represents the floater's reference point on the still
+water line, scaled 1:n; rotations are equal. ``p_tcp = p_mean + x[0:3] / n``, ``rpy = rpy_mean + x[3:6]``;
+linear velocity / sqrt(n), linear acceleration * 1, Euler-angle rates * sqrt(n), angular acceleration * n; the twist
+carries omega in the base frame (rotations.omega_from_rpy_rates), accel omega-dot.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from hexaglide_kinematics import rotations as rot
+from hexaglide_kinematics.configio import ConfigError, Section
+
+from . import waves
+from .floater import FloaterModel, FloaterParams, load_floater
+
+__all__ = ["SeaModelConfig", "SeaModel", "LagEstimator", "SetpointBatch", "floater_to_tcp", "smoothstep5"]
+
+
+# ----------------------------------------------------------------------------------------------- config
+@dataclass
+class SeaModelConfig:
+    """Parameters of the sea model (config/sea_model.yaml, ros__parameters; model scale unless noted)."""
+
+    floater: str = "floaters/oc4_deepcwind.yaml"
+    scale: float = 75.0                      # length scale 1:scale
+    rate: float = 200.0                      # model step rate [Hz], model-scale time
+    radiation: bool = True
+    mean_pose: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.98, 0.0, 0.0, 0.0]))
+    wave_kind: str = "jonswap"               # none | regular | jonswap
+    wave_height: float = 4.0                 # regular: H [m] full scale
+    wave_period: float = 10.0                # regular: T [s] full scale
+    wave_hs: float = 4.0                     # JONSWAP Hs [m] full scale
+    wave_tp: float = 10.0                    # JONSWAP Tp [s] full scale
+    wave_gamma: float = 0.0                  # 0: IEC default from Tp / sqrt(Hs)
+    wave_seed: int = 1
+    wave_components: int = 200
+    wave_f_min: float = 0.02                 # [Hz] full scale
+    wave_f_max: float = 0.40                 # [Hz] full scale
+    wave_ramp_time: float = 100.0            # [s] full scale
+    aero_enabled: bool = True
+    aero_gain: float = 1.0
+    aero_ramp_time: float = 20.0             # [s] model scale: cosine ramp-in of the measured aero wrench
+    aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
+    horizon: float = 0.1                     # [s] span of the published future points
+    points: int = 6                          # number of trajectory points (>= 1)
+    delay_mode: str = "auto"                 # auto | fixed | off
+    delay_fixed: float = 0.02                # [s] used when delay_mode == fixed (and as the auto start value)
+    delay_max: float = 0.2                   # [s] bound of the compensated delay
+    max_offset: np.ndarray = field(default_factory=lambda: np.array([0.40, 0.30, 0.15, 0.26, 0.26, 0.26]))
+    divergence_factor: float = 2.0           # model offset beyond factor * max_offset (or NaN) -> safe stop
+    safe_stop_hold: float = 0.3              # [s] hold before the ramp to the mean pose
+    safe_stop_time: float = 4.0              # [s] quintic ramp to the mean pose
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate
+
+    @property
+    def dt_full(self) -> float:
+        return waves.froude_scale(self.dt, "time", self.scale, inverse=True)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any] | None, where: str = "sea_model") -> "SeaModelConfig":
+        """From a (possibly nested) mapping of ros__parameters; dotted keys ``waves.hs`` and nesting both work."""
+        flat: dict[str, Any] = {}
+
+        def walk(d: Mapping[str, Any], prefix: str) -> None:
+            for k, v in d.items():
+                key = f"{prefix}{k}"
+                if isinstance(v, Mapping):
+                    walk(v, key + ".")
+                else:
+                    flat[key] = v
+        walk(data or {}, "")
+        s = Section(flat, where)
+        d = cls()
+        mapping = {
+            "floater": ("floater", "string"), "scale": ("scale", "pos"), "rate": ("rate", "pos"),
+            "radiation": ("radiation", "bool"),
+            "waves.kind": ("wave_kind", "kind"), "waves.height": ("wave_height", "nonneg"),
+            "waves.period": ("wave_period", "pos"), "waves.hs": ("wave_hs", "pos"), "waves.tp": ("wave_tp", "pos"),
+            "waves.gamma": ("wave_gamma", "nonneg"), "waves.seed": ("wave_seed", "int"),
+            "waves.components": ("wave_components", "count"), "waves.f_min": ("wave_f_min", "pos"),
+            "waves.f_max": ("wave_f_max", "pos"), "waves.ramp_time": ("wave_ramp_time", "nonneg"),
+            "aero.enabled": ("aero_enabled", "bool"), "aero.gain": ("aero_gain", "nonneg"),
+            "aero.ramp_time": ("aero_ramp_time", "nonneg"), "aero.timeout": ("aero_timeout", "pos"),
+            "prediction.horizon": ("horizon", "nonneg"), "prediction.points": ("points", "count"),
+            "prediction.delay_mode": ("delay_mode", "delay"), "prediction.delay_fixed": ("delay_fixed", "nonneg"),
+            "prediction.delay_max": ("delay_max", "nonneg"),
+            "limits.divergence_factor": ("divergence_factor", "gt1"),
+            "limits.safe_stop_hold": ("safe_stop_hold", "nonneg"), "limits.safe_stop_time": ("safe_stop_time", "pos"),
+        }
+        for key, (attr, kind) in mapping.items():
+            if key not in flat:
+                continue
+            if kind == "string":
+                val: Any = s.string(key)
+            elif kind == "bool":
+                val = s.boolean(key)
+            elif kind == "kind":
+                val = s.string(key, choices=["none", "regular", "jonswap"])
+            elif kind == "delay":
+                val = s.string(key, choices=["auto", "fixed", "off"])
+            elif kind == "int":
+                val = s.integer(key)
+            elif kind == "count":
+                val = s.integer(key, min=1, max=100000)
+            elif kind == "pos":
+                val = s.number(key, min=0.0, min_exclusive=True)
+            elif kind == "gt1":
+                val = s.number(key, min=1.0, min_exclusive=True)
+            else:
+                val = s.number(key, min=0.0)
+            setattr(d, attr, val)
+        if "mean_pose" in flat:
+            d.mean_pose = np.array(s.vector("mean_pose", 6))
+        if "limits.max_offset" in flat:
+            mo = np.array(s.vector("limits.max_offset", 6))
+            if np.any(mo <= 0):
+                raise ConfigError(f"{where}: limits.max_offset: expected 6 numbers > 0 (m, m, m, rad, rad, rad), "
+                                  f"got {mo.tolist()}")
+            d.max_offset = mo
+        if d.rate < 200.0 - 1e-9:
+            raise ConfigError(f"{where}: rate: expected a number >= 200 Hz (fixed-step model rate), got {d.rate}")
+        if d.wave_f_max <= d.wave_f_min:
+            raise ConfigError(f"{where}: waves.f_max: expected a number > waves.f_min = {d.wave_f_min}, "
+                              f"got {d.wave_f_max}")
+        if d.wave_gamma and not (1.0 <= d.wave_gamma <= 20.0):
+            raise ConfigError(f"{where}: waves.gamma: expected 0 (default) or a number in [1, 20], got {d.wave_gamma}")
+        return d
+
+
+# ----------------------------------------------------------------------------------------------- helpers
+def smoothstep5(s):
+    """Quintic 0 -> 1 on [0, 1] with zero slope and curvature at both ends, and its two derivatives."""
+    s = np.clip(s, 0.0, 1.0)
+    return (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5, 30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4,
+            60 * s - 180 * s ** 2 + 120 * s ** 3)
+
+
+def floater_to_tcp(x: np.ndarray, v: np.ndarray, a: np.ndarray, scale: float, mean_pose: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Full-scale floater motion (..., 6) -> model-scale TCP pose, twist (v, omega), accel (a, omega-dot)."""
+    sq = math.sqrt(scale)
+    pose = np.empty_like(x)
+    twist = np.empty_like(v)
+    acc = np.empty_like(a)
+    pose[..., 0:3] = mean_pose[0:3] + x[..., 0:3] / scale
+    rpy = mean_pose[3:6] + x[..., 3:6]
+    pose[..., 3:6] = rpy
+    rpy_d = v[..., 3:6] * sq
+    rpy_dd = a[..., 3:6] * scale
+    twist[..., 0:3] = v[..., 0:3] / sq
+    twist[..., 3:6] = rot.omega_from_rpy_rates(rpy, rpy_d)
+    acc[..., 0:3] = a[..., 0:3]
+    acc[..., 3:6] = rot.omega_dot_from_rpy(rpy, rpy_d, rpy_dd)
+    return pose, twist, acc
+
+
+@dataclass
+class SetpointBatch:
+    """What the node publishes: t_offsets (K,) after the stamp, and (K, 6) pose/twist/accel, model scale."""
+
+    t: float                  # model time of the stamp [s]
+    t_offsets: np.ndarray
+    poses: np.ndarray
+    twists: np.ndarray
+    accels: np.ndarray
+    delay: float              # compensated delay used [s]
+    clamped: bool
+    clamp_reason: str
+    mode: str                 # running | safe_stop | stopped
+
+
+class LagEstimator:
+    """Loop delay between the published setpoint stream s(t) and the rig's motion m(t) ~= s(t - L).
+
+    L minimizes the mean squared difference over a sliding window on a grid of candidate lags (resolution
+    ``step``); it is only updated while the setpoint moves enough to be observable (std above ``min_std``).
+    """
+
+    def __init__(self, max_lag: float = 0.2, window: float = 4.0, step: float = 0.001, min_std: float = 1e-4):
+        self.max_lag = max_lag
+        self.window = window
+        self.step = step
+        self.min_std = min_std
+        self._sp: deque = deque()
+        self._meas: deque = deque()
+        self.lag: float | None = None
+        self.residual: float = float("nan")
+
+    def add_setpoint(self, t: float, pose: np.ndarray) -> None:
+        self._sp.append((t, np.array(pose[:6], dtype=float)))
+        while self._sp and self._sp[0][0] < t - self.window - self.max_lag - 1.0:
+            self._sp.popleft()
+
+    def add_measurement(self, t: float, pose: np.ndarray) -> None:
+        self._meas.append((t, np.array(pose[:6], dtype=float)))
+        while self._meas and self._meas[0][0] < t - self.window:
+            self._meas.popleft()
+
+    def update(self) -> float | None:
+        if len(self._sp) < 10 or len(self._meas) < 10:
+            return self.lag
+        ts = np.array([p[0] for p in self._sp])
+        ps = np.array([p[1] for p in self._sp])
+        tm = np.array([p[0] for p in self._meas])
+        pm = np.array([p[1] for p in self._meas])
+        keep = tm >= ts[0] + self.max_lag
+        tm, pm = tm[keep], pm[keep]
+        if tm.size < 10:
+            return self.lag
+        # normalise each DoF by its spread so translations and rotations weigh alike
+        spread = ps.std(axis=0)
+        use = spread > self.min_std
+        if not np.any(use):
+            return self.lag
+        lags = np.arange(0.0, self.max_lag + 1e-12, self.step)
+        cost = np.empty(lags.size)
+        for i, lag in enumerate(lags):
+            err = 0.0
+            for d in np.nonzero(use)[0]:
+                ref = np.interp(tm - lag, ts, ps[:, d])
+                err += np.mean((pm[:, d] - ref) ** 2) / spread[d] ** 2
+            cost[i] = err
+        i = int(np.argmin(cost))
+        self.lag = float(lags[i])
+        self.residual = float(cost[i])
+        return self.lag
+
+
+# ----------------------------------------------------------------------------------------------- model
+class SeaModel:
+    """Real-time floater model and setpoint generator (module doc). Time ``t`` is model-scale seconds."""
+
+    def __init__(self, cfg: SeaModelConfig | None = None, floater: FloaterParams | None = None,
+                 workspace_check: Callable[[np.ndarray], bool] | None = None):
+        self.cfg = cfg or SeaModelConfig()
+        c = self.cfg
+        self.params = floater or load_floater(c.floater)
+        self.model = FloaterModel(self.params, c.dt_full, radiation=c.radiation)
+        self.workspace_check = workspace_check
+        self.n = c.scale
+        self._build_waves()
+        self.t = 0.0
+        self.steps = 0
+        self.aero_model = np.zeros(6)          # latest compensated aero wrench, model scale
+        self.aero_t: float | None = None       # model time of that sample
+        self.aero_stale = True
+        self.delay = c.delay_fixed if c.delay_mode != "off" else 0.0
+        self.mode = "running"
+        self.diverged_reason = ""
+        self._stop_t0 = 0.0
+        self._stop_pose = c.mean_pose.copy()
+        self.last_pose = c.mean_pose.copy()
+        self.clamp_count = 0
+
+    # ------------------------------------------------------------------ waves
+    def _build_waves(self) -> None:
+        c = self.cfg
+        depth = self.params.water_depth
+        if c.wave_kind == "none":
+            self.waves = None
+            self._exc_c = np.zeros((6, 0), dtype=complex)
+            self._exc_w = np.zeros(0)
+            return
+        if c.wave_kind == "regular":
+            comps = waves.regular_component(c.wave_height, c.wave_period, 0.0, depth=depth, g=self.params.g)
+        else:
+            gamma = c.wave_gamma or None
+            comps = waves.wave_components(lambda f: waves.jonswap_spectrum(f, c.wave_hs, c.wave_tp, gamma),
+                                          c.wave_f_min, c.wave_f_max, c.wave_components, seed=c.wave_seed,
+                                          depth=depth, g=self.params.g)
+        self.waves = comps
+        x = self.params.excitation_at(comps.omega)
+        self._exc_c = x * (comps.amplitude * np.exp(1j * comps.phase))
+        self._exc_w = comps.omega
+
+    def excitation(self, t_full) -> np.ndarray:
+        """Full-scale wave excitation (6,) (or (..., 6)) at full-scale time(s), with the cosine ramp."""
+        if self._exc_w.size == 0:
+            return np.zeros(np.shape(t_full) + (6,))
+        t_full = np.asarray(t_full, dtype=float)
+        e = np.exp(1j * np.multiply.outer(t_full, self._exc_w))
+        f = (e @ self._exc_c.T).real
+        r = waves.cosine_ramp(t_full, self.cfg.wave_ramp_time)
+        return f * np.asarray(r)[..., None]
+
+    def elevation(self, t_full: float) -> float:
+        """Wave elevation at the reference point [m, full scale] (ramped like the excitation)."""
+        if self.waves is None:
+            return 0.0
+        return float(self.waves.elevation(t_full) * waves.cosine_ramp(t_full, self.cfg.wave_ramp_time))
+
+    # ------------------------------------------------------------------ inputs
+    def set_aero(self, wrench_model: np.ndarray, t: float | None = None) -> bool:
+        """Latest compensated aerodynamic wrench (model scale, about the TCP, base frame). False if rejected."""
+        w = np.asarray(wrench_model, dtype=float)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            return False
+        self.aero_model = w
+        self.aero_t = self.t if t is None else float(t)
+        self.aero_stale = False
+        return True
+
+    def aero_full(self, t: float | None = None) -> np.ndarray:
+        """Full-scale aero wrench entering the model now (gain, ramp-in, timeout applied)."""
+        c = self.cfg
+        t = self.t if t is None else t
+        if not c.aero_enabled or self.aero_t is None or t - self.aero_t > c.aero_timeout:
+            self.aero_stale = self.aero_t is None or t - self.aero_t > c.aero_timeout
+            return np.zeros(6)
+        g = c.aero_gain * float(waves.cosine_ramp(t, c.aero_ramp_time))
+        out = np.empty(6)
+        out[0:3] = waves.froude_scale(self.aero_model[0:3] * g, "force", self.n, inverse=True)
+        out[3:6] = waves.froude_scale(self.aero_model[3:6] * g, "moment", self.n, inverse=True)
+        return out
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def t_full(self) -> float:
+        return waves.froude_scale(self.t, "time", self.n, inverse=True)
+
+    def step(self) -> None:
+        """Advance the model one fixed step (real-time model time += dt)."""
+        if self.mode != "running":
+            self.t += self.cfg.dt
+            self.steps += 1
+            return
+        dtf = self.cfg.dt_full
+        f = self.excitation(self.t_full + 0.5 * dtf) + self.aero_full()
+        self.model.step(f)
+        self.t += self.cfg.dt
+        self.steps += 1
+        self._check_divergence()
+
+    def advance_to(self, t: float, max_steps: int = 1000) -> int:
+        """Step until model time reaches ``t`` (at most ``max_steps``); returns the number of steps taken."""
+        n = 0
+        while self.t + 0.5 * self.cfg.dt <= t and n < max_steps:
+            self.step()
+            n += 1
+        return n
+
+    def _check_divergence(self) -> None:
+        st = self.model.state
+        if not np.all(np.isfinite(st)):
+            self._safe_stop("model state is not finite")
+            return
+        off = self.model.x.copy()
+        off[0:3] /= self.n
+        lim = self.cfg.divergence_factor * self.cfg.max_offset
+        bad = np.nonzero(np.abs(off) > lim)[0]
+        if bad.size:
+            i = int(bad[0])
+            self._safe_stop(f"model diverged: DoF {i} offset {off[i]:.4g} beyond {lim[i]:.4g} "
+                            f"(divergence_factor x limits.max_offset)")
+
+    def _safe_stop(self, reason: str) -> None:
+        if self.mode == "running":
+            self.mode = "safe_stop"
+            self.diverged_reason = reason
+            self._stop_t0 = self.t
+            self._stop_pose = self.last_pose.copy()
+
+    def trigger_safe_stop(self, reason: str) -> None:
+        """External request (e.g. the node lost its inputs for good)."""
+        self._safe_stop(reason)
+
+    def reset(self) -> None:
+        """Back to rest at the mean pose, waves restarted with their ramp (after a safe stop)."""
+        self.model.reset()
+        self.t = 0.0
+        self.mode = "running"
+        self.diverged_reason = ""
+        self.last_pose = self.cfg.mean_pose.copy()
+        self.aero_t = None
+
+    # ------------------------------------------------------------------ outputs
+    def floater_accel(self, state: np.ndarray, t_model: float) -> np.ndarray:
+        tf = waves.froude_scale(t_model, "time", self.n, inverse=True)
+        return self.model.acceleration(state, self.excitation(tf) + self.aero_full(t_model))
+
+    def predict_states(self, times: np.ndarray) -> np.ndarray:
+        """Floater states at future model times ``times`` (>= self.t), aero held, waves known (linear interp)."""
+        times = np.asarray(times, dtype=float)
+        dt = self.cfg.dt
+        dtf = self.cfg.dt_full
+        n_max = int(math.ceil((float(times.max()) - self.t) / dt - 1e-9)) if times.size else 0
+        states = [self.model.state]
+        st = self.model.state
+        aero = self.aero_full()
+        tf0 = self.t_full
+        for k in range(max(n_max, 0)):
+            st = self.model.step_state(st, self.excitation(tf0 + (k + 0.5) * dtf) + aero)
+            states.append(st)
+        states = np.array(states)
+        s = np.clip((times - self.t) / dt, 0.0, len(states) - 1)
+        i0 = np.minimum(np.floor(s).astype(int), len(states) - 1)
+        i1 = np.minimum(i0 + 1, len(states) - 1)
+        w = (s - i0)[:, None]
+        return states[i0] * (1 - w) + states[i1] * w
+
+    def tcp_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Model-scale TCP pose/twist/accel (K, 6) at future model times (unclamped)."""
+        states = self.predict_states(times)
+        acc = np.array([self.floater_accel(s, t) for s, t in zip(states, times)])
+        return floater_to_tcp(states[:, 0:6], states[:, 6:12], acc, self.n, self.cfg.mean_pose)
+
+    def setpoints(self) -> SetpointBatch:
+        """The trajectory to publish now: points at t + delay + t_offsets, clamped; or the safe-stop ramp."""
+        c = self.cfg
+        k = max(1, c.points)
+        offs = np.linspace(0.0, c.horizon, k) if k > 1 else np.zeros(1)
+        delay = 0.0 if c.delay_mode == "off" else min(max(self.delay, 0.0), c.delay_max)
+        if self.mode != "running":
+            poses, twists, accels = self._stop_ramp(self.t + offs)
+            self.last_pose = poses[0].copy()
+            return SetpointBatch(self.t, offs, poses, twists, accels, delay, False, "", self.mode)
+        poses, twists, accels = self.tcp_at(self.t + delay + offs)
+        clamped, reason = self._clamp(poses, twists, accels)
+        if clamped:
+            self.clamp_count += 1
+        self.last_pose = poses[0].copy()
+        return SetpointBatch(self.t, offs, poses, twists, accels, delay, clamped, reason, self.mode)
+
+    def _stop_ramp(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        c = self.cfg
+        tau = times - self._stop_t0 - c.safe_stop_hold
+        s, sd, sdd = smoothstep5(tau / c.safe_stop_time)
+        d = c.mean_pose - self._stop_pose
+        poses = self._stop_pose + np.outer(s, d)
+        twists = np.outer(sd / c.safe_stop_time, d)
+        accels = np.outer(sdd / c.safe_stop_time ** 2, d)
+        if np.all(tau >= c.safe_stop_time):
+            self.mode = "stopped"
+        return poses, twists, accels
+
+    def _clamp(self, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray) -> tuple[bool, str]:
+        c = self.cfg
+        mean = c.mean_pose
+        lim = c.max_offset
+        off = poses - mean
+        over = np.abs(off) > lim
+        reasons = []
+        if np.any(over):
+            off = np.clip(off, -lim, lim)
+            poses[:] = mean + off
+            twists[over] = 0.0
+            accels[over] = 0.0
+            names = [n for n, o in zip(("x", "y", "z", "roll", "pitch", "yaw"), np.any(over, axis=0)) if o]
+            reasons.append("limits.max_offset (" + ",".join(names) + ")")
+        if self.workspace_check is not None:
+            bad_any = False
+            k = poses.shape[0]
+            # robot.check is costly (~0.3-1 ms): check the first and the last point; all only if one fails
+            ends = [0] if k == 1 else [0, k - 1]
+            todo = range(k) if not all(self.workspace_check(poses[i]) for i in ends) else []
+            for i in todo:
+                if self.workspace_check(poses[i]):
+                    continue
+                bad_any = True
+                lo, hi = 0.0, 1.0
+                for _ in range(12):
+                    mid = 0.5 * (lo + hi)
+                    if self.workspace_check(mean + mid * (poses[i] - mean)):
+                        lo = mid
+                    else:
+                        hi = mid
+                poses[i] = mean + lo * (poses[i] - mean)
+                twists[i] = 0.0
+                accels[i] = 0.0
+            if bad_any:
+                reasons.append("robot workspace (robot.check)")
+        return bool(reasons), "; ".join(reasons)
+
+    # ------------------------------------------------------------------ diagnostics
+    def status(self) -> dict[str, str]:
+        x = self.model.x
+        return {
+            "mode": self.mode, "reason": self.diverged_reason, "model_time": f"{self.t:.3f}",
+            "steps": str(self.steps), "delay_compensation": f"{self.delay:.4f}",
+            "aero_stale": str(self.aero_stale), "clamp_count": str(self.clamp_count),
+            "surge_m_full": f"{x[0]:.4g}", "heave_m_full": f"{x[2]:.4g}", "pitch_deg": f"{math.degrees(x[4]):.4g}",
+        }
