@@ -6,7 +6,8 @@
 sea_state:
   ros__parameters:
     source: jonswap            # motion_law | regular | jonswap | csv
-    preset: ""                 # optional config/sea_states/<name>.yaml whose sea-state keys replace these
+    preset: ""                 # optional config/sea_states/<name>.yaml: its keys replace the defaults below;
+                               # parameters given with non-default values still win over the preset
     rate_hz: 100.0             # publish rate of /hexaglide/setpoint/trajectory and /pose [Hz]
     preview_horizon_s: 0.05    # future points in each trajectory message, up to this far ahead [s] (0: none)
     preview_step_s: 0.01       # spacing of the future points [s]
@@ -25,6 +26,7 @@ sea_state:
     limit_fraction: 0.9        # usable fraction of the slider velocity/acceleration limits
     slider_velocity_limit: 0.0      # [m/s] override of the robot model's limit (0: robot model)
     slider_acceleration_limit: 0.0  # [m/s^2] override (0: robot model)
+    controller_config: controller.yaml  # limits as the controller commands them (limit_scale, overrides); "": robot model
     diagnostics_period: 1.0    # [s]
     refusal_linger_s: 3.0      # [s] keep publishing the ERROR diagnostic this long before exiting (code 2)
     # --- waves (regular, jonswap)

@@ -33,7 +33,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from .setpoint_msgs import BASE_FRAME, POSE_TOPIC, TRAJECTORY_TOPIC, make_pose_stamped, make_trajectory
-from .setpoint_sources import MotionRefused, SetpointSource, build_source, ensure_feasible
+from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
 
 EXIT_REFUSED = 2
 EXIT_CONFIG = 3
@@ -44,7 +44,8 @@ DEFAULTS: dict[str, Any] = {
     "frame_id": BASE_FRAME, "publish_pose": True, "duration": 600.0, "ramp_time": 5.0, "ramp_out_time": -1.0,
     "offset": [0.0] * 6, "autostart": True, "wait_for_subscribers": True, "start_delay": 0.0,
     "exit_when_done": False, "robot_config": "", "check_dt": 0.01, "limit_fraction": 0.9,
-    "slider_velocity_limit": 0.0, "slider_acceleration_limit": 0.0, "diagnostics_period": 1.0,
+    "slider_velocity_limit": 0.0, "slider_acceleration_limit": 0.0, "controller_config": "controller.yaml",
+    "diagnostics_period": 1.0,
     "refusal_linger_s": 3.0,
     "scale": 75.0, "rao": "raos/spar_oc3_illustrative.yaml", "reference_point_offset": [0.0, 0.0, 10.0],
     "motion_law": {"name": "law1", "frequency": 0.7, "amplitude": 0.0},
@@ -76,6 +77,24 @@ def _deep_merge(base: dict, over: dict) -> dict:
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def _given(cfg: dict) -> dict[str, Any]:
+    """Sea-state parameters whose values differ from the embedded defaults (flattened, dotted keys)."""
+    flat_def = _flatten(DEFAULTS)
+    return {k: v for k, v in _flatten({k: cfg[k] for k in SEA_KEYS}).items() if v != flat_def.get(k)}
+
+
+def sea_spec(cfg: dict, preset: dict | None = None, where: str = "preset") -> dict:
+    """The sea-state spec for :func:`build_source`: embedded defaults < preset < parameters set to non-defaults."""
+    spec = {k: copy.deepcopy(cfg[k]) for k in SEA_KEYS}
+    if not preset:
+        return spec
+    unknown = sorted(set(preset) - set(SEA_KEYS))
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {unknown}; expected some of {list(SEA_KEYS)}")
+    merged = _deep_merge({k: copy.deepcopy(DEFAULTS[k]) for k in SEA_KEYS}, preset)
+    return _deep_merge(merged, SeaStateNode._nest(_given(cfg)))
 
 
 class SeaStateNode(Node):
@@ -117,16 +136,14 @@ class SeaStateNode(Node):
         from hexaglide_kinematics.configio import load_yaml
 
         cfg = self.cfg
-        spec = {k: cfg[k] for k in SEA_KEYS}
+        spec = sea_spec(cfg)
         if cfg["preset"]:
             data, path = load_yaml(cfg["preset"] if "/" in cfg["preset"] or cfg["preset"].endswith(".yaml")
                                    else f"sea_states/{cfg['preset']}.yaml")
             data = data.get("sea_state", data)
-            unknown = sorted(set(data) - set(SEA_KEYS))
-            if unknown:
-                raise ValueError(f"{path.name}: unknown key(s) {unknown}; expected some of {list(SEA_KEYS)}")
-            spec = _deep_merge(spec, data)
-            self.get_logger().info(f"preset {path}")
+            spec = sea_spec(cfg, data, where=path.name)
+            given = sorted(_given(cfg))
+            self.get_logger().info(f"preset {path}" + (f", overridden by parameters {given}" if given else ""))
         self.rate = float(cfg["rate_hz"])
         if not (0.5 <= self.rate <= 2000.0):
             raise ValueError(f"rate_hz: expected a number in [0.5, 2000] Hz, got {self.rate}")
@@ -140,10 +157,19 @@ class SeaStateNode(Node):
         robot = load_robot(cfg["robot_config"] or None)
         self.robot = robot
         self.source = build_source(spec, robot, where="sea_state")
+        v_lim, a_lim = cfg["slider_velocity_limit"] or None, cfg["slider_acceleration_limit"] or None
+        if cfg["controller_config"] and (v_lim is None or a_lim is None):
+            try:   # check against what the controller will actually command (its limit_scale / overrides)
+                cv, ca, where = controller_limits(robot, cfg["controller_config"])
+                v_lim = cv if v_lim is None else v_lim
+                a_lim = ca if a_lim is None else a_lim
+                self.get_logger().info(f"slider limits from {where}: v {np.round(cv, 3).tolist()} m/s, "
+                                       f"a {np.round(ca, 3).tolist()} m/s^2")
+            except Exception as exc:   # no controller config installed: the robot model's limits
+                self.get_logger().warn(f"controller limits not read ({exc}); using the robot model's limits")
         t0 = time.monotonic()
         rep = ensure_feasible(robot, self.source, dt=float(cfg["check_dt"]), fraction=float(cfg["limit_fraction"]),
-                              velocity=cfg["slider_velocity_limit"] or None,
-                              acceleration=cfg["slider_acceleration_limit"] or None)
+                              velocity=v_lim, acceleration=a_lim)
         self.get_logger().info(f"{rep.message} (checked in {time.monotonic() - t0:.2f} s)")
         self.message = rep.message
         self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, TRAJECTORY_TOPIC,

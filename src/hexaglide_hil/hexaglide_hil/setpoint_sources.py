@@ -50,7 +50,7 @@ SOURCES = ("motion_law", "regular", "jonswap", "csv")
 
 __all__ = ["SetpointSource", "MotionLawSource", "WaveMotionSource", "CsvSource", "RAOTable", "MotionRefused",
            "FeasibilityReport", "check_feasibility", "ensure_feasible", "build_source", "regular_wave_source",
-           "jonswap_source", "motion_limits", "DOF_NAMES", "POSE_NAMES", "SOURCES", "savgol_derivatives"]
+           "jonswap_source", "motion_limits", "controller_limits", "DOF_NAMES", "POSE_NAMES", "SOURCES", "savgol_derivatives"]
 
 
 # ================================================================================================ base class
@@ -452,25 +452,34 @@ class FeasibilityReport:
     peaks: dict[str, float] = field(default_factory=dict)   # peak |lamd|/limit etc. over the whole motion
 
 
+def controller_limits(robot, name: str = "controller.yaml") -> tuple[np.ndarray, np.ndarray, str]:
+    """The slider velocity/acceleration limits the controller will command (config/controller.yaml
+    ``controller.ros__parameters``: ``limit_scale`` x the robot limits, capped by ``velocity_limit`` /
+    ``acceleration_limit`` overrides when given). Returns (v (6,), a (6,), where from)."""
+    v = np.broadcast_to(np.asarray(robot.v_max, float), (6,)).copy()
+    a = np.broadcast_to(np.asarray(robot.a_max, float), (6,)).copy()
+    data, path = load_yaml(name)
+    p = Section(data, path.name).section("controller", {}).section("ros__parameters", {})
+    scale = p.number("limit_scale", 1.0, min=0.0, min_exclusive=True, max=1.0)
+    v, a = v * scale, a * scale
+    for key, arr in (("velocity_limit", v), ("acceleration_limit", a)):
+        raw = p.raw(key, [])
+        if raw:
+            arr[:] = np.minimum(arr, np.array(p.vector(key, 6)))
+    return v, a, f"{path.name} (limit_scale {scale:g})"
+
+
 def motion_limits(robot, fraction: float = 0.9, velocity=None, acceleration=None) -> tuple[np.ndarray, np.ndarray]:
-    """Usable slider velocity/acceleration limits (6,): explicit values, else the robot model's v_max/a_max,
-    else config/controller.yaml ``limits`` (slider_velocity_max / slider_acceleration_max), times ``fraction``."""
-    def pick(explicit, attr, key):
+    """Usable slider velocity/acceleration limits (6,): explicit values (scalar or 6), else the robot model's
+    v_max / a_max, times ``fraction``."""
+    def pick(explicit, attr):
         if explicit is not None and np.all(np.asarray(explicit, float) > 0):
             return np.broadcast_to(np.asarray(explicit, float), (6,)).copy()
         val = getattr(robot, attr, None)
-        if val is not None:
-            return np.broadcast_to(np.asarray(val, float), (6,)).copy()
-        try:
-            data, path = load_yaml("controller.yaml")
-            lim = data.get("limits") or data.get("controller", {}).get("ros__parameters", {}).get("limits", {})
-            return np.broadcast_to(np.asarray(lim[key], float), (6,)).copy()
-        except Exception as exc:
-            raise ConfigError(f"no slider limit {key}: not in the robot model ({attr}) nor in "
-                              f"controller.yaml limits.{key} ({exc})") from None
-    v = pick(velocity, "v_max", "slider_velocity_max")
-    a = pick(acceleration, "a_max", "slider_acceleration_max")
-    return v * fraction, a * fraction
+        if val is None:
+            raise ConfigError(f"no slider limit: the robot model has no {attr} and none was given")
+        return np.broadcast_to(np.asarray(val, float), (6,)).copy()
+    return pick(velocity, "v_max") * fraction, pick(acceleration, "a_max") * fraction
 
 
 def _fmt_pose(p: np.ndarray) -> str:
