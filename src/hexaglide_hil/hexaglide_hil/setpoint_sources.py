@@ -21,8 +21,9 @@ ends at rest at the base pose. Sources:
 
 :func:`check_feasibility` samples the WHOLE motion densely before it starts and refuses it (``MotionRefused``) at the
 first time it leaves the safe workspace (``robot.check``: stroke with margin, reach, passive joints, leg clearance,
-conditioning) or needs slider velocity / acceleration above the limits (``robot.ik_velocity`` /
-``robot.ik_acceleration`` against ``robot.v_max`` / ``robot.a_max`` times a usable fraction).
+conditioning) or needs slider velocity / acceleration / jerk above the limits (``robot.ik_velocity`` /
+``robot.ik_acceleration`` against ``robot.v_max`` / ``robot.a_max``; jerk by finite differences against
+``robot.j_max``; each times a usable fraction).
 """
 from __future__ import annotations
 
@@ -446,7 +447,7 @@ class FeasibilityReport:
     t: float | None = None          # first violating model-scale time [s]
     limit: str = ""                 # e.g. "slider velocity", "stroke_high"
     dof: str = ""                   # "slider_3", "legs 2-3", platform coordinate, ...
-    value: float | None = None
+    value: float | None = None      # the violating value (slider limits) or how far beyond (workspace limits)
     limit_value: float | None = None
     samples: int = 0
     peaks: dict[str, float] = field(default_factory=dict)   # peak |lamd|/limit etc. over the whole motion
@@ -491,9 +492,13 @@ def check_feasibility(robot, source: SetpointSource, dt: float = 0.01, fraction:
                       velocity=None, acceleration=None, chunk: int = 20000) -> FeasibilityReport:
     """Sample the whole motion every ``dt`` s and report the first violation (time, limit, DoF) if any."""
     v_lim, a_lim = motion_limits(robot, fraction, velocity, acceleration)
+    j_lim = None if getattr(robot, "j_max", None) is None else np.broadcast_to(
+        np.asarray(robot.j_max, float), (6,)) * fraction
     t_all = source.check_times(dt)
-    peak_v = peak_a = 0.0
+    step = float(t_all[1] - t_all[0]) if t_all.size > 1 else dt
+    peak_v = peak_a = peak_j = 0.0
     first: FeasibilityReport | None = None
+    prev_lamdd = None
     for i in range(0, t_all.size, chunk):
         t = t_all[i:i + chunk]
         pose, twist, accel = source.sample(t)
@@ -503,15 +508,25 @@ def check_feasibility(robot, source: SetpointSource, dt: float = 0.01, fraction:
         with np.errstate(invalid="ignore"):
             lamd = robot.ik_velocity(pose, twist)
             lamdd = robot.ik_acceleration(pose, twist, accel)
+            # setpoint slider jerk by finite differences of the analytic accelerations between samples
+            ext = lamdd if prev_lamdd is None else np.vstack([prev_lamdd[None], lamdd])
+            jerk = np.diff(ext, axis=0) / step
+            if prev_lamdd is None:
+                jerk = np.vstack([np.zeros((1, 6)), jerk])
+        prev_lamdd = lamdd[-1]
         rv = np.abs(lamd) / v_lim
         ra = np.abs(lamdd) / a_lim
-        peak_v = max(peak_v, float(np.nanmax(rv)) if np.any(np.isfinite(rv)) else math.inf)
-        peak_a = max(peak_a, float(np.nanmax(ra)) if np.any(np.isfinite(ra)) else math.inf)
+        rj = np.zeros_like(ra) if j_lim is None else np.abs(jerk) / j_lim
+        with np.errstate(invalid="ignore"):
+            peak_v = max(peak_v, float(np.nanmax(rv)) if np.any(np.isfinite(rv)) else math.inf)
+            peak_a = max(peak_a, float(np.nanmax(ra)) if np.any(np.isfinite(ra)) else math.inf)
+            peak_j = max(peak_j, float(np.nanmax(rj)) if np.any(np.isfinite(rj)) else math.inf)
         if first is not None:
             continue
         vbad = ~np.all(rv <= 1.0, axis=1)    # NaN counts as a violation
         abad = ~np.all(ra <= 1.0, axis=1)
-        cand = np.flatnonzero(~ok | vbad | abad)
+        jbad = ~np.all(rj <= 1.0, axis=1)
+        cand = np.flatnonzero(~ok | vbad | abad | jbad)
         if cand.size == 0:
             continue
         k = int(cand[0])
@@ -523,24 +538,24 @@ def check_feasibility(robot, source: SetpointSource, dt: float = 0.01, fraction:
         elif not ok[k]:
             one = robot.check(pk)
             v = one.violations[0] if one.violations else None
-            name = v.name if v else "limits"
-            chain = v.chain if v else ""
             first = FeasibilityReport(
                 False, head + f"leaves the safe workspace at t = {tk:.3f} s: {one.summary(3)} "
-                f"(pose {_fmt_pose(pk)})", tk, name, chain, None if v is None else -v.excess, 0.0)
+                f"(pose {_fmt_pose(pk)})", tk, v.name if v else "limits", v.chain if v else "",
+                None if v is None else v.excess, None)
         else:
-            use_v = vbad[k]
-            r = rv[k] if use_v else ra[k]
+            kind = 0 if vbad[k] else (1 if abad[k] else 2)
+            r = (rv, ra, rj)[kind][k]
             j = int(np.nanargmax(np.where(np.isfinite(r), r, np.inf)))
-            val = float((lamd if use_v else lamdd)[k, j])
-            lim = float((v_lim if use_v else a_lim)[j])
-            what, unit, key = (("velocity", "m/s", "slider_velocity_max") if use_v
-                               else ("acceleration", "m/s^2", "slider_acceleration_max"))
+            val = float((lamd, lamdd, jerk)[kind][k, j])
+            lim = float((v_lim, a_lim, j_lim if j_lim is not None else a_lim)[kind][j])
+            what, unit, key = (("velocity", "m/s", "slider_velocity_max"),
+                               ("acceleration", "m/s^2", "slider_acceleration_max"),
+                               ("jerk", "m/s^3", "slider_jerk_max"))[kind]
             first = FeasibilityReport(
                 False, head + f"needs slider_{j + 1} {what} |{val:.3f}| {unit} at t = {tk:.3f} s, above the limit "
                 f"{lim:.3f} {unit} ({fraction:.0%} of limits.{key}) (pose {_fmt_pose(pk)})",
                 tk, f"slider {what}", f"slider_{j + 1}", val, lim)
-    peaks = {"slider_velocity_ratio": peak_v, "slider_acceleration_ratio": peak_a}
+    peaks = {"slider_velocity_ratio": peak_v, "slider_acceleration_ratio": peak_a, "slider_jerk_ratio": peak_j}
     if first is not None:
         first.samples = int(t_all.size)
         first.peaks = peaks
@@ -550,7 +565,8 @@ def check_feasibility(robot, source: SetpointSource, dt: float = 0.01, fraction:
                               f"{peak_a:.2f} x the usable limit")
         return first
     return FeasibilityReport(True, f"{source.describe()}: feasible over {t_all.size} samples "
-                             f"(peak slider velocity {peak_v:.0%}, acceleration {peak_a:.0%} of the usable limits)",
+                             f"(peak slider velocity {peak_v:.0%}, acceleration {peak_a:.0%}, jerk {peak_j:.0%} of the "
+                             f"usable limits)",
                              samples=int(t_all.size), peaks=peaks)
 
 

@@ -308,3 +308,13 @@ def test_presets_build_and_are_feasible(robot):
         data["duration"] = min(data["duration"], 30.0)
         src = build_source(data, robot, where=name)
         assert check_feasibility(robot, src).ok, name
+
+
+def test_jerk_is_checked_too(robot):
+    # mov_z at 0.7 Hz is gentle in velocity and acceleration; a low jerk limit refuses it on jerk
+    weak = replace(robot, j_max=np.full(6, 5.0))
+    src = MotionLawSource(thesis_law("mov_z", robot.home_pose), duration=None)
+    rep = check_feasibility(weak, src)
+    assert rep.limit == "slider jerk" and "limits.slider_jerk_max" in rep.message
+    rep = check_feasibility(robot, src)
+    assert rep.ok and 0 < rep.peaks["slider_jerk_ratio"] < 1
