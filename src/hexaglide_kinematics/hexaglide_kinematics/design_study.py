@@ -124,8 +124,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also rerun the study at these samples per period and report the relative change of "
                         "every maximum (e.g. 64,128,256,512)")
     p.add_argument("--out", default="out/design_study", help="output directory [%(default)s]")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG heatmaps")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--plots", choices=("default", "all", "none"), default="default",
+                   help="PNG figures: default = max tau and max F_Az per chain for every law + U-joint force for "
+                        "mov. alpha (Figs. 4-11..4-21); all = every quantity; none")
+    p.add_argument("--no-plots", action="store_true", help="same as --plots none")
+    p.add_argument("--jobs", type=int, help="worker processes for the study and the figures "
+                                            "(default from the config: 2, the cores of the target machine)")
     p.add_argument("--chunk", type=int, help="poses per call of the physics core (memory bound)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-q", "--quiet", action="store_true", help="print only errors and the output directory")
@@ -198,7 +202,7 @@ def make_spec(args: argparse.Namespace, cfg: Section, z_home: float):
         offs = tuple(cfg.vector("orientation_offsets_deg", default=[-15.0, 0.0, 15.0]))
     if not offs:
         raise ConfigError("orientation offsets: expected at least one angle")
-    samples = args.samples if args.samples is not None else cfg.integer("samples_per_period", 128, min=4)
+    samples = args.samples if args.samples is not None else cfg.integer("samples_per_period", 64, min=4)
     if samples < 4:
         raise ConfigError(f"--samples: expected an integer >= 4, got {samples}")
     periods = args.periods if args.periods is not None else cfg.integer("periods", 2, min=1)
@@ -248,6 +252,33 @@ def convergence_table(results: list, samples: list[int]) -> dict:
             "worst_where": worst_where}
 
 
+def console_summary(report: dict) -> str:
+    """Short text for the terminal: case counts, Table 4-6, actuator verdict."""
+    lines = []
+    for ld in report["laws"].values():
+        c = ld["counts"]
+        lines.append(f"  {ld['label']:<15} {c['cases']:6d} cases: {c['ok']} ok, {c['limit_violated']} limit "
+                     f"violated, {c['unreachable']} unreachable")
+    t46 = report["table_4_6"]
+    lines.append("Table 4-6 (max over all laws)      " + "".join(f"{'chain ' + str(i):>10}" for i in range(1, 7)))
+    for k, rows in t46.items():
+        lines.append(f"  {k:<10} [{rows[0]['unit']:>5}]" + " " * 17 +
+                     "".join(f"{r['value']:10.4g}" if r['value'] is not None and np.isfinite(r['value']) else f"{'-':>10}"
+                             for r in rows))
+    if "actuator_check" in report:
+        ac = report["actuator_check"]
+        fails = sorted({r["criterion"] for r in ac["rows"] if not r["pass"]})
+        lines.append(f"actuator {ac['actuator'].get('name', '')}: {'PASS' if ac['all_pass'] else 'FAIL'}"
+                     + (f" ({', '.join(fails)})" if fails else "")
+                     + ("" if ac["actuator"].get("all_datasheet") else " [catalogue has placeholder values]"))
+    if "convergence" in report:
+        conv = report["convergence"]
+        for (a, b), w, ww in zip(zip(conv["samples"][:-1], conv["samples"][1:]), conv["worst_rel_change"],
+                                 conv["worst_where"]):
+            lines.append(f"convergence {a:4d} -> {b:4d} samples/period: largest relative change {w * 100:.4f} % ({ww})")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point (console script and ``ros2 run hexaglide_kinematics design_study``)."""
     parser = build_parser()
@@ -275,8 +306,9 @@ def main(argv: list[str] | None = None) -> int:
         actuator = None if act_name in (None, "", "none") else load_actuator(str(act_name))
         chunk = args.chunk if args.chunk else cfg.integer("chunk_poses", 60000, min=1)
         exclude = args.exclude_violations or cfg.boolean("exclude_limit_violations", False)
-        if args.jobs < 1:
-            raise ConfigError(f"--jobs: expected an integer >= 1, got {args.jobs}")
+        jobs = args.jobs if args.jobs is not None else cfg.integer("jobs", 2, min=1)
+        if jobs < 1:
+            raise ConfigError(f"--jobs: expected an integer >= 1, got {jobs}")
     except (ConfigError, ValueError) as exc:
         print(f"design_study: error: {exc}", file=sys.stderr)
         return 2
@@ -291,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
         f"(mass set {robot.mass_set or '?'}, payload {robot.payload.mass:.2f} kg)")
     res = run_study(robot, spec, laws, chunk_poses=chunk, periodic_shortcut=not args.full_periods,
                     exclude_limit_violations=exclude, combined_fn=combined_fn,
-                    progress=not (args.no_progress or args.quiet), jobs=args.jobs)
+                    progress=not (args.no_progress or args.quiet), jobs=jobs)
     say(f"study done in {res.elapsed:.1f} s")
 
     conv = None
@@ -306,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(run_study(robot, replace(spec, samples_per_period=n), laws, chunk_poses=chunk,
                                   periodic_shortcut=not args.full_periods, exclude_limit_violations=exclude,
                                   combined_fn=combined_fn, progress=not (args.no_progress or args.quiet),
-                                  jobs=args.jobs))
+                                  jobs=jobs))
         conv = convergence_table(runs, list(args.convergence))
 
     rows = info = None
@@ -321,11 +353,17 @@ def main(argv: list[str] | None = None) -> int:
                            for k, v in actuator.values.items()}}
     report = build_report(res, rows, info, conv)
     t0 = time.perf_counter()
-    written = write_outputs(report, args.out, plots=not args.no_plots)
+    plots = "none" if args.no_plots else args.plots
+    from .study_report import GRID_QUANTITIES
+    try:
+        written = write_outputs(report, args.out, plots=plots != "none",
+                                plot_quantities=GRID_QUANTITIES if plots == "all" else None, jobs=jobs)
+    except OSError as exc:
+        print(f"design_study: error: cannot write the outputs to {args.out}: {exc}", file=sys.stderr)
+        return 2
     say(f"wrote {len(written)} files in {time.perf_counter() - t0:.1f} s")
-    if not args.quiet:
-        print((Path(args.out) / "summary.md").read_text(encoding="utf-8").split("## 1)")[0])
-    print(f"outputs: {Path(args.out).resolve()}")
+    say(console_summary(report))
+    print(f"outputs: {Path(args.out).resolve()} (summary.md, results.json, *.csv, figures/)")
     return 0
 
 

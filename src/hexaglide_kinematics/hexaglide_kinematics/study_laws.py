@@ -104,7 +104,7 @@ class StudySpec:
     angle_offsets_deg: tuple[float, ...] = (-15.0, 0.0, 15.0)
     frequency: float = 0.7               # f [Hz]
     amplitudes: tuple[float, ...] = (0.5, 0.3, 0.25, math.radians(15), math.radians(15), math.radians(15))
-    samples_per_period: int = 128
+    samples_per_period: int = 64
     periods: int = 2
 
     def __post_init__(self) -> None:

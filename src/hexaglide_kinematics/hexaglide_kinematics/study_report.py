@@ -32,8 +32,10 @@ from .study_engine import ABS_QUANTITIES, QUANTITY_INFO, StudyResult
 __all__ = ["build_report", "write_outputs", "plot_heatmaps", "GRID_QUANTITIES"]
 
 GRID_QUANTITIES = ("stroke",) + ABS_QUANTITIES + ("ujoint_angle", "platform_angle")
-# quantities drawn as heatmaps (thesis: tau Figs. 4-11..4-13, U-joint Fig. 4-14, F_Az Figs. 4-16..4-18)
-PLOT_QUANTITIES = ("tau", "F_Az", "U_force")
+# figures drawn by default: tau and F_Az for every law (Figs. 4-11..4-13, 4-16..4-18, 4-20, 4-21) and the U-joint
+# force for 4) mov. alpha (Fig. 4-14); ``--plots all`` draws every quantity of GRID_QUANTITIES for every law.
+PLOT_QUANTITIES = ("tau", "F_Az")
+EXTRA_PLOTS = (("mov_alpha", "U_force"),)
 
 
 def _clean(obj: Any) -> Any:
@@ -121,7 +123,8 @@ def _fmt(v: float) -> str:
     return "" if v is None or not np.isfinite(v) else f"{v:.6g}"
 
 
-def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = True) -> list[Path]:
+def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = True,
+                  plot_quantities: Sequence[str] | None = None, jobs: int = 1) -> list[Path]:
     """Write every output file; returns the paths written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -210,7 +213,7 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
         fh.write(summary_markdown(report))
 
     if plots:
-        written += plot_heatmaps(report, out / "figures")
+        written += plot_heatmaps(report, out / "figures", plot_quantities, jobs)
     return written
 
 
@@ -300,48 +303,93 @@ def summary_markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_heatmaps(report: dict, fig_dir: str | os.PathLike, quantities: Sequence[str] = PLOT_QUANTITIES) -> list[Path]:
+_PLOT_REPORT: dict | None = None
+_PLOT_INFO = {"ujoint_angle": ("max U-joint misalignment angle", "rad", "4.4.1"),
+              "platform_angle": ("max platform-joint misalignment angle", "rad", "4.4.1")}
+
+
+def plot_tasks(report: dict, quantities: Sequence[str] | None = None) -> list[tuple[str, str]]:
+    """(law key, quantity) pairs to draw: the defaults, or every given quantity for every law."""
+    tasks = []
+    for lk, ld in report["laws"].items():
+        for q in (quantities or PLOT_QUANTITIES):
+            if q in ld["grid"]:
+                tasks.append((lk, q))
+    if quantities is None:
+        tasks += [t for t in EXTRA_PLOTS if t[0] in report["laws"] and t not in tasks]
+    return tasks
+
+
+def _plot_worker(args) -> list[str]:
+    fig_dir, tasks = args
+    return [str(p) for p in _draw(_PLOT_REPORT, Path(fig_dir), tasks)]
+
+
+def plot_heatmaps(report: dict, fig_dir: str | os.PathLike, quantities: Sequence[str] | None = None,
+                  jobs: int = 1) -> list[Path]:
     """Per law and quantity one PNG: 2x3 heatmaps over the y-z grid (one per chain), or max-vs-coordinate lines
-    for the laws whose grid is one-dimensional (2: mov. y over z, 3: mov. z over y; like Figs. 4-20, 4-21)."""
+    for the laws whose grid is one-dimensional (2: mov. y over z, 3: mov. z over y; like Figs. 4-20, 4-21).
+    ``jobs`` > 1 draws in forked worker processes (matplotlib needs ~1 s per figure on a loaded machine)."""
+    global _PLOT_REPORT
+    fig_dir = Path(fig_dir)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    tasks = plot_tasks(report, quantities)
+    if jobs > 1 and len(tasks) > 1:
+        import multiprocessing as mp
+        _PLOT_REPORT = report
+        try:
+            with mp.get_context("fork").Pool(min(jobs, len(tasks))) as pool:
+                parts = pool.map(_plot_worker, [(str(fig_dir), tasks[i::jobs]) for i in range(jobs)])
+        finally:
+            _PLOT_REPORT = None
+        return sorted(Path(p) for part in parts for p in part)
+    return _draw(report, fig_dir, tasks)
+
+
+def _draw(report: dict, fig_dir: Path, tasks: Sequence[tuple[str, str]]) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig_dir = Path(fig_dir)
-    fig_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for lk, ld in report["laws"].items():
+    for lk, q in tasks:
+        ld = report["laws"][lk]
         ys = np.asarray(ld["y_values"], dtype=float)
         zs = np.asarray(ld["z_values"], dtype=float)
-        for q in quantities:
-            if q not in ld["grid"]:
-                continue
-            g = np.asarray(ld["grid"][q], dtype=float)
-            label, unit, _ref = QUANTITY_INFO[q]
-            if len(ys) > 1 and len(zs) > 1:
-                fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), constrained_layout=True)
-                vmin, vmax = np.nanmin(g) if np.any(np.isfinite(g)) else 0, np.nanmax(g) if np.any(np.isfinite(g)) else 1
-                for ch in range(6):
-                    ax = axes.flat[ch]
-                    im = ax.pcolormesh(ys, zs, g[:, :, ch].T, shading="nearest", vmin=vmin, vmax=vmax, cmap="viridis")
-                    ax.set_title(f"chain {ch + 1}")
-                    ax.set_xlabel("y [m]")
-                    ax.set_ylabel("z [m]")
-                    ax.set_aspect("equal")
-                fig.colorbar(im, ax=axes, shrink=0.8, label=f"{label} [{unit}]")
-                fig.suptitle(f"{ld['label']}: {label}, max over orientation offsets and time")
-            else:
-                fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
-                xv, xl = (zs, "z [m]") if len(ys) == 1 else (ys, "y [m]")
-                for ch in range(6):
-                    ax.plot(xv, g[:, :, ch].ravel(), marker="o", ms=3, label=f"chain {ch + 1}")
-                ax.set_xlabel(xl)
-                ax.set_ylabel(f"{label} [{unit}]")
-                ax.grid(True, alpha=0.3)
-                ax.legend()
-                ax.set_title(f"{ld['label']}: {label}, max over orientation offsets and time")
-            p = fig_dir / f"{lk}_{q}.png"
-            fig.savefig(p, dpi=90)
-            plt.close(fig)
-            written.append(p)
+        g = np.asarray(ld["grid"][q], dtype=float)
+        label, unit, _ref = _PLOT_INFO.get(q) or QUANTITY_INFO[q]
+        if len(ys) > 1 and len(zs) > 1:
+            # fixed layout (constrained_layout costs ~1 s per figure here)
+            fig = plt.figure(figsize=(12, 7))
+            fin = np.isfinite(g)
+            vmin, vmax = (float(np.min(g[fin])), float(np.max(g[fin]))) if np.any(fin) else (0.0, 1.0)
+            dy = (ys[1] - ys[0]) / 2
+            dz = (zs[1] - zs[0]) / 2
+            extent = (ys[0] - dy, ys[-1] + dy, zs[0] - dz, zs[-1] + dz)
+            for ch in range(6):
+                r, c = divmod(ch, 3)
+                ax = fig.add_axes((0.06 + c * 0.28, 0.53 - r * 0.45, 0.23, 0.36))
+                im = ax.imshow(g[:, :, ch].T, origin="lower", extent=extent, vmin=vmin, vmax=vmax,
+                               cmap="viridis", aspect="auto", interpolation="nearest")
+                ax.set_title(f"chain {ch + 1}", fontsize=10)
+                ax.set_xlabel("y [m]", fontsize=9)
+                ax.set_ylabel("z [m]", fontsize=9)
+                ax.tick_params(labelsize=8)
+            cax = fig.add_axes((0.91, 0.12, 0.015, 0.72))
+            fig.colorbar(im, cax=cax, label=f"{label} [{unit}]")
+            fig.suptitle(f"{ld['label']}: {label}, max over orientation offsets and time")
+        else:
+            fig, ax = plt.subplots(figsize=(8, 5))
+            xv, xl = (zs, "z [m]") if len(ys) == 1 else (ys, "y [m]")
+            for ch in range(6):
+                ax.plot(xv, g[:, :, ch].ravel(), marker="o", ms=3, label=f"chain {ch + 1}")
+            ax.set_xlabel(xl)
+            ax.set_ylabel(f"{label} [{unit}]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+            ax.set_title(f"{ld['label']}: {label}, max over orientation offsets and time", fontsize=10)
+        p = fig_dir / f"{lk}_{q}.png"
+        fig.savefig(p, dpi=80)
+        plt.close(fig)
+        written.append(p)
     return written
