@@ -14,7 +14,7 @@ source "$ROOT/scripts/env.sh"
 # Keep DDS on this machine unless the user says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 
-has_module() { python -c "import importlib.util, sys; sys.exit(0 if importlib.util.find_spec('$1') else 1)" 2>/dev/null; }
+has_module() { "$HEXAGLIDE_PY" -c "import importlib.util, sys; sys.exit(0 if importlib.util.find_spec('$1') else 1)" 2>/dev/null; }
 
 EXE="$ROOT/ros2_ws/install/hexaglide_hil/lib/hexaglide_hil/hil_session"
 if [[ -x "$EXE" ]] && has_module hexaglide_hil.bringup; then
@@ -22,7 +22,7 @@ if [[ -x "$EXE" ]] && has_module hexaglide_hil.bringup; then
     exec "$EXE" "$@"
 elif has_module hexaglide_kinematics.demo; then
     echo "[hil_session] hexaglide_hil.bringup not available yet: running the kinematics demo (python -m hexaglide_kinematics.demo $*)"
-    exec python -m hexaglide_kinematics.demo "$@"
+    exec "$HEXAGLIDE_PY" -m hexaglide_kinematics.demo "$@"
 else
     echo "[hil_session] ERROR: neither hexaglide_hil.bringup (hil_session) nor hexaglide_kinematics.demo is installed" >&2
     exit 1
