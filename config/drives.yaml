@@ -1,0 +1,106 @@
+# Six toothed-belt servo axes of the Hexaglide on one CANopen bus (CiA 301 + CiA 402 drive profile).
+# Read by hexaglide_drivers.config.load_drive_config (validated; errors name the key). Per-axis values are a scalar
+# (same for all six) or a list of six in slider order slider_1 .. slider_6.
+# Sources are marked like config/actuators/*.yaml:
+#   datasheet   - from a manufacturer document named next to it
+#   placeholder - order of magnitude for the size class, NOT checked against a datasheet here; replace from the
+#                 real axis / motor / drive documents when commissioning the rig.
+
+bus:
+  interface: remote          # socketcan (real rig, e.g. can0) | remote (python-can-remote hub, see can_hub) | virtual
+  channel: hexaglide         # socketcan: netdev name; remote: hub channel label; virtual: in-process channel name
+  host: 127.0.0.1            # remote only: the hub always listens on loopback
+  port: 54701                # remote only: hub TCP port (python-can-remote default)
+  bitrate: 1000000           # [bit/s] classic CAN; socketcan: must match `ip link set can0 type can bitrate ...`
+  max_load: 0.60             # refuse to start when the worst-case cyclic load exceeds this fraction of the bitrate
+
+cycle:
+  period: 0.004              # SYNC period [s] owned by DriveMaster.run (0x60C2 interpolation period)
+  mode: csp                  # csp (CiA 402 mode 8, default) | ip (mode 7, linear interpolation, 0x60C1:01)
+  deadline_tolerance: 0.25   # a cycle whose SYNC leaves later than this fraction of the period counts as missed
+  spin_margin: 0.0004        # [s] sleep until this long before the deadline, then spin (yielding the GIL)
+  max_missed_tpdo: 3         # consecutive cycles without a TPDO from a drive -> fault (synchronized halt)
+  realtime_priority: 0       # >0: try SCHED_FIFO with this priority for the cycle thread (needs CAP_SYS_NICE)
+
+master:
+  node_id: 127               # the master's own heartbeat producer id (the drives consume it, 0x1016)
+  heartbeat_period: 0.1      # [s] master heartbeat
+  boot_timeout: 5.0          # [s] wait for all boot-up messages after NMT reset
+  sdo_timeout: 0.5           # [s] per SDO transfer
+  state_timeout: 2.0         # [s] for enable / disable / recover / homing steps
+
+drives:
+  node_ids: [1, 2, 3, 4, 5, 6]
+  heartbeat_period: 0.1              # [s] 0x1017 producer time written to every drive
+  heartbeat_loss_factor: 2.5         # drive lost after this many heartbeat periods of silence (<= 3)
+  master_heartbeat_timeout: 0.3      # [s] 0x1016:01 consumer time written to the drives (master lost -> quick stop)
+  quick_stop_option: 6               # 0x605A: 6 = quick-stop ramp, stay in QUICK STOP ACTIVE (recover -> enable)
+  quick_stop_deceleration: 20.0      # [m/s^2] 0x6085
+  following_error_window: 0.015      # [m] 0x6065
+  max_velocity: 3.5                  # [m/s] 0x607F (hexaglide.yaml slider_velocity_max)
+  max_force: 1000.0                  # [N] torque-offset feedforward is clamped to this (axis max feed force)
+  position_min: -0.99                # [m] 0x607D:01 software limit (stroke +-1.0 m, supervisor margin 0.02 m)
+  position_max: 0.99                 # [m] 0x607D:02
+  max_command_step_factor: 1.5       # a position command step > factor * max_velocity * period halts all six
+
+scaling:
+  feed_constant: 0.125       # [m/rev] EGC-120-TB class (placeholder, as config/actuators/festo_egc_120_tb_kf.yaml)
+  counts_per_rev: 131072     # encoder increments per motor revolution (17-bit single-turn of a multi-turn absolute)
+  gear_ratio: 3.0            # motor revolutions per pulley revolution (planetary gearbox i = 3; 3000 min^-1 = 2.08 m/s)
+  sign: [1, 1, 1, 1, 1, 1]   # +1: drive positive direction = +lambda (+x along the rail)
+  offset: [1000000, 1000000, 1000000, 1000000, 1000000, 1000000]   # increments at lambda = 0 (absolute encoder)
+  rated_torque: 4.77         # [N m] 0x6076 of the motor (1.5 kW / 3000 min^-1 AC servo class: 1500 W / 314 rad/s)
+
+homing:
+  method: absolute           # absolute (multi-turn encoder + scaling.offset, no motion) | drive (0x6098 homing mode)
+  drive_method: 37           # 0x6098 when method = drive (35/37: current position = home offset 0x607C)
+  search_speed: 0.02         # [m/s] 0x6099:01
+  zero_speed: 0.005          # [m/s] 0x6099:02
+  acceleration: 0.5          # [m/s^2] 0x609A
+  max_abs_error: 0.002       # [m] absolute: every axis must read lambda within [position_min, position_max] +- this
+
+pdo:
+  # Mapped objects by name: target_position, ip_data, controlword, torque_offset, velocity_offset, position_actual,
+  # statusword, torque_actual, velocity_actual, following_error_actual, error_code, mode_display.
+  # Default: RPDO1 8 bytes + RPDO2 4 bytes (velocity offset), TPDO1 8 bytes -> 56 % of 1 Mbit/s at 250 Hz.
+  rpdo:
+    - [target_position, torque_offset, controlword]
+    - [velocity_offset]
+  tpdo:
+    - [position_actual, statusword, torque_actual]
+
+# ----------------------------------------------------------------------------------------------------------------
+# Mock drives (hexaglide_drivers.mock_node): the drive firmware behaviour and the plant behind each drive.
+# ----------------------------------------------------------------------------------------------------------------
+mock:
+  mechanism: full            # full: six carriages coupled through the forward dynamics of config/hexaglide.yaml
+                             # rigid: each carriage a free mass (slider mass only; unit tests without the mechanism)
+  robot_config: hexaglide.yaml
+  substep: 0.001             # [s] max integration sub-step (semi-implicit Euler); the SYNC period is split evenly
+  mechanism_refresh: 0.010   # [s] the mechanism's inertia / bias terms (FK, A, b) are re-linearised this often
+  sync_timeout: 0.1          # [s] no SYNC for this long while OPERATION ENABLED in CSP/IP -> quick stop + EMCY 0x8700
+  following_error_timeout: 0.01  # [s] 0x6066: following error beyond 0x6065 for this long -> fault 0x8611
+  initial_lambda: 0.0        # [m] slider positions at start (scalar or six values)
+  servo:
+    # Drive loops (cascade as in CiA 402 CSP): position P -> velocity PI -> force (current) limit; the velocity
+    # offset 0x60B1 adds to the velocity demand, the torque offset 0x60B2 to the force demand. Sample time = substep.
+    position_gain: 40.0      # [1/s] Kv (belt axes with heavy loads: 20 .. 60 1/s)
+    velocity_gain: 30000.0   # [N/(m/s)] velocity-loop P gain on the motor-side velocity (tuned on this plant: crossover
+                             # ~ Kp / M_eff = 30000 / 200 kg ~ 150 rad/s; lower gains limit-cycle against the belt mode)
+    velocity_integral_time: 0.04   # [s] Ti of the velocity-loop PI
+    force_limit: 1000.0      # [N] min(motor peak 3 x 4.77 N m x i 3 x 2 pi / 0.125 m = 2157 N, belt max feed force 1000 N
+                             # placeholder of the EGC-120-TB class)
+    velocity_feedforward: 0.0  # internal velocity feedforward from the target increments (0..1); the master sends 0x60B1
+  motor:
+    rotor_inertia: 2.3e-4    # [kg m^2] motor + gearbox input, 1.5 kW low/medium-inertia servo (placeholder; 1.5e-4 .. 6e-4)
+    pulley_inertia: 3.0e-4   # [kg m^2] drive pulley + coupling + share of the belt, at the pulley (placeholder)
+    viscous: 2.0             # [N/(m/s)] motor-side bearing damping at the slider (placeholder)
+  belt:
+    stiffness: 1.0e+6        # [N/m] effective belt stiffness at mid stroke, steel-cord AT belt of a size-120 axis
+                             # (placeholder: c_spec (1/L1 + 1/L2), c_spec ~ 5e5 N per unit strain, L1 = L2 = 1 m)
+    damping: 400.0           # [N/(m/s)] belt internal damping (placeholder, ~3 % of critical against the carriage)
+  friction:
+    viscous: 30.0            # [N/(m/s)] carriage guide + seals (placeholder)
+    coulomb: 25.0            # [N] breakaway of a size-120 belt axis (placeholder, from ~0.5 N m no-load torque at the pulley)
+    velocity_epsilon: 0.005  # [m/s] Coulomb friction smoothed with tanh(v / epsilon)
+  encoder_offset: [1000000, 1000000, 1000000, 1000000, 1000000, 1000000]  # raw increments at lambda = 0 (the rig)

@@ -1,0 +1,229 @@
+"""DriveMaster against the mock drives on an in-process python-can `virtual` bus (no processes, no ROS).
+
+Generous timeouts (in-process the mock's plant competes with the master for the GIL on a loaded machine); the
+assertions are on behaviour (states, same-cycle halts, bounded errors), never on wall-clock timing.
+"""
+import itertools
+import logging
+import threading
+
+import numpy as np
+import pytest
+
+from hexaglide_drivers import cia402 as ds
+from hexaglide_drivers.budget import BusBudgetError
+from hexaglide_drivers.config import load_drive_config
+from hexaglide_drivers.master import CycleCommand, DriveError, DriveMaster
+from hexaglide_drivers.mock_drives import MockDriveSet
+
+logging.getLogger("canopen").setLevel(logging.WARNING)
+_chan = itertools.count()
+
+
+def _cfg(mech="rigid", **extra):
+    over = {"bus": {"interface": "virtual", "channel": f"hexaglide_unit_{next(_chan)}"},
+            "cycle": {"period": 0.01, "max_missed_tpdo": 25},
+            "drives": {"heartbeat_period": 0.2, "master_heartbeat_timeout": 2.0},
+            "master": {"sdo_timeout": 2.0, "state_timeout": 20.0},
+            "mock": {"mechanism": mech, "sync_timeout": 1.0}}
+    for k, v in extra.items():
+        over.setdefault(k, {}).update(v)
+    return load_drive_config(overrides=over)
+
+
+@pytest.fixture
+def rig(request):
+    mech = getattr(request, "param", "rigid")
+    cfg = _cfg(mech)
+    mock = MockDriveSet(cfg)
+    mock.start()
+    master = DriveMaster(cfg)
+    yield cfg, mock, master
+    master.shutdown()
+    mock.stop()
+
+
+def _run(master, fn, seconds_of_cycles):
+    """Run the master cycle for a number of cycles (counted in cycles, not wall time)."""
+    stop = threading.Event()
+    n_cycles = int(round(seconds_of_cycles / master.cfg.cycle_period))
+    log = []
+
+    def cyc(fb):
+        log.append(fb)
+        if len(log) >= n_cycles:
+            stop.set()
+        return fn(fb, len(log) - 1)
+    th = threading.Thread(target=master.run, args=(cyc, stop))
+    th.start()
+    return th, stop, log
+
+
+def test_boot_configure_home_enable(rig):
+    cfg, mock, master = rig
+    budget = master.configure()
+    assert budget.ok
+    # the mapping was written by the master and read back by the slaves at NMT start
+    assert all(len(d.rpdo_codecs) == len(cfg.rpdo) and len(d.tpdo_codecs) == len(cfg.tpdo) for d in mock.drives)
+    cob, _, keys = mock.drives[0].rpdo_codecs[0]
+    assert cob == 0x201 and keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
+    assert mock._param(mock.drives[2], 0x1017) == 200 and mock._param(mock.drives[2], 0x6060) == 8
+    assert mock._param(mock.drives[0], 0x60C2, 1) == 10 and mock._param(mock.drives[0], 0x60C2, 2) in (-3, 253)
+    with pytest.raises(RuntimeError, match="home"):
+        master.enable()                      # no motion before homing
+    master.home()
+    master.enable()
+    assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
+    diag = master.diagnostics()
+    assert len(diag) == 7 and diag[-1]["values"]["bus_load_percent"]
+
+
+def test_csp_sinusoid_bounded_error_and_same_cycle_halt_on_emcy(rig):
+    cfg, mock, master = rig
+    master.configure()
+    master.home()
+    master.enable()
+    p0 = master.last_feedback.position if master.last_feedback else None
+    start = {}
+    injected = {}
+
+    def fn(fb, i):
+        if i == 0:
+            start["p0"] = fb.position.copy()
+        t = i * cfg.cycle_period
+        a = 0.01 * min(1.0, t)
+        w = 2 * np.pi * 0.5
+        if i == 150 and fb.all_enabled:
+            injected["cycle"] = fb.cycle
+            mock.inject("emcy", 3, 0x2310)
+        return CycleCommand(position=start["p0"] + a * np.sin(w * t), velocity=np.full(6, a * w * np.cos(w * t)))
+
+    th, stop, log = _run(master, fn, 2.2)
+    th.join(120)
+    assert not th.is_alive()
+    assert p0 is None or p0.shape == (6,)
+    # tracking before the fault: the feedback follows the command (one-period transport delay + lag)
+    fbs = [fb for fb in log[50:149] if fb.all_enabled]
+    assert len(fbs) > 60
+    err = [np.max(np.abs(fb.position - (start["p0"] + 0.01 * min(1.0, (fb.cycle - log[0].cycle - 2) * cfg.cycle_period)
+                                         * np.sin(2 * np.pi * 0.5 * (fb.cycle - log[0].cycle - 2) * cfg.cycle_period))))
+           for fb in fbs]
+    assert max(err) < 2e-3
+    # EMCY on slider_4 -> one synchronized halt, and the mock saw the quick stop of the other five at one SYNC
+    assert master.halt_log, "no synchronized halt"
+    h = master.halt_log[0]
+    assert "slider_4" in h["reason"] and ("EMCY 0x2310" in h["reason"] or "FAULT" in h["reason"])
+    others = [k for k in range(6) if k != 3]
+    assert all(h["controlwords"][k] == ds.CW_QUICK_STOP for k in others)
+    qs = {mock.quick_stop_sync[k] for k in others}
+    assert len(qs) == 1, f"quick stop at different SYNCs: {mock.quick_stop_sync}"
+    assert mock.drives[3].state == ds.FAULT
+    assert all(mock.drives[k].state == ds.QUICK_STOP_ACTIVE for k in others)
+    # recover: fault reset (bit-7 edge) + re-enable, all six back in OPERATION ENABLED
+    master.recover()
+    assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
+    assert any(cw == ds.CW_FAULT_RESET for (_, k, cw) in mock.cw_log if k == 3)
+    assert not master.faults()
+
+
+def test_recover_while_running_and_halt_request(rig):
+    cfg, mock, master = rig
+    master.configure()
+    master.home()
+    master.enable()
+    th, stop, log = _run(master, lambda fb, i: None, 60.0)
+    try:
+        master.halt("operator halt")
+        assert master.halt_log[-1]["reason"] == "operator halt"
+        master.recover(timeout=20.0)
+        assert all(s == ds.OPERATION_ENABLED for s in master.last_feedback.state) or \
+            all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
+        mock.inject("overcurrent", 0)
+        for _ in range(2000):
+            if master.last_feedback is not None and master.last_feedback.halted:
+                break
+            threading.Event().wait(0.01)
+        assert master.last_feedback.halted
+        assert any("0x2310" in f or "FAULT" in f for f in master.faults())
+        master.recover(timeout=20.0)
+        assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
+    finally:
+        stop.set()
+        th.join(30)
+
+
+def test_command_step_and_nonfinite_command_halt(rig):
+    cfg, mock, master = rig
+    master.configure()
+    master.home()
+    master.enable()
+
+    def fn(fb, i):
+        if i < 20:
+            return CycleCommand(position=fb.position)
+        return CycleCommand(position=fb.position + 0.2)      # 0.2 m in one cycle: refused
+
+    th, stop, log = _run(master, fn, 0.5)
+    th.join(60)
+    assert master.halt_log and "command step" in master.halt_log[0]["reason"]
+    # the refused step never reached the drives: the targets stayed at the actual positions
+    assert all(abs(mock._m(d.k, d.target_inc) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
+    master.recover()
+    th, stop, log = _run(master, lambda fb, i: CycleCommand(position=np.full(6, np.nan)), 0.2)
+    th.join(60)
+    assert any("invalid cycle command" in h["reason"] for h in master.halt_log)
+
+
+def test_heartbeat_loss_detected_within_three_periods(rig):
+    cfg, mock, master = rig
+    master.configure()
+    master.home()
+    master.enable()
+    th, stop, log = _run(master, lambda fb, i: None, 60.0)
+    try:
+        mock.inject("stop_heartbeat", 4)
+        for _ in range(3000):
+            if master.lost_detected_at is not None and master.last_feedback.halted:
+                break
+            threading.Event().wait(0.01)
+        assert master.lost_detected_at is not None
+        gap = master.lost_detected_at - master.lost_last_heartbeat
+        assert cfg.heartbeat_timeout <= gap <= 3 * cfg.heartbeat_period
+        assert "slider_5" in master.halt_log[-1]["reason"] and "heartbeat lost" in master.halt_log[-1]["reason"]
+    finally:
+        stop.set()
+        th.join(30)
+
+
+def test_drive_homing_method(rig):
+    cfg, mock, master = rig
+    master.cfg.homing = type(cfg.homing)(method="drive", drive_method=37, search_speed=0.02, zero_speed=0.005,
+                                          acceleration=0.5, max_abs_error=0.002)
+    master.configure()
+    master.home()
+    assert master.homed
+    assert np.allclose(master.scaling.inc_to_position(master._pos_inc), 0.0, atol=1e-6)
+    assert sum("homed (method 37)" in e for e in mock.events) == 6
+    master.enable()
+    assert all(d.state == ds.OPERATION_ENABLED and d.mode == ds.MODE_CSP for d in mock.drives)
+
+
+def test_over_budget_config_refused_before_touching_the_bus():
+    cfg = _cfg(cycle={"period": 0.002})
+    master = DriveMaster(cfg)
+    try:
+        with pytest.raises(BusBudgetError, match="REFUSED"):
+            master.configure()
+        assert not master.configured
+    finally:
+        master.shutdown()
+
+
+def test_missing_drives_reported_by_name():
+    cfg = _cfg(master={"boot_timeout": 0.3})
+    master = DriveMaster(cfg)
+    try:
+        with pytest.raises(DriveError, match="slider_1 .node 1.*slider_6"):
+            master.configure()
+    finally:
+        master.shutdown()
