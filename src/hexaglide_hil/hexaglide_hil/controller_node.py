@@ -101,9 +101,13 @@ class ControllerNode(Node):
             else:
                 self.declare_parameter(k, dv)
         values = {}
+        from rclpy.exceptions import ParameterUninitializedException
         for k in flat:
-            p = self.get_parameter(k)
-            values[k] = [] if p.type_ == Parameter.Type.NOT_SET else p.value
+            try:
+                p = self.get_parameter(k)
+                values[k] = [] if p.type_ == Parameter.Type.NOT_SET else p.value
+            except ParameterUninitializedException:      # an empty list in the YAML (typed, no value)
+                values[k] = []
             if isinstance(values[k], (tuple,)) or type(values[k]).__name__ == "array":
                 values[k] = list(values[k])
         node_keys = set(NODE_PARAMS_DEFAULTS) | {"drive_config"}

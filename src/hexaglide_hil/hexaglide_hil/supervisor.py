@@ -191,21 +191,17 @@ class Supervisor:
         if np.any(np.abs(poses[:, 3:]) > math.pi):
             k = _first_bad(np.any(np.abs(poses[:, 3:]) > math.pi, axis=1))
             return Verdict(False, f"orientation beyond +-pi in point {k}")
-        rep = self.robot.check(poses)
-        ok = np.atleast_1d(rep.ok)
-        if not np.all(ok):
-            k = _first_bad(~ok)
-            return Verdict(False, f"outside the workspace at point {k}: {rep.summary(3)}")
         with np.errstate(all="ignore"):
             lam = self.robot.ik(poses)
             lamd = self.robot.ik_velocity(poses, sp.twists)
             lamdd = self.robot.ik_acceleration(poses, sp.twists, sp.accels)
         if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(lamd)) and np.all(np.isfinite(lamdd))):
-            return Verdict(False, "inverse kinematics failed (no reach)")
+            k = _first_bad(~np.all(np.isfinite(lam), axis=1))
+            return Verdict(False, f"outside the workspace at point {max(k, 0)}: a leg cannot reach (inverse kinematics)")
         out = np.any((lam < self.lo) | (lam > self.hi), axis=1)
         if np.any(out):
             k = _first_bad(out)
-            return Verdict(False, f"slider stroke (margin {self.margin} m) exceeded at point {k}")
+            return Verdict(False, f"outside the workspace at point {k}: slider stroke (margin {self.margin} m) exceeded")
         f = cfg.follow_factor
         for name, val, lim in (("velocity", lamd, self.limits.v_max), ("acceleration", lamdd, self.limits.a_max)):
             bad = np.abs(val) > f * lim
@@ -230,6 +226,12 @@ class Supervisor:
                 if step[s] > cfg.max_step:
                     return Verdict(False, f"step of {step[s]:.4f} m on {self.names[s]} from the last valid setpoint "
                                           f"(max {cfg.max_step} m): the limits cannot follow")
+        # passive joints, leg clearance, conditioning (and reach/stroke again): the costly check, last
+        rep = self.robot.check(poses)
+        ok = np.atleast_1d(rep.ok)
+        if not np.all(ok):
+            k = _first_bad(~ok)
+            return Verdict(False, f"outside the workspace at point {k}: {rep.summary(3)}")
         return Verdict(True, "", replace(sp, t=t, poses=poses, lam=lam, lamd=lamd, lamdd=lamdd))
 
     def sample_sliders(self, sp: Setpoint, t: float) -> np.ndarray | None:
