@@ -117,6 +117,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--full-periods", action="store_true",
                    help="evaluate every sample of every period (default: the distinct phases of one period only, "
                         "which is exact because the motion is periodic and the model has no state)")
+    p.add_argument("--symmetry", choices=("auto", "off"), default="auto",
+                   help="auto: when a numerical probe confirms the model is mirror-symmetric about the xz plane, "
+                        "evaluate one case of every mirror pair and obtain the other by chain permutation "
+                        "(1<->6, 2<->5, 3<->4); off: evaluate every case [%(default)s]")
     p.add_argument("--actuator", help="actuator catalogue YAML for the pass/fail check, or 'none'")
     p.add_argument("--exclude-violations", action="store_true",
                    help="leave cases that violate a limit out of the maxima (default: keep and flag them)")
@@ -323,8 +327,9 @@ def main(argv: list[str] | None = None) -> int:
         f"(mass set {robot.mass_set or '?'}, payload {robot.payload.mass:.2f} kg)")
     res = run_study(robot, spec, laws, chunk_poses=chunk, periodic_shortcut=not args.full_periods,
                     exclude_limit_violations=exclude, combined_fn=combined_fn,
-                    progress=not (args.no_progress or args.quiet), jobs=jobs)
-    say(f"study done in {res.elapsed:.1f} s")
+                    progress=not (args.no_progress or args.quiet), jobs=jobs, symmetry=args.symmetry)
+    say(f"study done in {res.elapsed:.1f} s ({sum(lr.n_evaluated_poses for lr in res.laws)} poses evaluated"
+        f"{', mirror symmetry used' if res.symmetry_used else ''})")
 
     conv = None
     if args.convergence:
@@ -338,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(run_study(robot, replace(spec, samples_per_period=n), laws, chunk_poses=chunk,
                                   periodic_shortcut=not args.full_periods, exclude_limit_violations=exclude,
                                   combined_fn=combined_fn, progress=not (args.no_progress or args.quiet),
-                                  jobs=jobs))
+                                  jobs=jobs, symmetry=args.symmetry))
         conv = convergence_table(runs, list(args.convergence))
 
     rows = info = None

@@ -22,7 +22,8 @@ import numpy as np
 from .study_laws import LAWS, LawCases, MotionLaw, StudySpec, law_cases, sample_times, trajectory
 
 __all__ = ["ABS_QUANTITIES", "QUANTITY_INFO", "CaseReduction", "LawResult", "StudyResult", "run_study",
-           "evaluate_poses", "reduce_cases", "pose_at", "run_case_loop", "geometry_mirror"]
+           "evaluate_poses", "reduce_cases", "pose_at", "run_case_loop", "geometry_mirror",
+           "model_is_mirror_symmetric", "mirror_case_index", "MIRROR_CHAINS", "MIRROR_SIGN", "MIRROR_PAIRS"]
 
 # quantities whose max |.| over time is the requirement (thesis eq. 4.3-4.6, Fig. 4-14)
 ABS_QUANTITIES: tuple[str, ...] = ("lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force")
@@ -234,6 +235,7 @@ class StudyResult:
     periodic_shortcut: bool
     exclude_limit_violations: bool
     margin_names: list[str] = field(default_factory=list)
+    symmetry_used: bool = False
 
     @property
     def n_cases(self) -> int:
@@ -265,59 +267,165 @@ def _run_chunk(args):
     return reduce_cases(q, c, n_t, phase_index)
 
 
+MIRROR_CHAINS = np.array([5, 4, 3, 2, 1, 0])            # chain i <-> 7 - i under y -> -y
+MIRROR_SIGN = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])  # pose/twist/accel under y -> -y (omega: pseudo-vector)
+_PAIRS = [(i, j) for i in range(6) for j in range(i + 1, 6)]
+MIRROR_PAIRS = np.array([_PAIRS.index(tuple(sorted((5 - i, 5 - j)))) for i, j in _PAIRS])
+
+
+def model_is_mirror_symmetric(robot, tol: float = 1e-9, n: int = 48, seed: int = 7) -> bool:
+    """Numerical probe: does the core give chain-mirrored results for xz-plane-mirrored states?
+
+    Chains 1<->6, 2<->5, 3<->4 under y -> -y, alpha -> -alpha, gamma -> -gamma (thesis 2.2.1 symmetry type 1).
+    Random states near home are evaluated through the same public calls the study uses; every study quantity
+    (absolute values) must agree to ``tol`` relative. A model edited to be asymmetric fails the probe and the study
+    then evaluates every case.
+    """
+    rng = np.random.default_rng(seed)
+    home = np.asarray(robot.home_pose, dtype=float)
+    pose = home + np.column_stack([rng.uniform(-0.3, 0.3, (n, 3)) * [1, 1, 0.6], rng.uniform(-0.2, 0.2, (n, 3))])
+    twist = rng.normal(0.0, 0.5, (n, 6))
+    accel = rng.normal(0.0, 3.0, (n, 6))
+    q = evaluate_poses(robot, pose, twist, accel)
+    qm = evaluate_poses(robot, pose * MIRROR_SIGN, twist * MIRROR_SIGN, accel * MIRROR_SIGN)
+    for k in ("lam", "lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "ujoint_angle",
+              "platform_angle", "leg_distance"):
+        a, b = np.abs(q[k]), np.abs(qm[k])
+        b = b[:, MIRROR_PAIRS] if k == "leg_distance" else b[:, MIRROR_CHAINS]
+        ok = np.isfinite(a) | np.isfinite(b)
+        if not np.allclose(a[ok], b[ok], rtol=tol, atol=tol * (1.0 + np.nanmax(a[ok], initial=0.0))):
+            return False
+    for name, m in q["margins"].items():
+        a = np.asarray(m).reshape(n, -1).min(axis=1)
+        b = np.asarray(qm["margins"][name]).reshape(n, -1).min(axis=1)
+        fin = np.isfinite(a) & np.isfinite(b)
+        if not np.allclose(a[fin], b[fin], rtol=tol, atol=tol) or np.any(np.isfinite(a) != np.isfinite(b)):
+            return False
+    return True
+
+
+def mirror_case_index(lc: LawCases) -> np.ndarray | None:
+    """Index of the mirrored case (y0 -> -y0, alpha0 -> -alpha0, gamma0 -> -gamma0) of every case, or None when
+    the case set is not closed under the mirror (asymmetric grid or offset set)."""
+    keys = {tuple(np.round(o, 10)): i for i, o in enumerate(lc.offsets)}
+    idx = np.empty(lc.n, dtype=np.int64)
+    for i, o in enumerate(lc.offsets):
+        j = keys.get(tuple(np.round(o * MIRROR_SIGN + 0.0, 10)))
+        if j is None:
+            return None
+        idx[i] = j
+    return idx
+
+
+def _mirror_reduction(sub: CaseReduction, src: np.ndarray, flip: np.ndarray, shift: int, n_t: int) -> CaseReduction:
+    """Full per-case reduction from the computed half: mirrored cases take the chain-permuted values of their
+    mirror, their time indices shifted by ``shift`` samples (half a period when the moving coordinate flips)."""
+    def chains(a):
+        out = a[src].copy()
+        out[flip] = out[flip][:, MIRROR_CHAINS]
+        return out
+
+    def chains_t(a):
+        out = chains(a)
+        out[flip] = (out[flip] + shift) % n_t
+        return out
+
+    def pairs(a, t=False):
+        out = a[src].copy()
+        out[flip] = out[flip][:, MIRROR_PAIRS]
+        if t:
+            out[flip] = (out[flip] + shift) % n_t
+        return out
+
+    def scalar(a, t=False):
+        out = a[src].copy()
+        if t:
+            out[flip] = (out[flip] + shift) % n_t
+        return out
+
+    return CaseReduction(
+        {k: chains(v) for k, v in sub.absmax.items()}, {k: chains_t(v) for k, v in sub.absarg.items()},
+        chains(sub.lam_min), chains(sub.lam_max), chains_t(sub.lam_argmin), chains_t(sub.lam_argmax),
+        {k: chains(v) for k, v in sub.ang_min.items()}, {k: chains(v) for k, v in sub.ang_max.items()},
+        {k: chains_t(v) for k, v in sub.ang_argmax.items()},
+        pairs(sub.dist_min), pairs(sub.dist_arg, True), scalar(sub.status),
+        {k: scalar(v) for k, v in sub.worst_margin.items()}, {k: scalar(v, True) for k, v in sub.worst_arg.items()})
+
+
 def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk_poses: int = 60000,
               periodic_shortcut: bool = True, exclude_limit_violations: bool = False,
               combined_fn: Callable[[dict], np.ndarray] | None = None, progress: bool = False,
-              jobs: int = 1) -> StudyResult:
-    """Run the study of ``laws`` on ``robot`` (any object with the physics-core API of docs/CONTRACTS.md)."""
+              jobs: int = 1, symmetry: str = "auto") -> StudyResult:
+    """Run the study of ``laws`` on ``robot`` (any object with the physics-core API of docs/CONTRACTS.md).
+
+    symmetry: "auto" evaluates only one case of every mirror pair (y0 -> -y0, alpha0 -> -alpha0,
+    gamma0 -> -gamma0) when :func:`model_is_mirror_symmetric` confirms the model is xz-symmetric, the grid and the
+    offset set are mirror-closed and the periodic shortcut is on (N even); the mirror case's maxima are the
+    chain-permuted values (1<->6, 2<->5, 3<->4) at the instant shifted by half a period when the moving coordinate
+    changes sign (y, alpha, gamma). "off" evaluates every case.
+    """
+    if symmetry not in ("auto", "off"):
+        raise ValueError(f"symmetry: expected 'auto' or 'off', got {symmetry!r}")
     t0 = time.perf_counter()
     t_all = sample_times(spec)
     n_per = spec.samples_per_period
-    if periodic_shortcut:
-        t_eval = t_all[:n_per]
-        phase_index = None   # indices into the first period are valid indices into t_all as well
-    else:
-        t_eval = t_all
-        phase_index = None
+    t_eval = t_all[:n_per] if periodic_shortcut else t_all
+    phase_index = None      # indices into the first period are valid indices into t_all as well
+    n_t = t_eval.shape[0]
     all_cases = [(law, law_cases(law, spec)) for law in laws]
-    total = sum(lc.n for _, lc in all_cases)
+    use_sym = (symmetry == "auto" and periodic_shortcut and n_t % 2 == 0 and all_cases
+               and model_is_mirror_symmetric(robot))
+    plans = []
+    for law, lc in all_cases:
+        mirror = mirror_case_index(lc) if use_sym else None
+        if mirror is not None:
+            canon = np.nonzero(mirror >= np.arange(lc.n))[0]
+        else:
+            canon = np.arange(lc.n)
+        plans.append((law, lc, mirror, canon))
+    total = sum(len(canon) for *_, canon in plans)
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=total, unit="case", desc="design study", dynamic_ncols=True)
     tasks = []
-    for law, lc in all_cases:
-        for s, e in _chunks(lc.n, t_eval.shape[0], chunk_poses):
-            tasks.append((law, lc, s, e))
+    for law, lc, mirror, canon in plans:
+        offs = lc.offsets[canon]
+        for s, e in _chunks(len(canon), n_t, chunk_poses):
+            tasks.append((law, offs[s:e], lc.amplitude))
     parts: dict[int, list] = {law.number: [] for law, _ in all_cases}
 
-    def job(task):
-        law, lc, s, e = task
-        return _run_chunk((robot, law, lc.offsets[s:e], lc.amplitude, spec.frequency, t_eval, phase_index,
-                           combined_fn))
+    def args_of(task):
+        law, offs, amp = task
+        return (robot, law, offs, amp, spec.frequency, t_eval, phase_index, combined_fn)
 
     if jobs > 1 and len(tasks) > 1:
         from concurrent.futures import ProcessPoolExecutor
         import multiprocessing as mp
-        ctx = mp.get_context("fork")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as ex:
-            futs = [ex.submit(_run_chunk, (robot, law, lc.offsets[s:e], lc.amplitude, spec.frequency, t_eval,
-                                            phase_index, combined_fn)) for law, lc, s, e in tasks]
-            for (law, lc, s, e), f in zip(tasks, futs):
-                parts[law.number].append(f.result())
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as ex:
+            futs = [ex.submit(_run_chunk, args_of(t)) for t in tasks]
+            for task, f in zip(tasks, futs):
+                parts[task[0].number].append(f.result())
                 if bar is not None:
-                    bar.update(e - s)
+                    bar.update(task[1].shape[0])
     else:
         for task in tasks:
-            parts[task[0].number].append(job(task))
+            parts[task[0].number].append(_run_chunk(args_of(task)))
             if bar is not None:
-                bar.update(task[3] - task[2])
+                bar.update(task[1].shape[0])
     if bar is not None:
         bar.close()
     results = []
-    for law, lc in all_cases:
+    for law, lc, mirror, canon in plans:
         red = CaseReduction.concat(parts[law.number])
-        results.append(LawResult(law, lc, t_all, red, spec.frequency, n_evaluated_poses=lc.n * t_eval.shape[0]))
+        if mirror is not None:
+            pos = np.full(lc.n, -1)
+            pos[canon] = np.arange(len(canon))
+            is_canon = pos >= 0
+            src = np.where(is_canon, pos, pos[mirror])
+            shift = 0 if MIRROR_SIGN[law.axis] > 0 else n_t // 2
+            red = _mirror_reduction(red, src, ~is_canon, shift, n_t)
+        results.append(LawResult(law, lc, t_all, red, spec.frequency, n_evaluated_poses=len(canon) * n_t))
     margin_names = list(results[0].red.worst_margin.keys()) if results else []
     info = {
         "name": getattr(robot, "name", ""), "source": getattr(robot, "source", ""),
@@ -325,8 +433,10 @@ def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk
         "payload_mass": float(getattr(getattr(robot, "payload", None), "mass", float("nan"))),
         "home_pose": [float(v) for v in np.asarray(robot.home_pose)],
     }
-    return StudyResult(spec, results, info, time.perf_counter() - t0, periodic_shortcut, exclude_limit_violations,
-                       margin_names)
+    res = StudyResult(spec, results, info, time.perf_counter() - t0, periodic_shortcut, exclude_limit_violations,
+                      margin_names)
+    res.symmetry_used = bool(use_sym)
+    return res
 
 
 def run_case_loop(robot, law: MotionLaw, offset: np.ndarray, amplitude: float, frequency: float,

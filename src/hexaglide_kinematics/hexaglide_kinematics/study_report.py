@@ -74,6 +74,7 @@ def build_report(res: StudyResult, actuator_rows: list[dict] | None = None, actu
                            "gamma_deg": math.degrees(spec.amplitudes[5])},
             "periods": spec.periods, "samples_per_period": spec.samples_per_period,
             "periodic_shortcut": res.periodic_shortcut,
+            "mirror_symmetry_used": getattr(res, "symmetry_used", False),
             "exclude_limit_violations": ex,
             "laws": [lr.law.label for lr in res.laws],
             "cases": res.n_cases,
@@ -238,7 +239,8 @@ def summary_markdown(report: dict) -> str:
                  f"payload mass {report['robot'].get('payload_mass', float('nan')):.2f} kg). "
                  f"Grid {st['grid'][0]}x{st['grid'][1]} (y +-{st['y_half']} m, z {st['z_home']} +- {st['z_half']} m), "
                  f"f = {st['frequency']} Hz, {st['periods']} periods x {st['samples_per_period']} samples"
-                 f"{' (one period evaluated: the motion is exactly periodic)' if st['periodic_shortcut'] else ''}. "
+                 f"{' (one period evaluated: the motion is exactly periodic)' if st['periodic_shortcut'] else ''}"
+                 f"{'; mirror symmetry used (one case of every y -> -y pair evaluated)' if st.get('mirror_symmetry_used') else ''}. "
                  f"{st['cases']} cases, {st['evaluated_poses']} poses evaluated in {st['elapsed_s']:.1f} s.")
     lines.append("")
     lines.append("## Cases per law")

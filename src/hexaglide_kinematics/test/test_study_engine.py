@@ -7,7 +7,8 @@ import pytest
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.study_aggregate import grid_map, law_maxima, out_of_reach, status_counts
 from hexaglide_kinematics.study_engine import (ABS_QUANTITIES, STATUS_OK, STATUS_UNREACHABLE, evaluate_poses,
-                                               geometry_mirror, run_case_loop, run_study)
+                                               geometry_mirror, mirror_case_index, model_is_mirror_symmetric,
+                                               run_case_loop, run_study)
 from hexaglide_kinematics.study_laws import LAWS, StudySpec, law_by_key, law_cases, sample_times, trajectory
 
 MIRROR = [5, 4, 3, 2, 1, 0]        # chain i <-> 7 - i (thesis chain numbering 1..6)
@@ -22,7 +23,18 @@ def robot():
 def small(robot):
     """3x3 grid, all six laws, 16 samples per period."""
     spec = StudySpec(ny=3, nz=3, samples_per_period=16)
-    return spec, run_study(robot, spec, LAWS, chunk_poses=700)   # small chunks: several chunks per law
+    res = run_study(robot, spec, LAWS, chunk_poses=700)   # small chunks: several chunks per law
+    assert res.symmetry_used
+    return spec, res
+
+
+@pytest.fixture(scope="module")
+def small_off(robot):
+    """The same study evaluating every case (no mirror shortcut)."""
+    spec = StudySpec(ny=3, nz=3, samples_per_period=16)
+    res = run_study(robot, spec, LAWS, chunk_poses=700, symmetry="off")
+    assert not res.symmetry_used
+    return spec, res
 
 
 def test_batch_matches_per_pose_core_calls(robot, small):
@@ -93,9 +105,9 @@ def test_mirror_symmetry_per_pose(robot):
         np.testing.assert_allclose(qm[k], -q[k][:, MIRROR], rtol=1e-9, atol=1e-8, err_msg=k)
 
 
-def test_mirror_symmetry_of_study_grid(small):
-    """Grid maps: chain i at +y equals chain 7-i at -y (the orientation-offset set is symmetric)."""
-    _spec, res = small
+def test_mirror_symmetry_of_study_grid(small_off):
+    """Grid maps computed case by case: chain i at +y equals chain 7-i at -y (the offset set is symmetric)."""
+    _spec, res = small_off
     for lr in res.laws:
         for k in ("tau", "F_Ay", "F_Az", "T_Ax", "U_force", "stroke"):
             g = grid_map(lr, k, False)
@@ -176,3 +188,37 @@ def test_jobs_give_same_result(robot):
     b = run_study(robot, spec, LAWS[3:4], chunk_poses=500, jobs=2)
     for k in ABS_QUANTITIES:
         np.testing.assert_array_equal(a.laws[0].red.absmax[k], b.laws[0].red.absmax[k])
+
+
+def test_mirror_shortcut_equals_full_evaluation(robot, small, small_off):
+    """The mirror shortcut (one case per y -> -y pair) reproduces every per-case maximum of the full evaluation;
+    the instants may differ only between tied maxima, and every reported instant reproduces its value."""
+    spec, a = small
+    _, b = small_off
+    t = sample_times(spec)
+    for la, lb in zip(a.laws, b.laws):
+        assert la.n_evaluated_poses < lb.n_evaluated_poses
+        for k in ABS_QUANTITIES:
+            np.testing.assert_allclose(la.red.absmax[k], lb.red.absmax[k], rtol=1e-9, atol=1e-7, err_msg=k)
+        np.testing.assert_allclose(la.red.lam_min, lb.red.lam_min, atol=1e-12)
+        np.testing.assert_allclose(la.red.dist_min, lb.red.dist_min, atol=1e-12)
+        np.testing.assert_array_equal(la.red.status, lb.red.status)
+        for k in la.red.worst_margin:
+            np.testing.assert_allclose(la.red.worst_margin[k], lb.red.worst_margin[k], rtol=1e-9, atol=1e-9)
+        mirror = mirror_case_index(la.cases)
+        flipped = np.nonzero(mirror < np.arange(la.cases.n))[0][:3]     # cases filled in from their mirror
+        for c in flipped:
+            k_tau = la.red.absarg["tau"][c]                                  # (6,) instants, one per chain
+            p, v, acc = trajectory(la.law, la.cases.offsets[c][None], la.cases.amplitude, spec.frequency, t[k_tau])
+            tau = np.abs(robot.inverse_dynamics_detail(p[0], v[0], acc[0]).tau)   # (6 instants, 6 chains)
+            np.testing.assert_allclose(np.diag(tau), la.red.absmax["tau"][c], rtol=1e-9)
+
+
+def test_asymmetric_model_disables_mirror_shortcut(robot):
+    masses = robot.slider_mass.copy()
+    masses[0] += 1.0
+    lopsided = replace(robot, slider_mass=masses)
+    assert model_is_mirror_symmetric(robot)
+    assert not model_is_mirror_symmetric(lopsided)
+    res = run_study(lopsided, StudySpec(ny=3, nz=1, samples_per_period=8), [law_by_key("y")])
+    assert not res.symmetry_used
