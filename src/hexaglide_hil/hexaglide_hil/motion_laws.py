@@ -14,7 +14,7 @@
 A pose is ``[x, y, z, roll, pitch, yaw]`` with R = Rz(yaw) Ry(pitch) Rx(roll). :meth:`SinusoidalMotion.sample`
 returns the pose, the twist (TCP linear velocity and base-frame angular velocity omega — NOT Euler-angle rates) and
 the acceleration (linear acceleration and omega-dot): omega = E(rpy) rpy_dot, omega_dot = E rpy_ddot + E_dot rpy_dot
-(App. B, eq. B.14-B.16 for this rotation sequence, via :mod:`hexaglide_kinematics.rotations`).
+(App. B, eq. B.14-B.16 for this rotation sequence; checked against :mod:`hexaglide_kinematics.rotations`).
 """
 from __future__ import annotations
 
@@ -22,11 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-try:
-    from hexaglide_kinematics import rotations as _rot
-except Exception:  # pragma: no cover - the physics core is a declared dependency
-    _rot = None
 
 __all__ = ["euler_to_twist_accel", "SinusoidalMotion", "thesis_law", "LAW_NAMES", "TABLE_4_1_AMPLITUDES"]
 
@@ -41,30 +36,23 @@ _ALIASES = {"x": "mov_x", "y": "mov_y", "z": "mov_z", "alpha": "mov_alpha", "rol
 LAW_NAMES = ("law1", "law2", "law2_constant_yaw") + tuple(_T41)
 
 
-def _rate_matrix(rpy: np.ndarray) -> np.ndarray:
+def _omega_and_dot(rpy: np.ndarray, rd: np.ndarray, rdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """omega = E(rpy) rpy_dot and omega_dot = E rpy_ddot + E_dot rpy_dot for R = Rz Ry Rx, written out element-wise
+    (App. B, eq. B.16 for this sequence; E = [[cg cb, -sg, 0], [sg cb, cg, 0], [-sb, 0, 1]]). Same result as
+    ``rotations.omega_from_rpy_rates`` / ``omega_dot_from_rpy`` (tested), without their per-call overhead."""
     cb, sb = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
     cg, sg = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
-    z, o = np.zeros_like(cb), np.ones_like(cb)
-    return np.stack((np.stack((cg * cb, -sg, z), -1), np.stack((sg * cb, cg, z), -1), np.stack((-sb, z, o), -1)), -2)
-
-
-def _omega(rpy, rd):
-    if _rot is not None:
-        return _rot.omega_from_rpy_rates(rpy, rd)
-    return np.einsum("...ij,...j->...i", _rate_matrix(rpy), rd)
-
-
-def _omega_dot(rpy, rd, rdd):
-    if _rot is not None:
-        return _rot.omega_dot_from_rpy(rpy, rd, rdd)
-    cb, sb = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
-    cg, sg = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
-    bd, gd = rd[..., 1], rd[..., 2]
-    z = np.zeros_like(cb)
-    Ed = np.stack((np.stack((-sg * gd * cb - cg * sb * bd, -cg * gd, z), -1),
-                   np.stack((cg * gd * cb - sg * sb * bd, -sg * gd, z), -1),
-                   np.stack((-cb * bd, z, z), -1)), -2)
-    return np.einsum("...ij,...j->...i", _rate_matrix(rpy), rdd) + np.einsum("...ij,...j->...i", Ed, rd)
+    ad, bd, gd = rd[..., 0], rd[..., 1], rd[..., 2]
+    add, bdd, gdd = rdd[..., 0], rdd[..., 1], rdd[..., 2]
+    w = np.empty(np.broadcast_shapes(rpy.shape, rd.shape))
+    wd = np.empty_like(w)
+    w[..., 0] = cg * cb * ad - sg * bd
+    w[..., 1] = sg * cb * ad + cg * bd
+    w[..., 2] = -sb * ad + gd
+    wd[..., 0] = cg * cb * add - sg * bdd + (-sg * gd * cb - cg * sb * bd) * ad - cg * gd * bd
+    wd[..., 1] = sg * cb * add + cg * bdd + (cg * gd * cb - sg * sb * bd) * ad - sg * gd * bd
+    wd[..., 2] = -sb * add + gdd - cb * bd * ad
+    return w, wd
 
 
 def euler_to_twist_accel(pose, pose_d, pose_dd) -> tuple[np.ndarray, np.ndarray]:
@@ -76,9 +64,7 @@ def euler_to_twist_accel(pose, pose_d, pose_dd) -> tuple[np.ndarray, np.ndarray]
     accel = np.empty_like(twist)
     twist[..., :3] = pose_d[..., :3]
     accel[..., :3] = pose_dd[..., :3]
-    rpy, rd, rdd = pose[..., 3:], pose_d[..., 3:], pose_dd[..., 3:]
-    twist[..., 3:] = _omega(rpy, rd)
-    accel[..., 3:] = _omega_dot(rpy, rd, rdd)
+    twist[..., 3:], accel[..., 3:] = _omega_and_dot(pose[..., 3:], pose_d[..., 3:], pose_dd[..., 3:])
     return twist, accel
 
 

@@ -55,12 +55,23 @@ __all__ = ["SetpointSource", "MotionLawSource", "WaveMotionSource", "CsvSource",
 
 
 # ================================================================================================ base class
-def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    a, b, g = rpy[..., 0], rpy[..., 1], rpy[..., 2]
+def _rot_vec(rpy: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """R(rpy) @ r for R = Rz(yaw) Ry(pitch) Rx(roll), rpy (N, 3), r (3,) -> (N, 3), element-wise."""
+    a, b, g = rpy[:, 0], rpy[:, 1], rpy[:, 2]
     ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
-    return np.stack((np.stack((cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa), -1),
-                     np.stack((sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa), -1),
-                     np.stack((-sb, cb * sa, cb * ca), -1)), -2)
+    out = np.empty(rpy.shape)
+    out[:, 0] = cg * cb * r[0] + (cg * sb * sa - sg * ca) * r[1] + (cg * sb * ca + sg * sa) * r[2]
+    out[:, 1] = sg * cb * r[0] + (sg * sb * sa + cg * ca) * r[1] + (sg * sb * ca - cg * sa) * r[2]
+    out[:, 2] = -sb * r[0] + cb * sa * r[1] + cb * ca * r[2]
+    return out
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return out
 
 
 class SetpointSource:
@@ -134,11 +145,12 @@ class SetpointSource:
         zero[:, 3:] = d[:, 3:]
         tw, ac = euler_to_twist_accel(zero, dd, ddd)        # omega, omega-dot of the displacement rotation
         w, wd = tw[:, 3:], ac[:, 3:]
-        Rr = np.einsum("nij,j->ni", _rpy_matrix(d[:, 3:]), r)
+        Rr = _rot_vec(d[:, 3:], r)
+        wRr = _cross(w, Rr)
         out, outd, outdd = d.copy(), dd.copy(), ddd.copy()
         out[:, :3] += Rr - r
-        outd[:, :3] += np.cross(w, Rr)
-        outdd[:, :3] += np.cross(wd, Rr) + np.cross(w, np.cross(w, Rr))
+        outd[:, :3] += wRr
+        outdd[:, :3] += _cross(wd, Rr) + _cross(w, wRr)
         return out, outd, outdd
 
     def check_times(self, dt: float, periods: int = 2) -> np.ndarray:
@@ -259,20 +271,41 @@ class WaveMotionSource(SetpointSource):
         unit = np.array([1.0 / scale] * 3 + [1.0] * 3)[:, None]    # translations / n, angles unchanged
         self.coef = amp_full * unit * np.exp(1j * components.phase)  # (6, n) model scale
         self.omega = waves.froude_scale(components.omega, "frequency", scale)   # model-scale rad/s
+        # value, first and second time derivative coefficients side by side: one product per evaluation
+        self._coef_all = np.concatenate([self.coef.T, (1j * self.omega * self.coef).T,
+                                         (-(self.omega ** 2) * self.coef).T], axis=1)       # (n, 18)
+        self._off: np.ndarray | None = None
+        self._e_off: np.ndarray | None = None
 
     def _raw(self, t):
-        n = t.size
-        q = np.empty((n, 6))
-        qd = np.empty((n, 6))
-        qdd = np.empty((n, 6))
-        C, Cd, Cdd = self.coef.T, (1j * self.omega * self.coef).T, (-(self.omega ** 2) * self.coef).T
-        step = max(1, 2_000_000 // max(1, self.omega.size))
+        n, m = t.size, self.omega.size
+        if n <= 64:
+            # per-tick path: a few points at fixed offsets from t[0]; exp(i w (t0 + d)) = exp(i w t0) exp(i w d)
+            d = t - t[0]
+            if self._off is None or self._off.shape != d.shape or float(np.max(np.abs(d - self._off))) > 1e-12:
+                self._off = d.copy()
+                self._e_off = np.exp(1j * np.multiply.outer(d, self.omega))
+            E = self._e_off * np.exp(1j * self.omega * t[0])
+            out = (E @ self._coef_all).real
+            return out[:, :6], out[:, 6:12], out[:, 12:]
+        q = np.empty((n, 18))
+        step = max(1, 2_000_000 // max(1, m))
         for i in range(0, n, step):
-            E = np.exp(1j * np.multiply.outer(t[i:i + step], self.omega))
-            q[i:i + step] = (E @ C).real
-            qd[i:i + step] = (E @ Cd).real
-            qdd[i:i + step] = (E @ Cdd).real
-        return q, qd, qdd
+            q[i:i + step] = (self._phasors(t[i:i + step]) @ self._coef_all).real
+        return q[:, :6], q[:, 6:12], q[:, 12:]
+
+    def _phasors(self, t: np.ndarray) -> np.ndarray:
+        """exp(i w t) (len(t), n). Uniformly spaced t (the dense feasibility sample) use coarse x fine products,
+        exp(i w (t0 + j B dt + k dt)) = exp(i w (t0 + j B dt)) exp(i w k dt): ~7x faster than one exp per element."""
+        L, B = t.size, 64
+        if L > 4 * B:
+            dt = (t[-1] - t[0]) / (L - 1)
+            if dt > 0 and np.all(np.abs(np.diff(t) - dt) <= 1e-9 * dt):
+                nb = -(-L // B)
+                coarse = np.exp(1j * np.multiply.outer(t[0] + np.arange(nb) * (B * dt), self.omega))
+                fine = np.exp(1j * np.multiply.outer(np.arange(B) * dt, self.omega))
+                return (coarse[:, None, :] * fine[None, :, :]).reshape(nb * B, -1)[:L]
+        return np.exp(1j * np.multiply.outer(t, self.omega))
 
     def describe(self) -> str:
         c = self.components

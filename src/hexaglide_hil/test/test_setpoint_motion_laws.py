@@ -106,14 +106,3 @@ def test_matches_core_rotations_when_available():
                                   np.concatenate([np.zeros((10, 3)), rdd], 1))
     np.testing.assert_allclose(tw[:, 3:], rot.omega_from_rpy_rates(rpy, rd), atol=1e-14)
     np.testing.assert_allclose(ac[:, 3:], rot.omega_dot_from_rpy(rpy, rd, rdd), atol=1e-14)
-
-
-def test_private_fallback_equals_core(monkeypatch):
-    import hexaglide_hil.motion_laws as ml
-    rng = np.random.default_rng(4)
-    q, qd, qdd = rng.normal(size=(3, 8, 6)) * 0.5
-    tw, ac = ml.euler_to_twist_accel(q, qd, qdd)
-    monkeypatch.setattr(ml, "_rot", None)
-    tw2, ac2 = ml.euler_to_twist_accel(q, qd, qdd)
-    np.testing.assert_allclose(tw2, tw, atol=1e-14)
-    np.testing.assert_allclose(ac2, ac, atol=1e-14)

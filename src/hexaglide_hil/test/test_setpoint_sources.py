@@ -318,3 +318,19 @@ def test_jerk_is_checked_too(robot):
     assert rep.limit == "slider jerk" and "limits.slider_jerk_max" in rep.message
     rep = check_feasibility(robot, src)
     assert rep.ok and 0 < rep.peaks["slider_jerk_ratio"] < 1
+
+
+def test_fast_paths_equal_the_direct_evaluation(spar):
+    src = jonswap_source(6.0, 10.0, spar, 75.0, np.zeros(6), 120.0, seed=2, depth=320.0, n_components=300)
+    t = np.linspace(0.0, 120.0, 12001)                       # uniform: coarse x fine phasors
+    E_direct = np.exp(1j * np.multiply.outer(t, src.omega))
+    np.testing.assert_allclose(src._phasors(t), E_direct, atol=1e-11)
+    q, qd, qdd = src._raw(t)
+    ref = (E_direct @ src._coef_all).real
+    np.testing.assert_allclose(np.hstack([q, qd, qdd]), ref, atol=1e-11)
+    offs = np.arange(6) * 0.01                               # per-tick path (cached offset phasors)
+    for t0 in (3.0, 57.123, 119.9):
+        a = src._raw(t0 + offs)
+        src._off = None
+        b = src._raw(np.concatenate([t0 + offs, np.zeros(60)]))   # > 64 points: general path
+        np.testing.assert_allclose(np.hstack(a), np.hstack(b)[:6], atol=1e-11)
