@@ -195,7 +195,7 @@ def fit_radiation(omega, b, ts: float | None = None, t_max: float | None = None,
     """Fit the state-space radiation model of one damping table B(omega) (module doc, steps 1-4).
 
     ``ts`` defaults to pi / (4 omega_max) of the table (4 samples per period of the highest tabulated frequency),
-    ``t_max`` to the time where |K| has decayed below 0.1 % of its peak (at most 300 samples). Results are cached
+    ``t_max`` to the time where |K| has decayed below 0.1 % of its peak (at most 200 samples). Results are cached
     per table (the same table is often fitted for several couplings and runs).
     """
     key = (np.asarray(omega, float).tobytes(), np.asarray(b, float).tobytes(), ts, t_max, max_order, tol)
@@ -223,7 +223,7 @@ def _fit_radiation(omega, b, ts, t_max, max_order, tol) -> RadiationFit:
         kp = np.abs(retardation_kernel(w, bb, t_probe))
         above = np.nonzero(kp > 1e-3 * kp.max())[0]
         t_max = t_probe[min(above[-1] + 1, t_probe.size - 1)] * 1.5
-    n_s = int(min(300, max(40, math.ceil(t_max / ts))))
+    n_s = int(min(200, max(40, math.ceil(t_max / ts))))
     n_s += n_s % 2
     t = np.arange(n_s) * ts
     k = retardation_kernel(w, bb, t)

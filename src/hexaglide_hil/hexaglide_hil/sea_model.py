@@ -147,6 +147,15 @@ class SeaModelConfig:
 
 
 # ----------------------------------------------------------------------------------------------- helpers
+def _ramp(t: float, t_ramp: float) -> float:
+    """Scalar cosine ramp, same as waves.cosine_ramp (fast path for the per-step code)."""
+    if t >= t_ramp:
+        return 1.0
+    if t <= 0.0:
+        return 0.0
+    return 0.5 * (1.0 - math.cos(math.pi * t / t_ramp))
+
+
 def smoothstep5(s):
     """Quintic 0 -> 1 on [0, 1] with zero slope and curvature at both ends, and its two derivatives."""
     s = np.clip(s, 0.0, 1.0)
@@ -296,6 +305,9 @@ class SeaModel:
         """Full-scale wave excitation (6,) (or (..., 6)) at full-scale time(s), with the cosine ramp."""
         if self._exc_w.size == 0:
             return np.zeros(np.shape(t_full) + (6,))
+        if isinstance(t_full, float):          # the per-step path: scalar, no broadcasting machinery
+            f = (self._exc_c @ np.exp(1j * self._exc_w * t_full)).real
+            return f * _ramp(t_full, self.cfg.wave_ramp_time)
         t_full = np.asarray(t_full, dtype=float)
         e = np.exp(1j * np.multiply.outer(t_full, self._exc_w))
         f = (e @ self._exc_c.T).real
@@ -326,7 +338,7 @@ class SeaModel:
         if not c.aero_enabled or self.aero_t is None or t - self.aero_t > c.aero_timeout:
             self.aero_stale = self.aero_t is None or t - self.aero_t > c.aero_timeout
             return np.zeros(6)
-        g = c.aero_gain * float(waves.cosine_ramp(t, c.aero_ramp_time))
+        g = c.aero_gain * _ramp(float(t), c.aero_ramp_time)
         out = np.empty(6)
         out[0:3] = waves.froude_scale(self.aero_model[0:3] * g, "force", self.n, inverse=True)
         out[3:6] = waves.froude_scale(self.aero_model[3:6] * g, "moment", self.n, inverse=True)
@@ -344,7 +356,7 @@ class SeaModel:
             self.steps += 1
             return
         dtf = self.cfg.dt_full
-        f = self.excitation(self.t_full + 0.5 * dtf) + self.aero_full()
+        f = self.excitation(float(self.t_full + 0.5 * dtf)) + self.aero_full()
         self.model.step(f)
         self.t += self.cfg.dt
         self.steps += 1
@@ -394,7 +406,7 @@ class SeaModel:
 
     # ------------------------------------------------------------------ outputs
     def floater_accel(self, state: np.ndarray, t_model: float) -> np.ndarray:
-        tf = waves.froude_scale(t_model, "time", self.n, inverse=True)
+        tf = float(waves.froude_scale(float(t_model), "time", self.n, inverse=True))
         return self.model.acceleration(state, self.excitation(tf) + self.aero_full(t_model))
 
     def predict_states(self, times: np.ndarray) -> np.ndarray:
@@ -408,7 +420,7 @@ class SeaModel:
         aero = self.aero_full()
         tf0 = self.t_full
         for k in range(max(n_max, 0)):
-            st = self.model.step_state(st, self.excitation(tf0 + (k + 0.5) * dtf) + aero)
+            st = self.model.step_state(st, self.excitation(float(tf0 + (k + 0.5) * dtf)) + aero)
             states.append(st)
         states = np.array(states)
         s = np.clip((times - self.t) / dt, 0.0, len(states) - 1)

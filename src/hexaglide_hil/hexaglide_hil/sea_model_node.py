@@ -19,11 +19,16 @@ JONSWAP sea (Hs 4 m, Tp 10 s) at 1:75, with the measured wrench when a balance p
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from typing import Any
 
-import numpy as np
+# small matrices in a real-time loop on a shared machine: a multi-threaded BLAS only adds contention
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
