@@ -121,9 +121,7 @@ def test_mock_drives_start_and_answer_on_the_bus(proc_manager, can_hub):
 
     with can.Bus(interface="remote", channel=can_hub.url) as bus:
         proc = proc_manager.start("hexaglide_drivers", "mock_drives",
-                                  ros_args=params(bus_interface="remote", bus_channel=can_hub.url,
-                                                  can_channel=can_hub.url),
-                                  HEXAGLIDE_CAN_CHANNEL=can_hub.url)
+                                  ros_args=params(interface="remote", port=can_hub.port, channel=can_hub.channel))
         seen: set[int] = set()
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and len(seen) < 6 and proc.alive():
