@@ -178,7 +178,7 @@ class Session:
                 raise RuntimeError("CAN hub did not open its port")
             time.sleep(0.05)
         bus = {"bus_interface": "remote", "bus_channel": channel, "bus_port": port}
-        mock = dict(bus)
+        mock = {"interface": "remote", "channel": channel, "port": port}
         if a.mode == "closed_loop":
             mock["aero_model"] = "rotor_thrust"
         mock.update(c.get("mock_params") or {})

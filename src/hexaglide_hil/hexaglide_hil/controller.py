@@ -315,7 +315,8 @@ class Controller:
             return v
         good = replace(good, tau=tau)
         if good.t.shape[0] > 1:
-            good = replace(good, coef=self._quintic(good))
+            good = replace(good, coef=self._quintic(good),
+                           lin=np.concatenate([tau, good.poses, good.twists, good.accels], axis=1))
         self._latest = good
         return verdict
 
@@ -391,17 +392,16 @@ class Controller:
         h_max = self.cfg.supervisor.max_extrapolation
         if ts.shape[0] > 1 and ts[0] <= t <= ts[-1]:
             k = min(int(np.searchsorted(ts, t, side="right")) - 1, ts.shape[0] - 2)
-            h = ts[k + 1] - ts[k]
-            s = (t - ts[k]) / h
-            c = sp.coef[k]
+            h = float(ts[k + 1] - ts[k])
+            s = (t - float(ts[k])) / h
             s2, s3 = s * s, s * s * s
-            lam = c[0] + s * c[1] + s2 * c[2] + s3 * c[3] + s2 * s2 * c[4] + s2 * s3 * c[5]
-            lamd = (c[1] + 2 * s * c[2] + 3 * s2 * c[3] + 4 * s3 * c[4] + 5 * s2 * s2 * c[5]) / h
-            lamdd = (2 * c[2] + 6 * s * c[3] + 12 * s2 * c[4] + 20 * s3 * c[5]) / (h * h)
-            w0 = 1.0 - s
-            return (lam, lamd, lamdd, sp.tau[k] * w0 + sp.tau[k + 1] * s,
-                    sp.poses[k] * w0 + sp.poses[k + 1] * s, sp.twists[k] * w0 + sp.twists[k + 1] * s,
-                    sp.accels[k] * w0 + sp.accels[k + 1] * s)
+            hi, hi2 = 1.0 / h, 1.0 / (h * h)
+            basis = np.array([[1.0, s, s2, s3, s2 * s2, s2 * s3],
+                              [0.0, hi, 2 * s * hi, 3 * s2 * hi, 4 * s3 * hi, 5 * s2 * s2 * hi],
+                              [0.0, 0.0, 2 * hi2, 6 * s * hi2, 12 * s2 * hi2, 20 * s3 * hi2]])
+            q = basis @ sp.coef[k]                       # (3, 6): lam, lamd, lamdd
+            lin = sp.lin[k] * (1.0 - s) + sp.lin[k + 1] * s   # tau, pose, twist, accel
+            return q[0], q[1], q[2], lin[0:6], lin[6:12], lin[12:18], lin[18:24]
         k = 0 if t < ts[0] else ts.shape[0] - 1
         h = t - ts[k]
         if abs(h) > h_max:
@@ -501,8 +501,8 @@ class Controller:
         if st == TRACKING:
             res = self.gen.step(target[0], target[1], target[2])
             s = res.state
-            fast = (not res.fallback and float(np.max(np.abs(s.position - target[0]))) < 1e-9
-                    and float(np.max(np.abs(s.velocity - target[1]))) < 1e-7)
+            fast = (not res.fallback and float(np.abs(s.position - target[0]).max()) < 1e-9
+                    and float(np.abs(s.velocity - target[1]).max()) < 1e-7)
         elif st == SOFT_START:
             off = self.offset.step(np.zeros(N), np.zeros(N), np.zeros(N))
             o = off.state

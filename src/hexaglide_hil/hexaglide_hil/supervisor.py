@@ -46,6 +46,7 @@ class Setpoint:
     lamdd: np.ndarray | None = None
     tau: np.ndarray | None = None         # (K, 6) feedforward of each point, filled by the controller
     coef: np.ndarray | None = None        # (K-1, 6, 6) slider interpolation polynomials, filled by the controller
+    lin: np.ndarray | None = None         # (K, 24) [tau, pose, twist, accel] for linear interpolation
 
     @property
     def t_end(self) -> float:
@@ -97,6 +98,10 @@ def _brake_from(V: np.ndarray, a_max: np.ndarray, j_max: np.ndarray) -> np.ndarr
                     V * V / (2.0 * a_max) + V * a_max / (2.0 * j_max))
 
 
+def _brake_scalar(V: float, a_max: float, j_max: float) -> float:
+    return V * math.sqrt(V / j_max) if V < a_max * a_max / j_max else V * V / (2.0 * a_max) + V * a_max / (2.0 * j_max)
+
+
 def stopping_distance(v: np.ndarray, a: np.ndarray, a_max: np.ndarray, j_max: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Upper bounds (forward, backward) of the excursion of a jerk-limited stop from velocity v, acceleration a.
@@ -138,6 +143,10 @@ class Supervisor:
         self.hard_lo = np.asarray(robot.lam_min, dtype=float)              # mechanical stroke ends
         self.hard_hi = np.asarray(robot.lam_max, dtype=float)
         self.names = [f"slider_{i + 1}" for i in range(6)]
+        # plain-float copies for the scalar per-cycle checks
+        self._lo, self._hi = self.lo.tolist(), self.hi.tolist()
+        self._hard_lo, self._hard_hi = self.hard_lo.tolist(), self.hard_hi.tolist()
+        self._vmax, self._amax, self._jmax = (limits.v_max.tolist(), limits.a_max.tolist(), limits.j_max.tolist())
         self.counters: dict[str, int] = {}
         self.last_reason = ""
         self._cycle = 0
@@ -257,37 +266,47 @@ class Supervisor:
         clamped into it; a non-finite target or one whose velocity/acceleration exceeds ``follow_factor`` x the
         limits is refused.
         """
-        s = float(lam.sum() + lamd.sum() + lamdd.sum())
-        if not math.isfinite(s):
-            self._count("target_invalid")
-            return False, "non-finite target (IK failed)", lam
         f = self.cfg.follow_factor
-        if np.any(np.abs(lamd) > f * self.limits.v_max) or np.any(np.abs(lamdd) > f * self.limits.a_max):
-            self._count("target_invalid")
-            return False, "target velocity/acceleration beyond the limits", lam
-        clamped = np.minimum(np.maximum(lam, self.lo), self.hi)
-        return True, "", clamped
+        clamp = False
+        for p, v, a, lo, hi, vm, am in zip(lam.tolist(), lamd.tolist(), lamdd.tolist(), self._lo, self._hi,
+                                           self._vmax, self._amax):
+            if not (math.isfinite(p) and math.isfinite(v) and math.isfinite(a)):
+                self._count("target_invalid")
+                return False, "non-finite target (IK failed)", lam
+            if abs(v) > f * vm or abs(a) > f * am:
+                self._count("target_invalid")
+                return False, "target velocity/acceleration beyond the limits", lam
+            if p < lo or p > hi:
+                clamp = True
+        if clamp:
+            return True, "", np.minimum(np.maximum(lam, self.lo), self.hi)
+        return True, "", lam
 
     def must_brake(self, lam: np.ndarray, lamd: np.ndarray, lamdd: np.ndarray) -> tuple[bool, str]:
         """True when a jerk-limited stop started next cycle could no longer stay inside the stroke.
 
-        Uses the position one cycle ahead plus :func:`stopping_distance`; the allowed zone is the stroke minus
-        half the margin (targets live inside stroke minus the full margin).
+        Uses the position one cycle ahead plus :func:`stopping_distance` (both directions); the allowed zone is
+        the stroke minus half the margin (targets live inside stroke minus the full margin). Scalar code: six
+        floats are cheaper in Python than through numpy's per-call overhead.
         """
-        lim = self.limits
-        p_next = lam + lamd * self.dt
-        fwd, back = stopping_distance(lamd, lamdd, lim.a_max, lim.j_max)
-        d = np.where(lamd != 0.0, np.sign(lamd), np.sign(lamdd))
-        hi = np.maximum(p_next + d * fwd, p_next - d * back)
-        lo = np.minimum(p_next + d * fwd, p_next - d * back)
         half = 0.5 * self.margin
-        bad = (hi > self.hard_hi - half) | (lo < self.hard_lo + half)
-        stop = np.where(hi > self.hard_hi - half, hi, lo)
-        if np.any(bad):
-            s = _first_bad(bad)
-            self._count("brake_stroke")
-            return True, f"{self.names[s]} would stop at {stop[s]:.4f} m, beyond the stroke [{self.hard_lo[s]:.3f}, " \
-                         f"{self.hard_hi[s]:.3f}] m minus {half:.3f} m: braking"
+        dt = self.dt
+        for i, (p, v, a) in enumerate(zip(lam.tolist(), lamd.tolist(), lamdd.tolist())):
+            am, jm = self._amax[i], self._jmax[i]
+            d = (1.0 if v > 0 else -1.0) if v != 0.0 else (1.0 if a > 0 else -1.0 if a < 0 else 0.0)
+            a_s = max(a * d, 0.0)
+            V = abs(v) + a_s * a_s / (2.0 * jm)
+            fwd = V * a_s / jm + _brake_scalar(V, am, jm)
+            a_b = max(-a * d, 0.0)
+            Vb = a_b * a_b / (2.0 * jm)
+            back = Vb * a_b / jm + _brake_scalar(Vb, am, jm)
+            pn = p + v * dt
+            top, bottom = max(pn + d * fwd, pn - d * back), min(pn + d * fwd, pn - d * back)
+            if top > self._hard_hi[i] - half or bottom < self._hard_lo[i] + half:
+                self._count("brake_stroke")
+                stop = top if top > self._hard_hi[i] - half else bottom
+                return True, (f"{self.names[i]} would stop at {stop:.4f} m, beyond the stroke "
+                              f"[{self._hard_lo[i]:.3f}, {self._hard_hi[i]:.3f}] m minus {half:.3f} m: braking")
         return False, ""
 
     def check_workspace(self, pose: np.ndarray, force: bool = False) -> tuple[bool, str]:
@@ -309,15 +328,17 @@ class Supervisor:
                               prev_lamdd: np.ndarray | None) -> tuple[bool, str]:
         """Final backstop on the command: stroke, |v| <= v_max, |a| <= a_max, |da/dt| <= j_max."""
         tol = 1.0 + self.cfg.limit_tolerance
-        lim = self.limits
-        if not math.isfinite(float(lam.sum() + lamd.sum() + lamdd.sum())):
-            return False, "non-finite command"
-        if np.any(lam < self.hard_lo) or np.any(lam > self.hard_hi):
-            return False, "command outside the slider stroke"
-        if np.any(np.abs(lamd) > lim.v_max * tol + 1e-12):
-            return False, "command velocity beyond the limit"
-        if np.any(np.abs(lamdd) > lim.a_max * tol + 1e-9):
-            return False, "command acceleration beyond the limit"
-        if prev_lamdd is not None and np.any(np.abs(lamdd - prev_lamdd) > lim.j_max * self.dt * tol + 1e-9):
-            return False, "command jerk beyond the limit"
+        dt = self.dt
+        prev = prev_lamdd.tolist() if prev_lamdd is not None else None
+        for i, (p, v, a) in enumerate(zip(lam.tolist(), lamd.tolist(), lamdd.tolist())):
+            if not (math.isfinite(p) and math.isfinite(v) and math.isfinite(a)):
+                return False, "non-finite command"
+            if p < self._hard_lo[i] or p > self._hard_hi[i]:
+                return False, "command outside the slider stroke"
+            if abs(v) > self._vmax[i] * tol + 1e-12:
+                return False, "command velocity beyond the limit"
+            if abs(a) > self._amax[i] * tol + 1e-9:
+                return False, "command acceleration beyond the limit"
+            if prev is not None and abs(a - prev[i]) > self._jmax[i] * dt * tol + 1e-9:
+                return False, "command jerk beyond the limit"
         return True, ""
