@@ -13,7 +13,8 @@ sea_model:
     mean_pose: [0.0, 0.0, 0.98, 0.0, 0.0, 0.0]   # rig pose representing the floater at rest [m, rad] (robot home)
     frame_id: hexaglide_base
     robot_config: ""            # "" = config/hexaglide.yaml (payload for the inertial compensation, robot.check)
-    workspace_check: true       # clamp every published point with robot.check (stroke, joints, clearance, ...)
+    workspace_check: true       # validate the clamp box with robot.check at start (3^6 grid, shrunk until all pass)
+    workspace_check_every: 5    # and robot.check (batched) of the published points every N-th message + on box clamp
     diagnostics_period: 1.0     # [s]
     waves:
       kind: jonswap             # none | regular | jonswap

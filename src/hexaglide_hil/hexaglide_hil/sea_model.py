@@ -259,7 +259,10 @@ class SeaModel:
     """Real-time floater model and setpoint generator (module doc). Time ``t`` is model-scale seconds."""
 
     def __init__(self, cfg: SeaModelConfig | None = None, floater: FloaterParams | None = None,
-                 workspace_check: Callable[[np.ndarray], bool] | None = None):
+                 workspace_check: Callable[[np.ndarray], np.ndarray] | None = None, check_every: int = 5):
+        """``workspace_check(poses (K, 6)) -> ok (K,) bool`` is e.g. ``lambda p: robot.check(p).ok``. At start the
+        clamp box ``max_offset`` is validated with it on a 3^6 grid (and shrunk until every grid pose passes);
+        published points are checked every ``check_every``-th call and whenever the box clamp engaged."""
         self.cfg = cfg or SeaModelConfig()
         c = self.cfg
         self.params = floater or load_floater(c.floater)
@@ -279,10 +282,37 @@ class SeaModel:
         self._stop_pose = c.mean_pose.copy()
         self.last_pose = c.mean_pose.copy()
         self.clamp_count = 0
+        self.check_every = max(1, int(check_every))
+        self._n_clamp_calls = 0
+        self.box_scale = 1.0
+        if workspace_check is not None:
+            self.box_scale = self._validate_box()
+        lim = c.divergence_factor * c.max_offset
+        self._div_lim_full = lim * np.array([self.n, self.n, self.n, 1.0, 1.0, 1.0])
+
+    def _validate_box(self) -> float:
+        """Shrink max_offset until every pose of a 3^6 grid over the box passes the workspace check."""
+        c = self.cfg
+        grid = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
+        scale = 1.0
+        for _ in range(30):
+            ok = np.asarray(self.workspace_check(c.mean_pose + grid * (scale * c.max_offset)), dtype=bool)
+            if np.all(ok):
+                break
+            scale *= 0.9
+        else:
+            raise ConfigError(f"limits.max_offset: no box about mean_pose {c.mean_pose.tolist()} passes the "
+                              "workspace check; expected mean_pose inside the robot's workspace")
+        if scale < 1.0:
+            c.max_offset = c.max_offset * scale
+        return scale
 
     # ------------------------------------------------------------------ waves
     def _build_waves(self) -> None:
         c = self.cfg
+        self._ph_t: float | None = None
+        self._ph = None
+        self._ph_n = 0
         depth = self.params.water_depth
         if c.wave_kind == "none":
             self.waves = None
@@ -300,12 +330,13 @@ class SeaModel:
         x = self.params.excitation_at(comps.omega)
         self._exc_c = x * (comps.amplitude * np.exp(1j * comps.phase))
         self._exc_w = comps.omega
+        self._ph_rot = np.exp(1j * self._exc_w * self.cfg.dt_full)
 
     def excitation(self, t_full) -> np.ndarray:
         """Full-scale wave excitation (6,) (or (..., 6)) at full-scale time(s), with the cosine ramp."""
         if self._exc_w.size == 0:
             return np.zeros(np.shape(t_full) + (6,))
-        if isinstance(t_full, float):          # the per-step path: scalar, no broadcasting machinery
+        if isinstance(t_full, float):
             f = (self._exc_c @ np.exp(1j * self._exc_w * t_full)).real
             return f * _ramp(t_full, self.cfg.wave_ramp_time)
         t_full = np.asarray(t_full, dtype=float)
@@ -313,6 +344,21 @@ class SeaModel:
         f = (e @ self._exc_c.T).real
         r = waves.cosine_ramp(t_full, self.cfg.wave_ramp_time)
         return f * np.asarray(r)[..., None]
+
+    def _excitation_step(self, t_full: float) -> np.ndarray:
+        """excitation(t_full) for the sequential real-time steps: the phasors advance by one complex product per
+        step (e^{i w (t + dt)} = e^{i w t} e^{i w dt}), recomputed exactly every 2000 steps or on a time jump."""
+        if self._exc_w.size == 0:
+            return np.zeros(6)
+        dtf = self.cfg.dt_full
+        if self._ph_t is not None and abs(t_full - self._ph_t - dtf) < 1e-9 * max(1.0, t_full) and self._ph_n < 2000:
+            self._ph = self._ph * self._ph_rot
+            self._ph_n += 1
+        else:
+            self._ph = np.exp(1j * self._exc_w * t_full)
+            self._ph_n = 0
+        self._ph_t = t_full
+        return (self._exc_c @ self._ph).real * _ramp(t_full, self.cfg.wave_ramp_time)
 
     def elevation(self, t_full: float) -> float:
         """Wave elevation at the reference point [m, full scale] (ramped like the excitation)."""
@@ -356,7 +402,7 @@ class SeaModel:
             self.steps += 1
             return
         dtf = self.cfg.dt_full
-        f = self.excitation(float(self.t_full + 0.5 * dtf)) + self.aero_full()
+        f = self._excitation_step(float(self.t_full + 0.5 * dtf)) + self.aero_full()
         self.model.step(f)
         self.t += self.cfg.dt
         self.steps += 1
@@ -372,16 +418,15 @@ class SeaModel:
 
     def _check_divergence(self) -> None:
         st = self.model.state
-        if not np.all(np.isfinite(st)):
+        if not math.isfinite(float(st.sum())):
             self._safe_stop("model state is not finite")
             return
-        off = self.model.x.copy()
-        off[0:3] /= self.n
-        lim = self.cfg.divergence_factor * self.cfg.max_offset
-        bad = np.nonzero(np.abs(off) > lim)[0]
-        if bad.size:
-            i = int(bad[0])
-            self._safe_stop(f"model diverged: DoF {i} offset {off[i]:.4g} beyond {lim[i]:.4g} "
+        x = st[0:6]
+        if not bool((np.abs(x) <= self._div_lim_full).all()):
+            i = int(np.argmax(np.abs(x) / self._div_lim_full))
+            off = x[i] / (self.n if i < 3 else 1.0)
+            lim = self.cfg.divergence_factor * self.cfg.max_offset[i]
+            self._safe_stop(f"model diverged: DoF {i} offset {off:.4g} beyond {lim:.4g} "
                             f"(divergence_factor x limits.max_offset)")
 
     def _safe_stop(self, reason: str) -> None:
@@ -419,9 +464,11 @@ class SeaModel:
         st = self.model.state
         aero = self.aero_full()
         tf0 = self.t_full
-        for k in range(max(n_max, 0)):
-            st = self.model.step_state(st, self.excitation(float(tf0 + (k + 0.5) * dtf)) + aero)
-            states.append(st)
+        if n_max > 0:
+            exc = self.excitation(tf0 + (np.arange(n_max) + 0.5) * dtf) + aero
+            for k in range(n_max):
+                st = self.model.step_state(st, exc[k])
+                states.append(st)
         states = np.array(states)
         s = np.clip((times - self.t) / dt, 0.0, len(states) - 1)
         i0 = np.minimum(np.floor(s).astype(int), len(states) - 1)
@@ -432,7 +479,13 @@ class SeaModel:
     def tcp_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Model-scale TCP pose/twist/accel (K, 6) at future model times (unclamped)."""
         states = self.predict_states(times)
-        acc = np.array([self.floater_accel(s, t) for s, t in zip(states, times)])
+        tf = waves.froude_scale(np.asarray(times, dtype=float), "time", self.n, inverse=True)
+        force = self.excitation(tf) + self.aero_full()
+        m = self.model
+        v = states[:, 6:12]
+        if np.any(m.p.damping_quadratic != 0):
+            force = force - m.p.damping_quadratic * v * np.abs(v)
+        acc = states @ m.f_cont[6:12].T + force @ m.m_inv.T
         return floater_to_tcp(states[:, 0:6], states[:, 6:12], acc, self.n, self.cfg.mean_pose)
 
     def setpoints(self) -> SetpointBatch:
@@ -478,27 +531,23 @@ class SeaModel:
             accels[over] = 0.0
             names = [n for n, o in zip(("x", "y", "z", "roll", "pitch", "yaw"), np.any(over, axis=0)) if o]
             reasons.append("limits.max_offset (" + ",".join(names) + ")")
-        if self.workspace_check is not None:
-            bad_any = False
-            k = poses.shape[0]
-            # robot.check is costly (~0.3-1 ms): check the first and the last point; all only if one fails
-            ends = [0] if k == 1 else [0, k - 1]
-            todo = range(k) if not all(self.workspace_check(poses[i]) for i in ends) else []
-            for i in todo:
-                if self.workspace_check(poses[i]):
-                    continue
-                bad_any = True
-                lo, hi = 0.0, 1.0
+        self._n_clamp_calls += 1
+        if self.workspace_check is not None and (np.any(over) or self._n_clamp_calls % self.check_every == 0):
+            ok = np.asarray(self.workspace_check(poses), dtype=bool).reshape(-1)
+            bad = np.nonzero(~ok)[0]
+            if bad.size:
+                # batched bisection towards the mean pose for the failing points
+                lo = np.zeros(bad.size)
+                hi = np.ones(bad.size)
+                d = poses[bad] - mean
                 for _ in range(12):
                     mid = 0.5 * (lo + hi)
-                    if self.workspace_check(mean + mid * (poses[i] - mean)):
-                        lo = mid
-                    else:
-                        hi = mid
-                poses[i] = mean + lo * (poses[i] - mean)
-                twists[i] = 0.0
-                accels[i] = 0.0
-            if bad_any:
+                    good = np.asarray(self.workspace_check(mean + mid[:, None] * d), dtype=bool).reshape(-1)
+                    lo = np.where(good, mid, lo)
+                    hi = np.where(good, hi, mid)
+                poses[bad] = mean + lo[:, None] * d
+                twists[bad] = 0.0
+                accels[bad] = 0.0
                 reasons.append("robot workspace (robot.check)")
         return bool(reasons), "; ".join(reasons)
 

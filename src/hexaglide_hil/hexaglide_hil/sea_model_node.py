@@ -55,7 +55,7 @@ DIAG_NAME = "hexaglide/sea_model"
 # node-only parameters (not part of SeaModelConfig) and their defaults
 _NODE_DEFAULTS: dict[str, Any] = {
     "publish_rate": 100.0, "frame_id": "hexaglide_base", "robot_config": "", "workspace_check": True,
-    "diagnostics_period": 1.0, "aero.wrench_topic": "/hexaglide/balance/wrench",
+    "workspace_check_every": 5, "diagnostics_period": 1.0, "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
     "compensation.command_timeout": 0.2, "compensation.measured_pose_topic": "/hexaglide/platform/pose",
 }
@@ -110,10 +110,10 @@ class SeaModelNode(Node):
             from hexaglide_kinematics import load_robot
             self.robot = load_robot(values["robot_config"] or None)
             if values["workspace_check"]:
-                check = lambda pose: bool(self.robot.check(pose).ok)  # noqa: E731
+                check = lambda poses: self.robot.check(poses).ok  # noqa: E731
         except ConfigError:
             raise
-        self.sea = SeaModel(self.cfg, workspace_check=check)
+        self.sea = SeaModel(self.cfg, workspace_check=check, check_every=int(values["workspace_check_every"]))
         self.comp = InertialCompensator.from_robot(self.robot) if (self.robot is not None and
                                                                    values["compensation.inertial"]) else None
         self.cmd_hist = StateHistory(span=2.0)

@@ -94,7 +94,7 @@ def test_clamped_to_workspace_with_reason(oc4, robot):
     cfg = SeaModelConfig(wave_kind="regular", wave_height=40.0, wave_period=16.0, wave_ramp_time=20.0,
                          aero_enabled=False, max_offset=np.array([0.05, 0.05, 0.02, 0.05, 0.05, 0.05]),
                          divergence_factor=1e6)
-    sea = SeaModel(cfg, floater=oc4, workspace_check=lambda p: bool(robot.check(p).ok))
+    sea = SeaModel(cfg, floater=oc4, workspace_check=lambda p: robot.check(p).ok)
     reasons = set()
     for i in range(300):
         sea.advance_to(sea.t + 0.05)
@@ -258,3 +258,25 @@ def test_closed_loop_stable_with_loop_delay_and_twice_it(oc4, robot):
         assert est == pytest.approx(delay, abs=0.006)
         assert max(err_c.values()) < 0.05           # the compensated loop follows the no-delay loop closely
     assert res[(0.06, "auto")][0][4] < res[(0.06, "off")][0][4]   # and better than without compensation
+
+
+def test_published_twist_and_accel_are_derivatives_of_the_pose(oc4):
+    cfg = SeaModelConfig(wave_kind="jonswap", wave_hs=6.0, wave_ramp_time=0.0, aero_enabled=False)
+    sea = SeaModel(cfg, floater=oc4)
+    sea.advance_to(2.0)
+    h = cfg.dt
+    times = sea.t + np.arange(0, 12) * h
+    pose, twist, acc = sea.tcp_at(times)
+    dp = (pose[2:, :3] - pose[:-2, :3]) / (2 * h)
+    assert np.allclose(dp, twist[1:-1, :3], rtol=2e-3, atol=2e-3 * np.abs(twist[:, :3]).max())
+    dv = (twist[2:] - twist[:-2]) / (2 * h)
+    assert np.allclose(dv, acc[1:-1], rtol=2e-2, atol=2e-2 * np.abs(acc).max())
+
+
+def test_per_step_phasor_recurrence_matches_exact_excitation(oc4):
+    sea = SeaModel(SeaModelConfig(wave_kind="jonswap", wave_ramp_time=0.0), floater=oc4)
+    dtf = sea.cfg.dt_full
+    t0 = 12.3
+    seq = np.array([sea._excitation_step(float(t0 + k * dtf)) for k in range(5000)])
+    ref = sea.excitation(t0 + np.arange(5000) * dtf)
+    assert np.abs(seq - ref).max() <= 1e-9 * np.abs(ref).max()
