@@ -17,6 +17,11 @@ __all__ = ["location", "law_maxima", "overall_table", "passive_joints", "leg_cle
 LEG_PAIRS: tuple[tuple[int, int], ...] = tuple((i, j) for i in range(6) for j in range(i + 1, 6))
 
 
+def _deg(rad: float) -> float:
+    """Degrees, rounded to 1e-9 deg (so -15 deg does not print as -14.999999999999998)."""
+    return float(np.round(np.degrees(rad), 9)) + 0.0
+
+
 def location(lr: LawResult, case: int, k: int) -> dict[str, Any]:
     """Where a maximum occurs: the case (grid point + orientation offsets) and the pose at that instant."""
     off = lr.cases.offsets[case]
@@ -24,12 +29,10 @@ def location(lr: LawResult, case: int, k: int) -> dict[str, Any]:
     return {
         "law": lr.law.number, "law_label": lr.law.label, "case": int(case),
         "y0": float(off[1]), "z0": float(off[2]),
-        "alpha0_deg": float(np.degrees(off[3])), "beta0_deg": float(np.degrees(off[4])),
-        "gamma0_deg": float(np.degrees(off[5])),
+        "alpha0_deg": _deg(off[3]), "beta0_deg": _deg(off[4]), "gamma0_deg": _deg(off[5]),
         "t": float(lr.t[k]),
         "pose": {"x": float(pose[0]), "y": float(pose[1]), "z": float(pose[2]),
-                 "alpha_deg": float(np.degrees(pose[3])), "beta_deg": float(np.degrees(pose[4])),
-                 "gamma_deg": float(np.degrees(pose[5]))},
+                 "alpha_deg": _deg(pose[3]), "beta_deg": _deg(pose[4]), "gamma_deg": _deg(pose[5])},
     }
 
 
@@ -171,8 +174,8 @@ def out_of_reach(lr: LawResult, margin_names: list[str]) -> list[dict]:
         viol = {n: float(red.worst_margin[n][c]) for n in margin_names
                 if np.isfinite(red.worst_margin[n][c]) and red.worst_margin[n][c] < 0.0}
         rows.append({"law": lr.law.number, "case": int(c), "status": STATUS_NAMES[int(red.status[c])],
-                     "y0": float(off[1]), "z0": float(off[2]), "alpha0_deg": float(np.degrees(off[3])),
-                     "beta0_deg": float(np.degrees(off[4])), "gamma0_deg": float(np.degrees(off[5])),
+                     "y0": float(off[1]), "z0": float(off[2]), "alpha0_deg": _deg(off[3]),
+                     "beta0_deg": _deg(off[4]), "gamma0_deg": _deg(off[5]),
                      "violations": viol})
     return rows
 
