@@ -45,6 +45,10 @@ def _clean(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [_clean(v) for v in obj]
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind == "f" and np.all(np.isfinite(obj)):
+            return obj.tolist()
+        if obj.dtype.kind in "iub":
+            return obj.tolist()
         return _clean(obj.tolist())
     if isinstance(obj, (np.floating, float)):
         f = float(obj)
@@ -137,7 +141,7 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
         return p
 
     with open(w("results.json"), "w", encoding="utf-8") as fh:
-        json.dump(_clean(report), fh, indent=1)
+        json.dump(_clean(report), fh, separators=(",", ":"))   # C encoder (indent would use the slow one)
 
     with open(w("table_4_6.csv"), "w", newline="", encoding="utf-8") as fh:
         cw = csv.writer(fh)
