@@ -303,9 +303,10 @@ def test_build_source_errors_name_the_key(robot, spec, key):
 
 def test_presets_build_and_are_feasible(robot):
     from hexaglide_kinematics.configio import load_yaml
-    for name in ("jonswap_default", "regular_h6_t10", "thesis_law1"):
+    for name in ("jonswap_default", "jonswap_extreme_50yr", "regular_h6_t10", "thesis_law1", "csv_example"):
         data, _ = load_yaml(f"sea_states/{name}.yaml")
-        data["duration"] = min(data["duration"], 30.0)
+        if "duration" in data:
+            data["duration"] = min(data["duration"], 30.0)
         src = build_source(data, robot, where=name)
         assert check_feasibility(robot, src).ok, name
 
