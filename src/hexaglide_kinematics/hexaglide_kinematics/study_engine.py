@@ -387,7 +387,7 @@ def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=total, unit="case", desc="design study", dynamic_ncols=True)
+        bar = tqdm(total=total, unit="case", desc="evaluating cases", dynamic_ncols=True)
     tasks = []
     for law, lc, mirror, canon in plans:
         offs = lc.offsets[canon]

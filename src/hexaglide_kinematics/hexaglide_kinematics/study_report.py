@@ -266,6 +266,11 @@ def summary_markdown(report: dict) -> str:
         rows.append([k, e[0]["unit"]] + [_fmt(x["value"]) for x in e])
     lines.append(_table(rows, hdr))
     lines.append("`travel` = rail travel envelope over the whole study; `stroke` = eq. 4.2 per simulation.\n")
+    taz = [e["value"] for e in t46.get("T_Az", []) if e["value"] is not None and np.isfinite(e["value"])]
+    if taz and max(taz) < 1e-9:
+        lines.append("T_Az is identically zero in this model: the carriage reference point of the slider torques lies "
+                     "on the vertical through the U-joint centre (robot config `geometry.carriage_reference_offset`, "
+                     "an assumption; see docs/design_study.md).\n")
     lines.append("Where the overall maxima occur:\n")
     rows = []
     for k in keys:
