@@ -26,7 +26,8 @@ __all__ = ["ABS_QUANTITIES", "QUANTITY_INFO", "CaseReduction", "LawResult", "Stu
            "model_is_mirror_symmetric", "mirror_case_index", "MIRROR_CHAINS", "MIRROR_SIGN", "MIRROR_PAIRS"]
 
 # quantities whose max |.| over time is the requirement (thesis eq. 4.3-4.6, Fig. 4-14)
-ABS_QUANTITIES: tuple[str, ...] = ("lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force")
+ABS_QUANTITIES: tuple[str, ...] = ("lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force",
+                                   "UB_force")
 QUANTITY_INFO: dict[str, tuple[str, str, str]] = {
     # key: (label, unit, thesis reference)
     "stroke": ("max stroke max(lambda)-min(lambda)", "m", "eq. 4.2"),
@@ -38,7 +39,8 @@ QUANTITY_INFO: dict[str, tuple[str, str, str]] = {
     "T_Ax": ("max |T_Ax| (slider reaction torque x)", "N m", "eq. 4.6"),
     "T_Ay": ("max |T_Ay| (slider reaction torque y)", "N m", "eq. 4.6"),
     "T_Az": ("max |T_Az| (slider reaction torque z)", "N m", "eq. 4.6"),
-    "U_force": ("max U-joint force magnitude |UA|", "N", "Fig. 4-14, App. C"),
+    "U_force": ("max U-joint force magnitude |UA| (slider joint)", "N", "Fig. 4-14, App. C"),
+    "UB_force": ("max platform-joint force magnitude |UB|", "N", "App. C"),
     "combined": ("max combined carriage load fv (actuator catalogue)", "-", "catalogue"),
 }
 STATUS_OK, STATUS_LIMIT, STATUS_UNREACHABLE = 0, 1, 2
@@ -77,7 +79,7 @@ def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray
     core's margins (angle = limit - margin, distance = margin + min distance); the test suite checks this
     against robot.passive_joint_angles / robot.leg_distances.
 
-    Returns lam, lamd, lamdd, tau, F_Ay, F_Az, T_Ax, T_Ay, T_Az, U_force (M, 6); ujoint_angle, platform_angle
+    Returns lam, lamd, lamdd, tau, F_Ay, F_Az, T_Ax, T_Ay, T_Az, U_force, UB_force (M, 6); ujoint_angle, platform_angle
     (M, 6) [rad]; leg_distance (M, 15) [m]; margins {name: (M, ...)} (>= 0 inside the limits); combined (M, 6).
     """
     pose = np.asarray(pose, dtype=float)
@@ -108,7 +110,7 @@ def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray
         "lam": lam, "lamd": lamd, "lamdd": lamdd, "tau": np.asarray(det.tau),
         "F_Ay": rf[..., 0], "F_Az": rf[..., 1],
         "T_Ax": rt[..., 0], "T_Ay": rt[..., 1], "T_Az": rt[..., 2],
-        "U_force": np.asarray(det.ujoint_force_norm),
+        "U_force": np.asarray(det.ujoint_force_norm), "UB_force": np.asarray(det.platform_joint_force_norm),
         "ujoint_angle": uj, "platform_angle": pj, "leg_distance": dist,
         "margins": margins,
     }
@@ -288,7 +290,8 @@ def model_is_mirror_symmetric(robot, tol: float = 1e-9, n: int = 48, seed: int =
     accel = rng.normal(0.0, 3.0, (n, 6))
     q = evaluate_poses(robot, pose, twist, accel)
     qm = evaluate_poses(robot, pose * MIRROR_SIGN, twist * MIRROR_SIGN, accel * MIRROR_SIGN)
-    for k in ("lam", "lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "ujoint_angle",
+    for k in ("lam", "lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "UB_force",
+              "ujoint_angle",
               "platform_angle", "leg_distance"):
         a, b = np.abs(q[k]), np.abs(qm[k])
         b = b[:, MIRROR_PAIRS] if k == "leg_distance" else b[:, MIRROR_CHAINS]
@@ -469,7 +472,8 @@ def run_case_loop(robot, law: MotionLaw, offset: np.ndarray, amplitude: float, f
         ok = ok and bool(robot.check(p).ok)
         vals = {"lamd": lamd, "lamdd": lamdd, "tau": det.tau, "F_Ay": det.rail_force[:, 0],
                 "F_Az": det.rail_force[:, 1], "T_Ax": det.rail_torque[:, 0], "T_Ay": det.rail_torque[:, 1],
-                "T_Az": det.rail_torque[:, 2], "U_force": det.ujoint_force_norm}
+                "T_Az": det.rail_torque[:, 2], "U_force": det.ujoint_force_norm,
+                "UB_force": det.platform_joint_force_norm}
         for k, x in vals.items():
             acc[k] = np.maximum(acc[k], np.abs(x))
         lam_min, lam_max = np.minimum(lam_min, lam), np.maximum(lam_max, lam)

@@ -30,7 +30,7 @@ def test_small_study_writes_every_output(tmp_path, capsys):
     assert rep["laws"]["mov_alpha"]["counts"]["cases"] == 9 * 9
     assert rep["laws"]["mov_z"]["counts"]["cases"] == 3 * 27
     t46 = rep["table_4_6"]
-    for key in ("stroke", "lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "travel"):
+    for key in ("stroke", "lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "UB_force", "travel"):
         assert len(t46[key]) == 6
     # the overall maximum is the max over the laws, and carries its location
     for ch in range(6):

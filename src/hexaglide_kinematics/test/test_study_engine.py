@@ -99,7 +99,7 @@ def test_mirror_symmetry_per_pose(robot):
     Sv = np.array([1, -1, 1, -1, 1, -1.0])              # v and omega (pseudo-vector) mirror the same way here
     q = evaluate_poses(robot, pose, twist, accel)
     qm = evaluate_poses(robot, pose * S, twist * Sv, accel * Sv)
-    for k in ("lam", "lamd", "lamdd", "tau", "F_Az", "T_Ay", "U_force", "ujoint_angle", "platform_angle"):
+    for k in ("lam", "lamd", "lamdd", "tau", "F_Az", "T_Ay", "U_force", "UB_force", "ujoint_angle", "platform_angle"):
         np.testing.assert_allclose(qm[k], q[k][:, MIRROR], rtol=1e-9, atol=1e-8, err_msg=k)
     for k in ("F_Ay", "T_Ax", "T_Az"):                   # components normal to the symmetry plane flip sign
         np.testing.assert_allclose(qm[k], -q[k][:, MIRROR], rtol=1e-9, atol=1e-8, err_msg=k)
