@@ -19,21 +19,22 @@ cycle:
   mode: csp                  # csp (CiA 402 mode 8, default) | ip (mode 7, linear interpolation, 0x60C1:01)
   deadline_tolerance: 0.25   # a cycle whose SYNC leaves later than this fraction of the period counts as missed
   spin_margin: 0.0004        # [s] sleep until this long before the deadline, then spin (yielding the GIL)
-  max_missed_tpdo: 3         # consecutive cycles without a TPDO from a drive -> fault (synchronized halt)
+  max_missed_tpdo: 5         # consecutive cycles without a TPDO from a drive -> fault (synchronized halt)
   realtime_priority: 0       # >0: try SCHED_FIFO with this priority for the cycle thread (needs CAP_SYS_NICE)
 
 master:
   node_id: 127               # the master's own heartbeat producer id (the drives consume it, 0x1016)
-  heartbeat_period: 0.1      # [s] master heartbeat
+  heartbeat_period: 0.1      # [s] master heartbeat (the drives' consumer time is drives.master_heartbeat_timeout)
   boot_timeout: 5.0          # [s] wait for all boot-up messages after NMT reset
   sdo_timeout: 0.5           # [s] per SDO transfer
   state_timeout: 2.0         # [s] for enable / disable / recover / homing steps
 
 drives:
   node_ids: [1, 2, 3, 4, 5, 6]
-  heartbeat_period: 0.1              # [s] 0x1017 producer time written to every drive
+  heartbeat_period: 0.2              # [s] 0x1017 producer time written to every drive (while cycling, a dead drive
+                                     # is caught sooner by cycle.max_missed_tpdo)
   heartbeat_loss_factor: 2.5         # drive lost after this many heartbeat periods of silence (<= 3)
-  master_heartbeat_timeout: 0.3      # [s] 0x1016:01 consumer time written to the drives (master lost -> quick stop)
+  master_heartbeat_timeout: 0.5      # [s] 0x1016:01 consumer time written to the drives (master lost -> quick stop)
   quick_stop_option: 6               # 0x605A: 6 = quick-stop ramp, stay in QUICK STOP ACTIVE (recover -> enable)
   quick_stop_deceleration: 20.0      # [m/s^2] 0x6085
   following_error_window: 0.015      # [m] 0x6065
@@ -77,7 +78,8 @@ mock:
                              # rigid: each carriage a free mass (slider mass only; unit tests without the mechanism)
   robot_config: hexaglide.yaml
   substep: 0.001             # [s] max integration sub-step (semi-implicit Euler); the SYNC period is split evenly
-  mechanism_refresh: 0.010   # [s] the mechanism's inertia / bias terms (FK, A, b) are re-linearised this often
+  mechanism_refresh: 0.020   # [s] the mechanism's inertia / bias terms (FK, A, b) are re-linearised this often
+                             # (one FK + full-model A, b costs ~1.6 ms here; 50 Hz keeps the mock real-time)
   sync_timeout: 0.1          # [s] no SYNC for this long while OPERATION ENABLED in CSP/IP -> quick stop + EMCY 0x8700
   following_error_timeout: 0.01  # [s] 0x6066: following error beyond 0x6065 for this long -> fault 0x8611
   initial_lambda: 0.0        # [m] slider positions at start (scalar or six values)

@@ -181,6 +181,17 @@ def _pdo_maps(sec: Section, key: str, direction: str, max_maps: int = 4) -> list
     return maps
 
 
+def parse_overrides(text: str) -> dict:
+    """A YAML mapping given as a string (ROS parameter ``overrides``); '' -> {}."""
+    if not text or not text.strip():
+        return {}
+    import yaml
+    data = yaml.safe_load(text)
+    if not isinstance(data, dict):
+        raise ConfigError(f"parameter overrides: expected a YAML mapping like '{{cycle: {{period: 0.01}}}}', got {text!r}")
+    return data
+
+
 def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[str, Any] | None = None) -> DriveConfig:
     """Load and validate config/drives.yaml (or ``path``); ``overrides`` is deep-merged over the YAML first."""
     data, p = load_yaml(path if path is not None else "drives.yaml")

@@ -59,6 +59,7 @@ class CycleFeedback:
     all_enabled: bool              # all six in OPERATION ENABLED
     homed: bool
     halted: bool = False           # the synchronized halt is latched (recover() clears it)
+    following_error: Optional[np.ndarray] = None   # [m] drive-side 0x60F4 (demand - actual) when mapped in a TPDO
 
 
 @dataclass
@@ -191,6 +192,8 @@ class DriveMaster:
         self._prev_pos_inc = np.zeros(self.n, dtype=np.int64)
         self._vel_inc = np.zeros(self.n)
         self._torque_pm = np.zeros(self.n, dtype=np.int64)
+        self._fe_inc = np.zeros(self.n, dtype=np.int64)
+        self.has_following_error = "following_error_actual" in cfg.tpdo_names()
         self._pos_valid = np.zeros(self.n, dtype=bool)
         self._cw = np.zeros(self.n, dtype=np.int64)
         self._sent_target_inc = np.zeros(self.n, dtype=np.int64)
@@ -714,6 +717,8 @@ class DriveMaster:
                         self._torque_pm[k] = v
                     elif name == "velocity_actual":
                         self._vel_inc[k] = v
+                    elif name == "following_error_actual":
+                        self._fe_inc[k] = v
             fresh[k] = got
             if got:
                 ax.missed_tpdo = 0
@@ -728,7 +733,8 @@ class DriveMaster:
         all_enabled = all(s == ds.OPERATION_ENABLED for s in self._state)
         fb = CycleFeedback(t=t, cycle=self._cycle, position=position, velocity=velocity, force=force,
                            statusword=self._statusword.copy(), state=list(self._state), fresh=fresh,
-                           faults=self.faults(), all_enabled=all_enabled, homed=self.homed, halted=self._halted)
+                           faults=self.faults(), all_enabled=all_enabled, homed=self.homed, halted=self._halted,
+                           following_error=(self._fe_inc / np.abs(sc.inc_per_m)) if self.has_following_error else None)
         self.last_feedback = fb
         return fb
 

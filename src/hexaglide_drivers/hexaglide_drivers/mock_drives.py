@@ -121,6 +121,8 @@ class MockDriveSet:
         self.plant_error: Optional[str] = None
         self.quick_stop_sync: dict[int, int] = {}  # axis -> SYNC count at which it entered QUICK STOP ACTIVE
         self.events: list[str] = []
+        self.overruns = 0                          # SYNCs at which the plant could not keep up with wall time
+        self.time_dropped = 0.0                    # simulated time dropped by those overruns [s]
         n = self.n
         self._ref_a = self.plant.xm.copy()          # reference segment start / end [m, motor side]
         self._ref_b = self.plant.xm.copy()
@@ -175,12 +177,15 @@ class MockDriveSet:
             self._bootup(d)
         self._timer = threading.Thread(target=self._timer_loop, name="mock-drives-timer", daemon=True)
         self._timer.start()
+        self._hb_thread = threading.Thread(target=self._heartbeat_loop, name="mock-drives-heartbeat", daemon=True)
+        self._hb_thread.start()
         log.info("mock drives up: nodes %s on %s", self.cfg.node_ids, self.cfg.bus.describe())
 
     def stop(self) -> None:
         self._stop.set()
         if self._timer is not None:
             self._timer.join(2.0)
+            self._hb_thread.join(2.0)
         if self._connected:
             try:
                 self.network.disconnect()
@@ -558,6 +563,10 @@ class MockDriveSet:
     def _integrate(self, dt: float) -> None:
         if dt <= 0 or self.plant_error is not None:
             return
+        powered_any = any(d.state in (ds.OPERATION_ENABLED, ds.QUICK_STOP_ACTIVE) for d in self.drives)
+        if not powered_any and self.plant.at_rest():
+            self.plant.t += dt                    # all brakes closed and nothing moving: nothing to integrate
+            return
         nsub = max(1, int(math.ceil(dt / self.params.substep - 1e-9)))
         t = self.plant.t + dt * np.arange(1, nsub + 1) / nsub
         x_ref, v_ff = self._ref_at(t)
@@ -577,11 +586,17 @@ class MockDriveSet:
             self.sync_count += 1
             self.last_sync = now
             T = self._ref_T
-            # (1) catch up when this SYNC is late (the drive held its last target meanwhile)
+            # (1) catch up when this SYNC is late (the drive held its last target meanwhile); at most one period
+            # per SYNC - an overloaded mock drops simulated time (counted) instead of spiralling behind
             late = now - self.plant_wall
-            if late > 0.25 * T:
-                self._integrate(min(late, self.params.sync_timeout))
-                self.plant_wall = now
+            if late > 0.5 * T:
+                step = min(late, T)
+                self._integrate(step)
+                self.plant_wall += step
+                if now - self.plant_wall > 0.5 * T:
+                    self.overruns += 1
+                    self.time_dropped += now - self.plant_wall
+                    self.plant_wall = now
             # (2) TPDOs with the state after the previous period's integration
             for d in self.drives:
                 if d.silent or d.nmt != NMT_OPERATIONAL:
@@ -618,7 +633,8 @@ class MockDriveSet:
                         self._controlword(d, cw_new)
             # (4) new interpolation segment and one period of plant ahead
             self._new_segment()
-            ahead = min(max(now + T - self.plant_wall, 0.5 * T), 1.5 * T)
+            T = self._ref_T
+            ahead = min(max(now + T - self.plant_wall, 0.5 * T), T)
             self._integrate(ahead)
             self.plant_wall += ahead
             self._check_following_error(T)
@@ -680,17 +696,26 @@ class MockDriveSet:
                 d.fe_time = 0.0
 
     # ------------------------------------------------------------------ timer: heartbeats, watchdogs, free run
+    def _heartbeat_loop(self) -> None:
+        """Heartbeat producers (0x1017), lock-free so a busy plant never delays them."""
+        while not self._stop.wait(0.002):
+            now = time.monotonic()
+            for d in self.drives:
+                hb_ms = d.pcache.get((0x1017, 0))
+                if hb_ms is None:
+                    hb_ms = self._param(d, 0x1017)
+                if hb_ms > 0 and now >= d.next_hb:
+                    if not d.no_heartbeat:
+                        self._send(d, 0x700 + d.node.id, bytes([d.nmt]))
+                    d.next_hb = max(d.next_hb + hb_ms / 1000.0, now) if d.next_hb else now + hb_ms / 1000.0
+
     def _timer_loop(self) -> None:
+        """Watchdogs (master heartbeat 0x1016, SYNC) and free-running plant when no SYNC arrives."""
         tick = 0.005
         while not self._stop.wait(tick):
             now = time.monotonic()
             with self.lock:
                 for d in self.drives:
-                    hb_ms = self._param(d, 0x1017)
-                    if hb_ms > 0 and now >= d.next_hb:
-                        if not d.no_heartbeat:
-                            self._send(d, 0x700 + d.node.id, bytes([d.nmt]))
-                        d.next_hb = max(d.next_hb + hb_ms / 1000.0, now) if d.next_hb else now + hb_ms / 1000.0
                     if d.silent:
                         continue
                     consumer = self._param(d, 0x1016, 1)
@@ -703,14 +728,15 @@ class MockDriveSet:
                             and now - self.last_sync > self.params.sync_timeout):
                         d.sync_armed = False
                         self._quick_stop_self(d, 0x8700, f"SYNC lost ({now - self.last_sync:.3f} s)")
-                # free run: no SYNC -> keep the plant moving in wall-clock time
+                # free run: no SYNC -> keep the plant moving in wall-clock time (at most 0.1 s per tick)
                 lag = now - self.plant_wall
-                if lag > 2.0 * self._ref_T:
+                if lag > 2.0 * self._ref_T and (self.last_sync is None or now - self.last_sync > 2.0 * self._ref_T):
                     self._new_segment_hold()
-                    while lag > 1e-6:
-                        step = min(lag, self._ref_T)
+                    todo = min(lag, 0.1)
+                    while todo > 1e-6:
+                        step = min(todo, self._ref_T)
                         self._integrate(step)
-                        lag -= step
+                        todo -= step
                     self.plant_wall = now
 
     def _new_segment_hold(self) -> None:

@@ -228,6 +228,10 @@ class SliderPlant:
         if full:
             self.accel = self._accel0 + self._Ainv @ tau
 
+    def at_rest(self, tol: float = 1e-7) -> bool:
+        """Motor and carriage velocities below ``tol`` [m/s] (and the aero wrench, if any, is not driving it)."""
+        return self.aero is None and float(np.max(np.abs(self.lamd))) < tol and float(np.max(np.abs(self.vm))) < tol
+
     def balance_wrench(self) -> np.ndarray:
         """Wrench a 6-axis balance between platform and payload measures (base frame), at the last refresh."""
         return self.robot.balance_wrench(self.pose, self.twist, self.accel,
