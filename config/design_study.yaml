@@ -2,8 +2,8 @@
 # Every value can be overridden on the command line; see `design_study --help` and docs/design_study.md.
 # Defaults are the thesis' values (Table 4-1, sec. 4.1-4.2); none is tuned toward any expected result.
 design_study:
-  robot_config: hexaglide.yaml      # Table 4-2..4-5 masses + prototype payload (mass set "prototype")
-  mass_set: prototype               # passed to the core when it supports named mass sets
+  mass_set: prototype               # prototype = Tables 4-2..4-5 (hexaglide.yaml), rough = Table 3-2 (hexaglide_rough.yaml)
+  robot_config: null                # or a robot YAML; overrides mass_set
   payload: true                     # include the wind-turbine prototype (Table 4-5) on the platform
   workspace:                        # WSd in the y-z plane, about the home TCP height z_TCP,0
     y_half: 0.30                    # L_Wsd,y / 2 [m]   (y in [-0.30, +0.30])

@@ -297,8 +297,14 @@ def main(argv: list[str] | None = None) -> int:
         from .study_report import build_report, write_outputs
 
         cfg = _load_defaults(args.config)
-        robot_cfg = args.robot_config or (MASS_SETS[args.mass_set] if args.mass_set else
-                                          cfg.string("robot_config", "hexaglide.yaml"))
+        if args.robot_config:
+            robot_cfg = args.robot_config
+        elif args.mass_set:
+            robot_cfg = MASS_SETS[args.mass_set]
+        elif cfg.raw("robot_config", None):
+            robot_cfg = cfg.string("robot_config")
+        else:
+            robot_cfg = MASS_SETS[cfg.string("mass_set", "prototype", choices=tuple(MASS_SETS))]
         payload = (args.payload == "on") if args.payload else cfg.boolean("payload", True)
         robot = load_robot(robot_cfg, payload=payload)
         try:
