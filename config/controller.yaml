@@ -35,4 +35,7 @@ controller:
       max_step: 0.01                 # [m] largest slider jump between consecutive valid setpoints
       follow_factor: 1.25            # setpoint slider v/a above factor x limit: rejected (below: clamped)
       workspace_check_every: 5       # robot.check of commanded poses off the setpoint every N cycles
+      workspace_check_points: 4      # robot.check on this many points of each message (first, last, between; 0 = all)
       limit_tolerance: 1.0e-6        # relative tolerance of the final command limit check
+      min_message_interval: 0.02     # [s] a message this soon after the last one is skipped while the last one's
+                                     # preview still covers the next cycles (validation shares the GIL with the cycle)

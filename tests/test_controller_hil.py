@@ -48,7 +48,7 @@ class SetpointStream:
         self.th.start()
 
     def _loop(self):
-        offs = np.arange(6) * 0.01
+        offs = np.arange(11) * 0.01          # 100 ms preview: tolerant of late messages on a loaded machine
         while self.alive:
             if self.on.is_set():
                 now = time.time()
@@ -105,11 +105,21 @@ def _set_param(rt, name, value):
     assert res.results[0].successful, res.results[0].reason
 
 
+# The python-can-remote hub on this shared 2-core machine does not sustain 250 Hz SYNC reliably (FIELD_NOTES:
+# 0.2 % misses unloaded; much worse under the team's load): the multi-process tests run the drives at 100 Hz with
+# tolerant timeouts, like tests/test_drivers_multiprocess.py. The controller logic is the same at any period.
+DRIVE_OVERRIDES = ('"{cycle: {period: 0.01, max_missed_tpdo: 25}, drives: {heartbeat_period: 0.2, '
+                   'master_heartbeat_timeout: 0.8}, master: {sdo_timeout: 2.0, state_timeout: 20.0, '
+                   'boot_timeout: 20.0}, mock: {sync_timeout: 0.6}}"')
+
+
 def _start_rig(proc_manager, can_hub):
     mock = proc_manager.start("hexaglide_drivers", "mock_drives", ros_args=params(
-        interface="remote", channel=can_hub.channel, port=can_hub.port))
+        interface="remote", channel=can_hub.channel, port=can_hub.port) + ["-p", f"overrides:={DRIVE_OVERRIDES}"])
+    mock.wait_for_log(r"mock drives up", timeout=60)
     ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(
-        bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port))
+        bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port, command_lead=0.01,
+        feedback_delay=0.01, **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1}) + ["-p", f"drive_overrides:={DRIVE_OVERRIDES}"])
     return mock, ctl
 
 

@@ -303,6 +303,13 @@ class Controller:
             # a source publishing both: the trajectory (exact twist/accel, preview points) takes precedence
             self.supervisor._count("pose_ignored")
             return Verdict(True, "ignored: trajectory setpoints take precedence")
+        mi = self.cfg.supervisor.min_message_interval
+        if (mi > 0.0 and latest is not None and sp.source == latest.source and 0.0 <= now - latest.received < mi
+                and latest.t_end > now + self.cfg.command_lead + mi):
+            # the latest setpoint still covers the next cycles: skip the validation work (it shares the GIL
+            # with the cycle thread); the stream's newer points arrive with the next message
+            self.supervisor._count("skipped_rate")
+            return Verdict(True, "skipped: latest setpoint still covers the next cycles")
         verdict = self.supervisor.validate_setpoint(sp, latest, now)
         if not verdict.ok:
             self.events.append((now, f"setpoint rejected: {verdict.reason}"))

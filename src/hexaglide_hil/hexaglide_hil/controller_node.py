@@ -55,6 +55,8 @@ NODE_PARAMS_DEFAULTS = {
     "auto_home": False, "auto_arm": False, "boot_retry_period": 1.0, "park_timeout": 15.0,
     # drive bus overrides (the bring-up and the tests point the master at their own hub)
     "bus_interface": "", "bus_channel": "", "bus_port": 0,
+    # YAML mapping deep-merged over drives.yaml, e.g. "{cycle: {period: 0.01}}" (same as mock_drives' overrides)
+    "drive_overrides": "",
 }
 
 
@@ -116,9 +118,9 @@ class ControllerNode(Node):
         self.p = {k: values[k] for k in node_keys}
 
         self.robot = load_robot(self.cfg.robot_config, payload=self.cfg.include_payload)
-        from hexaglide_drivers.config import load_drive_config
+        from hexaglide_drivers.config import load_drive_config, parse_overrides
         from hexaglide_drivers.master import DriveMaster
-        overrides: dict = {}
+        overrides: dict = parse_overrides(str(self.p["drive_overrides"]))
         bus = {}
         if self.p["bus_interface"]:
             bus["interface"] = self.p["bus_interface"]
@@ -127,7 +129,7 @@ class ControllerNode(Node):
         if int(self.p["bus_port"]):
             bus["port"] = int(self.p["bus_port"])
         if bus:
-            overrides["bus"] = bus
+            overrides["bus"] = {**overrides.get("bus", {}), **bus}
         self.dcfg = load_drive_config(self.p["drive_config"], overrides=overrides or None)
         self.max_force = np.asarray(getattr(self.dcfg, "max_force", np.full(6, np.inf)), dtype=float)
         self.ctl = Controller(self.robot, self.cfg, float(self.dcfg.cycle_period), clock=time.time)

@@ -74,6 +74,8 @@ class SupervisorConfig:
     stroke_margin: float | None = None  # None: robot.slider_margin from hexaglide.yaml
     workspace_check_every: int = 5      # robot.check of a commanded pose off the setpoint every N cycles
     limit_tolerance: float = 1e-6       # relative tolerance of the command limit checks
+    min_message_interval: float = 0.02  # messages closer than this are skipped while the latest still covers [s]
+    workspace_check_points: int = 4     # robot.check on at most this many points per message (0 = all)
 
     @classmethod
     def from_section(cls, sec: Section) -> "SupervisorConfig":
@@ -88,6 +90,8 @@ class SupervisorConfig:
             stroke_margin=None if margin is None else sec.number("stroke_margin", min=0.0),
             workspace_check_every=sec.integer("workspace_check_every", 5, min=1, max=1000),
             limit_tolerance=sec.number("limit_tolerance", 1e-6, min=0.0),
+            min_message_interval=sec.number("min_message_interval", 0.02, min=0.0, max=1.0),
+            workspace_check_points=sec.integer("workspace_check_points", 4, min=0, max=1000),
         )
 
 
@@ -235,11 +239,14 @@ class Supervisor:
                 if step[s] > cfg.max_step:
                     return Verdict(False, f"step of {step[s]:.4f} m on {self.names[s]} from the last valid setpoint "
                                           f"(max {cfg.max_step} m): the limits cannot follow")
-        # passive joints, leg clearance, conditioning (and reach/stroke again): the costly check, last
-        rep = self.robot.check(poses)
+        # passive joints, leg clearance, conditioning (and reach/stroke again): the costly check, last, on at most
+        # workspace_check_points points evenly spread over the message (always its first and last point)
+        n_chk = cfg.workspace_check_points
+        idx = np.arange(K) if (n_chk <= 0 or K <= n_chk) else np.unique(np.linspace(0, K - 1, n_chk).round().astype(int))
+        rep = self.robot.check(poses[idx])
         ok = np.atleast_1d(rep.ok)
         if not np.all(ok):
-            k = _first_bad(~ok)
+            k = int(idx[_first_bad(~ok)])
             return Verdict(False, f"outside the workspace at point {k}: {rep.summary(3)}")
         return Verdict(True, "", replace(sp, t=t, poses=poses, lam=lam, lamd=lamd, lamdd=lamdd))
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hexaglide_hil.controller import Controller, ControllerConfig, load_controller_config
-from hexaglide_hil.supervisor import Setpoint
+from hexaglide_hil.supervisor import Setpoint, SupervisorConfig
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
 
@@ -182,7 +182,7 @@ def test_fuzzed_setpoints_never_produce_a_command_outside_the_limits(robot):
     """>= 10,000 fuzzed setpoints (NaN, huge, out of reach, jumps, wrong frame, stale, random), one per cycle."""
     rng = np.random.default_rng(42)
     # feedforward off: the forces do not affect the motion limits and the fuzz stays within the time budget
-    rig = Rig(robot, ControllerConfig(feedforward="none"))
+    rig = Rig(robot, ControllerConfig(feedforward="none", supervisor=SupervisorConfig(min_message_interval=0.0)))
     rig.step(2, stream=False)
     rig.ctl.arm()
     lim = rig.ctl.limits
