@@ -33,11 +33,16 @@ sea_model:
       gain: 1.0
       ramp_time: 20.0           # cosine ramp-in of the aero wrench [s] (avoids a thrust step at start)
       timeout: 0.25             # wrench older than this -> aero input 0 and a WARN diagnostic [s]
+      filter_hz: 8.0            # 2nd-order Butterworth low-pass of the compensated aero wrench [Hz] (0: off); its
+                                # group delay is added to the compensated delay (see docs: inertial loop gain)
+      max_force: 30.0           # compensated aero force beyond this is clipped (diagnostic count) [N]
+      max_moment: 60.0          # ... and moment [N m]
       wrench_topic: /hexaglide/balance/wrench
     compensation:
       inertial: true            # subtract robot.balance_wrench(commanded state) from the balance wrench
       command_topic: /hexaglide/platform/command   # controller's commanded state (MultiDOFJointTrajectory, 1 point)
-      command_timeout: 0.2      # older command -> own setpoint history [s]
+      command_timeout: 0.2      # no command within this of a wrench sample's stamp -> own setpoint history [s]
+      match_timeout: 0.03       # a wrench sample waits up to this for the command at its stamp [s]
       measured_pose_topic: /hexaglide/platform/pose  # measured platform pose (loop-delay estimate)
     prediction:
       horizon: 0.1              # span of the future points in each message [s]

@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["StateHistory", "InertialCompensator"]
+__all__ = ["StateHistory", "InertialCompensator", "payload_mass_matrix", "inertial_loop_gain"]
 
 
 class StateHistory:
@@ -84,3 +84,34 @@ class InertialCompensator:
     def compensate(self, measured, pose, twist, accel) -> np.ndarray:
         """Aerodynamic wrench = measured balance wrench - inertial/weight wrench at the given platform state."""
         return np.asarray(measured, dtype=float) - self.inertial(pose, twist, accel)
+
+
+def payload_mass_matrix(payload_wrench: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+                        pose: np.ndarray) -> np.ndarray:
+    """6x6 generalized mass of the payload about the TCP (base frame): ``-d balance_wrench / d accel`` at ``pose``."""
+    pose = np.asarray(pose, dtype=float)
+    z = np.zeros(6)
+    w0 = np.asarray(payload_wrench(pose, z, z), dtype=float)
+    m = np.empty((6, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = 1.0
+        m[:, j] = -(np.asarray(payload_wrench(pose, z, e), dtype=float) - w0)
+    return m
+
+
+def inertial_loop_gain(payload_mass: np.ndarray, floater_inertia: np.ndarray, scale: float) -> float:
+    """Gain of the algebraic loop force -> model acceleration -> setpoint acceleration -> balance inertia.
+
+    A relative compensation error e of the payload's inertial wrench re-enters the model as
+    ``e (M + A)^-1 M_payload`` (full scale); this returns the spectral radius of ``(M + A)^-1 M_payload,full``
+    (Froude: mass n^3, first moment n^4, inertia n^5). Above ~1 the loop is only stable because the compensation is
+    accurate and the aero input is low-pass filtered.
+    """
+    n = float(scale)
+    mp = np.array(payload_mass, dtype=float)
+    mp[:3, :3] *= n ** 3
+    mp[:3, 3:] *= n ** 4
+    mp[3:, :3] *= n ** 4
+    mp[3:, 3:] *= n ** 5
+    return float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(floater_inertia, mp)))))

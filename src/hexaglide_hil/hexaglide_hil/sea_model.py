@@ -57,6 +57,7 @@ class SeaModelConfig:
     aero_gain: float = 1.0
     aero_ramp_time: float = 20.0             # [s] model scale: cosine ramp-in of the measured aero wrench
     aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
+    aero_filter_hz: float = 8.0              # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off)
     horizon: float = 0.1                     # [s] span of the published future points
     points: int = 6                          # number of trajectory points (>= 1)
     delay_mode: str = "auto"                 # auto | fixed | off
@@ -100,6 +101,7 @@ class SeaModelConfig:
             "waves.f_max": ("wave_f_max", "pos"), "waves.ramp_time": ("wave_ramp_time", "nonneg"),
             "aero.enabled": ("aero_enabled", "bool"), "aero.gain": ("aero_gain", "nonneg"),
             "aero.ramp_time": ("aero_ramp_time", "nonneg"), "aero.timeout": ("aero_timeout", "pos"),
+            "aero.filter_hz": ("aero_filter_hz", "nonneg"),
             "prediction.horizon": ("horizon", "nonneg"), "prediction.points": ("points", "count"),
             "prediction.delay_mode": ("delay_mode", "delay"), "prediction.delay_fixed": ("delay_fixed", "nonneg"),
             "prediction.delay_max": ("delay_max", "nonneg"),
@@ -273,8 +275,10 @@ class SeaModel:
         self.t = 0.0
         self.steps = 0
         self.aero_model = np.zeros(6)          # latest compensated aero wrench, model scale
+        self.aero_filtered = np.zeros(6)       # low-passed (model rate)
         self.aero_t: float | None = None       # model time of that sample
         self.aero_stale = True
+        self._init_aero_filter()
         self.delay = c.delay_fixed if c.delay_mode != "off" else 0.0
         self.mode = "running"
         self.diverged_reason = ""
@@ -385,10 +389,52 @@ class SeaModel:
             self.aero_stale = self.aero_t is None or t - self.aero_t > c.aero_timeout
             return np.zeros(6)
         g = c.aero_gain * _ramp(float(t), c.aero_ramp_time)
+        w = self.aero_filtered if self._filt is not None and self._fy_init else self.aero_model
         out = np.empty(6)
-        out[0:3] = waves.froude_scale(self.aero_model[0:3] * g, "force", self.n, inverse=True)
-        out[3:6] = waves.froude_scale(self.aero_model[3:6] * g, "moment", self.n, inverse=True)
+        out[0:3] = w[0:3] * (g * self.n ** 3)
+        out[3:6] = w[3:6] * (g * self.n ** 4)
         return out
+
+    def _init_aero_filter(self) -> None:
+        """2nd-order Butterworth low-pass (bilinear transform, prewarped) run at the model rate on the aero input.
+
+        Why: the rig's payload inertia exceeds the Froude-scaled floater's in pitch (``inertial_loop_gain``), so any
+        compensation error of the angular acceleration is fed back with a gain > 1 through the algebraic path
+        force -> model acceleration -> setpoint acceleration -> balance; the filter bounds that loop gain at high
+        frequency. Its low-frequency group delay sqrt(2) / (2 pi f_c) is added to the compensated delay.
+        """
+        fc = self.cfg.aero_filter_hz
+        self._filt = None
+        self.filter_delay = 0.0
+        if fc <= 0:
+            return
+        fs = self.cfg.rate
+        if fc >= 0.45 * fs:
+            raise ConfigError(f"aero.filter_hz: expected a number < 0.45 x rate = {0.45 * fs:g} Hz, got {fc}")
+        k = math.tan(math.pi * fc / fs)
+        q = math.sqrt(2.0)
+        norm = 1.0 / (1.0 + q * k + k * k)
+        b0 = k * k * norm
+        self._filt = (b0, 2 * b0, b0, 2.0 * (k * k - 1.0) * norm, (1.0 - q * k + k * k) * norm)
+        self._fx = np.zeros((2, 6))    # past inputs
+        self._fy = np.zeros((2, 6))    # past outputs
+        self._fy_init = False
+        self.filter_delay = q / (2 * math.pi * fc)
+
+    def _filter_aero(self, u: np.ndarray) -> np.ndarray:
+        if self._filt is None:
+            return u
+        if not self._fy_init:          # start at steady state on the first sample (no start transient)
+            self._fx[:] = u
+            self._fy[:] = u
+            self._fy_init = True
+        b0, b1, b2, a1, a2 = self._filt
+        y = b0 * u + b1 * self._fx[0] + b2 * self._fx[1] - a1 * self._fy[0] - a2 * self._fy[1]
+        self._fx[1] = self._fx[0]
+        self._fx[0] = u
+        self._fy[1] = self._fy[0]
+        self._fy[0] = y
+        return y
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -402,6 +448,8 @@ class SeaModel:
             self.steps += 1
             return
         dtf = self.cfg.dt_full
+        if self._filt is not None and self.aero_t is not None:
+            self.aero_filtered = self._filter_aero(self.aero_model)
         f = self._excitation_step(float(self.t_full + 0.5 * dtf)) + self.aero_full()
         self.model.step(f)
         self.t += self.cfg.dt
@@ -448,6 +496,7 @@ class SeaModel:
         self.diverged_reason = ""
         self.last_pose = self.cfg.mean_pose.copy()
         self.aero_t = None
+        self._init_aero_filter()
 
     # ------------------------------------------------------------------ outputs
     def floater_accel(self, state: np.ndarray, t_model: float) -> np.ndarray:

@@ -22,6 +22,7 @@ import math
 import os
 import sys
 import time
+from collections import deque
 from typing import Any
 
 # small matrices in a real-time loop on a shared machine: a multi-threaded BLAS only adds contention
@@ -55,9 +56,11 @@ DIAG_NAME = "hexaglide/sea_model"
 # node-only parameters (not part of SeaModelConfig) and their defaults
 _NODE_DEFAULTS: dict[str, Any] = {
     "publish_rate": 100.0, "frame_id": "hexaglide_base", "robot_config": "", "workspace_check": True,
-    "workspace_check_every": 5, "diagnostics_period": 1.0, "aero.wrench_topic": "/hexaglide/balance/wrench",
+    "workspace_check_every": 5, "diagnostics_period": 1.0, "aero.max_force": 30.0, "aero.max_moment": 60.0,
+    "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
-    "compensation.command_timeout": 0.2, "compensation.measured_pose_topic": "/hexaglide/platform/pose",
+    "compensation.command_timeout": 0.2, "compensation.match_timeout": 0.03,
+    "compensation.measured_pose_topic": "/hexaglide/platform/pose",
 }
 
 
@@ -116,6 +119,11 @@ class SeaModelNode(Node):
         self.sea = SeaModel(self.cfg, workspace_check=check, check_every=int(values["workspace_check_every"]))
         self.comp = InertialCompensator.from_robot(self.robot) if (self.robot is not None and
                                                                    values["compensation.inertial"]) else None
+        self.loop_gain = float("nan")
+        if self.robot is not None:
+            from .inertial_compensation import inertial_loop_gain, payload_mass_matrix
+            mp = payload_mass_matrix(self.robot.balance_wrench, self.cfg.mean_pose)
+            self.loop_gain = inertial_loop_gain(mp, self.sea.params.inertia_total, self.cfg.scale)
         self.cmd_hist = StateHistory(span=2.0)
         self.sp_hist = StateHistory(span=2.0)
         self.lag = LagEstimator(max_lag=self.cfg.delay_max)
@@ -123,9 +131,14 @@ class SeaModelNode(Node):
         self.n_wrench = 0
         self.n_wrench_rejected = 0
         self.comp_source = "none"
+        self._pending: deque = deque()
+        self._ages: deque = deque(maxlen=101)
+        self.n_aero_clipped = 0
+        self.aero_limit = np.array([values["aero.max_force"]] * 3 + [values["aero.max_moment"]] * 3, dtype=float)
         self.last_aero = np.zeros(6)
         self.publish_period = 1.0 / float(values["publish_rate"])
-        self._next_pub = 0.0
+        self._n_pub = 0
+        self._state_every = max(1, int(round(float(values["publish_rate"]) / 20.0)))   # floater state at ~20 Hz
         self._last_mode = "running"
         self._last_clamp_reason = ""
         self.overruns = 0
@@ -146,7 +159,8 @@ class SeaModelNode(Node):
         self.create_service(Trigger, "/hexaglide/sea_model/reset", self.on_reset)
         self.create_service(Trigger, "/hexaglide/sea_model/safe_stop", self.on_safe_stop)
         self.t0_ns = self.get_clock().now().nanoseconds
-        self.create_timer(self.cfg.dt, self.on_tick)
+        # one timer at the publish rate; each tick advances the fixed-step (rate >= 200 Hz) model to the wall clock
+        self.create_timer(self.publish_period, self.on_tick)
         if values["diagnostics_period"] > 0:
             self.create_timer(float(values["diagnostics_period"]), self.publish_diagnostics)
         self.create_timer(1.0, self.update_delay)
@@ -156,7 +170,8 @@ class SeaModelNode(Node):
             f"radiation states {self.sea.model.rad.n}, natural periods (model scale) "
             + ", ".join(f"{n} {t / math.sqrt(self.cfg.scale):.2f} s"
                         for n, t in zip(DOF_NAMES, p.natural_periods_coupled()[0]) if math.isfinite(t))
-            + f"; {values['aero.wrench_topic']} -> {SETPOINT_TOPIC}")
+            + f"; inertial loop gain {self.loop_gain:.2f} (payload vs scaled floater inertia; aero low-pass "
+            f"{self.cfg.aero_filter_hz:g} Hz); {values['aero.wrench_topic']} -> {SETPOINT_TOPIC}")
 
     # ------------------------------------------------------------------ time
     def model_time(self, ns: int | None = None) -> float:
@@ -175,28 +190,50 @@ class SeaModelNode(Node):
         age = (now_ns - stamp_ns) * 1e-9
         if stamp_ns == 0 or abs(age) > 1.0:   # unusable stamp: take the receive time
             stamp_ns, age = now_ns, 0.0
-        t_w = self.model_time(stamp_ns)
-        self.wrench_age = age if math.isnan(self.wrench_age) else 0.95 * self.wrench_age + 0.05 * age
+        self._ages.append(age)
+        self.wrench_age = float(np.median(self._ages))      # robust to executor stalls
+        self._pending.append((self.model_time(stamp_ns), w, msg.header))
+        self._process_pending(self.model_time(now_ns))
+
+    def _process_pending(self, t_now: float, force: bool = False) -> None:
+        """Compensate buffered wrench samples once the commanded state at their stamp is known.
+
+        A sample waits (at most ``compensation.match_timeout``) for a command at or after its stamp, so the
+        inertial wrench is removed with the state the rig had when the sample was taken, not a neighbour's."""
+        latest = self.cmd_hist.latest_time
+        # the controller's command stream exists (recently heard): wait for the command matching each sample
+        fresh = latest is not None and t_now - latest < max(2.0, self.values["compensation.command_timeout"])
+        while self._pending:
+            t_w, w, header = self._pending[0]
+            if (self.comp is not None and fresh and latest < t_w and not force
+                    and t_now - t_w < self.values["compensation.match_timeout"]):
+                return                      # wait for the matching command
+            self._pending.popleft()
+            self._apply_wrench(t_w, w, header, fresh, t_now)
+
+    def _apply_wrench(self, t_w: float, w: np.ndarray, header, fresh: bool, t_now: float) -> None:
         aero = w
         if self.comp is not None:
-            state = None
-            latest = self.cmd_hist.latest_time
-            if latest is not None and self.model_time(now_ns) - latest < self.values["compensation.command_timeout"]:
-                state = self.cmd_hist.at(t_w)
-                self.comp_source = "command"
+            state = self.cmd_hist.at(t_w, tolerance=self.values["compensation.command_timeout"]) if fresh else None
+            self.comp_source = "command"
             if state is None:
-                state = self.sp_hist.at(t_w)
+                # own setpoint history, each entry at the time the rig is expected to be there (t + delay)
+                state = self.sp_hist.at(t_w, tolerance=0.5)
                 self.comp_source = "own_setpoints"
             if state is None:
                 p = self.cfg.mean_pose
                 state = (p, np.zeros(6), np.zeros(6))
                 self.comp_source = "mean_pose"
             aero = self.comp.compensate(w, *state)
-        if self.sea.set_aero(aero, self.model_time(now_ns)):
+        lim = self.aero_limit
+        if np.any(np.abs(aero) > lim):
+            self.n_aero_clipped += 1
+            aero = np.clip(aero, -lim, lim)
+        if self.sea.set_aero(aero, t_now):
             self.n_wrench += 1
             self.last_aero = aero
             out = WrenchStamped()
-            out.header = msg.header
+            out.header = header
             out.header.frame_id = self.frame_id
             f, m = out.wrench.force, out.wrench.torque
             f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in aero)
@@ -212,6 +249,8 @@ class SeaModelNode(Node):
         if not (np.all(np.isfinite(poses[0])) and np.all(np.isfinite(twists[0])) and np.all(np.isfinite(accels[0]))):
             return
         self.cmd_hist.add(self.model_time(stamp_ns) + float(t_off[0]), poses[0], twists[0], accels[0])
+        if self._pending:
+            self._process_pending(self.model_time())
 
     def on_measured_pose(self, msg: PoseStamped) -> None:
         try:
@@ -228,20 +267,20 @@ class SeaModelNode(Node):
         if lag is None:
             return
         age = 0.0 if math.isnan(self.wrench_age) else max(self.wrench_age, 0.0)
-        target = min(lag + age, self.cfg.delay_max)
+        target = min(lag + age + self.sea.filter_delay, self.cfg.delay_max)
         self.sea.delay = 0.7 * self.sea.delay + 0.3 * target
 
     # ------------------------------------------------------------------ loop
     def on_tick(self) -> None:
         t = self.model_time()
         t_start = time.perf_counter()
+        if self._pending:
+            self._process_pending(t)
         n = self.sea.advance_to(t, max_steps=50)
         if self.sea.t + self.cfg.dt < t:        # fell behind by more than 50 steps: skip ahead, count it
             self.overruns += 1
             self.sea.t = t
-        if t >= self._next_pub:
-            self._next_pub = max(self._next_pub + self.publish_period, t)
-            self.publish_setpoints()
+        self.publish_setpoints()
         dt = time.perf_counter() - t_start
         if n:
             self.step_time_max = max(self.step_time_max, dt)
@@ -266,6 +305,9 @@ class SeaModelNode(Node):
             elif batch.clamped:
                 self.get_logger().warn(f"setpoint clamped: {batch.clamp_reason}")
             self.publish_diagnostics(batch)
+        self._n_pub += 1
+        if self._n_pub % self._state_every:
+            return
         st = self.sea.model.state
         js = JointState()
         js.header.stamp = ns_to_stamp(stamp_ns)
@@ -279,7 +321,6 @@ class SeaModelNode(Node):
     def on_reset(self, request, response):
         self.sea.reset()
         self.t0_ns = self.get_clock().now().nanoseconds
-        self._next_pub = 0.0
         self.cmd_hist.clear()
         self.sp_hist.clear()
         response.success = True
@@ -312,9 +353,11 @@ class SeaModelNode(Node):
         kv = dict(self.sea.status())
         kv.update({
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
+            "aero_clipped": str(self.n_aero_clipped),
             "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.comp_source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
-            "overruns": str(self.overruns),
+            "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",
+            "aero_filter_delay_s": f"{self.sea.filter_delay:.4f}",
             "tick_compute_mean_us": f"{1e6 * self.step_time_sum / max(self.step_count, 1):.1f}",
             "tick_compute_max_us": f"{1e6 * self.step_time_max:.1f}",
             "aero_wrench_model": " ".join(f"{v:.4g}" for v in self.last_aero),
