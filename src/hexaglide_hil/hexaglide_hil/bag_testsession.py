@@ -8,13 +8,12 @@ consistent content: a wave-like platform setpoint, the "measured" pose (the setp
 dynamics (hexaglide_kinematics, config/hexaglide.yaml), tracking error, balance wrench, controller timing and
 six CiA 402 drive states on /diagnostics, and a transient-local session-info message published once before
 anyone subscribes. It is NOT the controller: it replays a precomputed motion so the recorder can be checked
-message by message. With --log it writes, per topic, the SHA-1 of every serialized message and its publish
+message by message. With --log it writes, per topic, the canonical SHA-1 (bag_check.canonical_sha1) of every message and its publish
 time, so a test compares a bag with exactly what was published.
 """
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import math
 import sys
@@ -101,8 +100,8 @@ class SessionPublisher:
         self.node, self.rate, self.log = node, rate, log
         self.n = int(round(duration * rate))
         self.m = motion(self.n, rate, seed)
-        rel = QoSProfile(depth=50)
-        be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        rel = QoSProfile(depth=500)
+        be = QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.pubs = {t: node.create_publisher(c, t, be if t in BEST_EFFORT else rel) for t, c in CYCLE_TOPICS.items()}
         self.pubs['/diagnostics'] = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.latched = node.create_publisher(String, LATCHED, QoSProfile(
@@ -117,8 +116,17 @@ class SessionPublisher:
         data = serialize_message(msg)
         (pub or self.pubs[topic]).publish(data)
         self.counts[topic] += 1
-        if self.log:
-            self.published[topic].append([hashlib.sha1(data).hexdigest(), time.time_ns()])
+        if self.log:     # hashed after the run (canonical_sha1 is too slow for the 250 Hz loop)
+            self.published[topic].append([data, time.time_ns(), type(msg)])
+
+    def published_log(self) -> dict[str, list]:
+        """{topic: [[canonical sha1, publish time ns], ...]}."""
+        from .bag_check import canonical_sha1
+        out = {}
+        for topic, entries in self.published.items():
+            out[topic] = [[canonical_sha1(d, c.__module__.split('.')[0] + '/msg/' + c.__name__), t]
+                          for d, t, c in entries]
+        return out
 
     def publish_latched(self) -> None:
         self._send(LATCHED, String(data=json.dumps({'session': 'bag_testsession', 'rate': self.rate})),
@@ -241,7 +249,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
         if args.log:
             with open(args.log, 'w') as f:
-                json.dump(sp.published, f)
+                json.dump(sp.published_log(), f)
         if args.counts:
             with open(args.counts, 'w') as f:
                 json.dump(sp.counts, f)

@@ -1,14 +1,24 @@
 """Recording engine: discovers topics on a node's graph, subscribes raw with rosbag2's QoS adaptation and
 writes every message into a :class:`~hexaglide_hil.bagio.BagWriter` (logTime = receive time,
-publishTime = source time)."""
+publishTime = source time).
+
+Taking messages: rclpy's Python executor costs ~150-200 us per message here (wait-set rebuild per
+callback), which at a 250 Hz session (~2000 msg/s) is a third of a core and lets a backlog build on a loaded
+machine. By default the subscriptions therefore live on a second node that is never spun, and a drain
+thread takes them directly (``Subscription.handle.take_message``, what the executor itself calls) every
+`poll_period`; the timestamps come from the middleware (receive / source time), so polling adds no timing
+error. ``poll_period = 0`` uses ordinary executor callbacks instead.
+"""
 from __future__ import annotations
 
 import importlib
 import re
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Optional
 
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
@@ -72,8 +82,9 @@ class RecorderOptions:
     include: tuple[str, ...] = ()           # regexes (re.search on the topic name); empty = every topic
     exclude: tuple[str, ...] = ()
     include_hidden: bool = False            # topics with a path component starting with '_'
-    qos_depth: int = 100                    # keep_last depth of the recording subscriptions
+    qos_depth: int = 1000                   # keep_last depth of the recording subscriptions (4 s at 250 Hz)
     discovery_period: float = 1.0           # s
+    poll_period: float = 0.002              # s between drain passes; 0 = executor callbacks
 
 
 class Recorder:
@@ -89,10 +100,22 @@ class Recorder:
         except re.error as exc:
             raise ValueError(f'recorder include/exclude: invalid regular expression ({exc})') from exc
         self._subs: dict[str, Any] = {}
+        self._topics: dict[str, Topic] = {}
         self._requested: dict[str, Qos] = {}
         self._warned: set[str] = set()
+        self._lock = threading.Lock()
         self.received = 0
         self.closed = False
+        self._stop = threading.Event()
+        self._thread: Optional[threading.Thread] = None
+        self.sub_node: Node = node
+        if self.options.poll_period > 0:
+            from rclpy import create_node
+            self.sub_node = create_node(node.get_name() + '_subscriptions', namespace=node.get_namespace(),
+                                        context=node.context, start_parameter_services=False,
+                                        enable_rosout=False)
+            self._thread = threading.Thread(target=self._drain_loop, name='recorder-drain', daemon=True)
+            self._thread.start()
 
     def wanted(self, topic: str) -> bool:
         if not self.options.include_hidden and any(p.startswith('_') for p in topic.split('/') if p):
@@ -131,7 +154,8 @@ class Recorder:
                     # a best-effort publisher joined: a reliable subscription would not hear it
                     self.node.get_logger().warning(
                         f'{topic}: publishers now offer best_effort; re-subscribing best_effort')
-                    self.node.destroy_subscription(self._subs.pop(topic))
+                    with self._lock:
+                        self.sub_node.destroy_subscription(self._subs.pop(topic))
                 else:
                     continue
             try:
@@ -142,8 +166,10 @@ class Recorder:
             except (ImportError, AttributeError, ValueError, BagError) as exc:
                 self._warn_once(topic, f'not recording {topic} [{msgtype}]: {exc}')
                 continue
-            self._subs[topic] = self.node.create_subscription(
-                cls, topic, self._callback(rec_topic), qos_to_rclpy(request), raw=True)
+            with self._lock:
+                self._subs[topic] = self.sub_node.create_subscription(
+                    cls, topic, self._callback(rec_topic), qos_to_rclpy(request), raw=True)
+                self._topics[topic] = rec_topic
             self._requested[topic] = request
             new += 1
             self.node.get_logger().info(
@@ -152,16 +178,44 @@ class Recorder:
         return new
 
     def _callback(self, topic: Topic) -> Any:
-        writer = self.writer
-
-        def on_message(data: bytes, info: Any) -> None:
-            if self.closed:
-                return
-            recv = int(info.get('received_timestamp') or 0) or time.time_ns()
-            src = int(info.get('source_timestamp') or 0) or recv
-            writer.write(topic, data, recv, src)
-            self.received += 1
+        def on_message(data: bytes, info: Any) -> None:   # executor mode (poll_period = 0)
+            if not self.closed:
+                self._write(topic, data, info)
         return on_message
+
+    def drain_once(self, max_per_topic: int = 2000) -> int:
+        """Take and write every message waiting in the subscriptions; returns how many."""
+        n = 0
+        with self._lock:
+            for topic, sub in self._subs.items():
+                rec_topic = self._topics[topic]
+                for _ in range(max_per_topic):
+                    try:
+                        with sub.handle:
+                            got = sub.handle.take_message(sub.msg_type, True)
+                    except InvalidHandle:
+                        break
+                    if got is None:
+                        break
+                    self._write(rec_topic, got[0], got[1])
+                    n += 1
+        return n
+
+    def _drain_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                n = self.drain_once()
+            except Exception as exc:  # noqa: BLE001 - keep recording; report once
+                self._warn_once('drain', f'recorder drain error: {exc!r}')
+                n = 0
+            if n == 0:
+                self._stop.wait(self.options.poll_period)
+
+    def _write(self, topic: Topic, data: bytes, info: Any) -> None:
+        recv = int(info.get('received_timestamp') or 0) or time.time_ns()
+        src = int(info.get('source_timestamp') or 0) or recv
+        self.writer.write(topic, data, recv, src)
+        self.received += 1
 
     @property
     def topics(self) -> list[str]:
@@ -171,11 +225,24 @@ class Recorder:
         """Stop recording and finish the bag."""
         if self.closed:
             return
-        self.closed = True
-        for sub in self._subs.values():
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
             try:
-                self.node.destroy_subscription(sub)
-            except Exception:  # node may already be destroyed at shutdown
+                self.drain_once()            # what arrived until now
+            except Exception:  # noqa: BLE001 - context may be shut down already
                 pass
-        self._subs.clear()
+        self.closed = True
+        with self._lock:
+            for sub in self._subs.values():
+                try:
+                    self.sub_node.destroy_subscription(sub)
+                except Exception:  # noqa: BLE001 - node may already be destroyed at shutdown
+                    pass
+            self._subs.clear()
+        if self.sub_node is not self.node:
+            try:
+                self.sub_node.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
         self.writer.close()

@@ -3,7 +3,8 @@
 Parameters (ros__parameters): bag_dir (default $HEXAGLIDE_BAG_DIR or ./bags), session (default
 hil_<UTC time>), include / exclude (regex lists), include_hidden, qos_depth, discovery_period [s],
 flush_period [s] (<= 1 s: a SIGKILL loses at most that), chunk_size [B], compression (zstd|lz4|none),
-max_bag_size [B] and max_bag_duration [s] (0 = no split), fsync, diagnostics_period [s].
+max_bag_size [B] and max_bag_duration [s] (0 = no split), fsync, diagnostics_period [s],
+poll_period [s] (drain-thread period; 0 = executor callbacks).
 """
 from __future__ import annotations
 
@@ -50,7 +51,8 @@ class RecorderNode(Node):
         self.recorder = Recorder(self, self.writer, RecorderOptions(
             include=tuple(include), exclude=tuple(exclude),
             include_hidden=bool(p('include_hidden', False).value),
-            qos_depth=int(p('qos_depth', 100).value), discovery_period=discovery_period))
+            qos_depth=int(p('qos_depth', 1000).value), discovery_period=discovery_period,
+            poll_period=float(p('poll_period', 0.002).value)))
         self.get_logger().info(f'recording to {self.bag_path.resolve()}')
         # discover fast while the DDS graph settles (first 5 s), then every discovery_period
         self._t_start = time.monotonic()
@@ -94,6 +96,7 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = RecorderNode()
+        # (rclpy 7.1's experimental EventsExecutor hangs with raw two-argument subscriptions: not used)
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -147,6 +147,31 @@ def _joint(rows: list[tuple[float, list[str], Any, Any, Any]]) -> Optional[Joint
     return Joint(t, arr['p'], arr['v'], arr['e'])
 
 
+def _level(v: Any) -> int:
+    return v[0] if isinstance(v, (bytes, bytearray)) else int(v)
+
+
+def _deserializer(reader: Any) -> Any:
+    """rclpy's C deserializer when ROS is installed (the reference CDR implementation, and faster), else
+    rosbags' (pure Python; stricter about padding after empty float64 arrays written by Fast CDR)."""
+    try:
+        from rclpy.serialization import deserialize_message
+        from .recorder import import_message
+    except ImportError:
+        return reader.deserialize
+    classes: dict[str, Any] = {}
+
+    def deser(raw: bytes, msgtype: str) -> Any:
+        if msgtype not in classes:
+            try:
+                classes[msgtype] = import_message(msgtype)
+            except (ImportError, AttributeError):
+                classes[msgtype] = None
+        cls = classes[msgtype]
+        return deserialize_message(bytes(raw), cls) if cls is not None else reader.deserialize(raw, msgtype)
+    return deser
+
+
 def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
     """Read the report topics of a bag (directory or .mcap) into numpy series."""
     from tqdm import tqdm
@@ -172,9 +197,10 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
         js: dict[str, list] = {T_STATE: [], T_CMD: [], T_FF: []}
         bar = tqdm(total=total, unit='msg', desc='report', disable=(not progress) if progress is not None else None,
                    file=sys.stderr, mininterval=0.5)
+        deser = _deserializer(reader)
         for conn, log_ns, raw in reader.messages(connections=wanted_all):
             bar.update(1)
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg = deser(raw, conn.msgtype)
             topic = conn.topic
             if topic in (T_POSE, T_SP_POSE):
                 (pose if topic == T_POSE else sp_pose).append([_time(msg.header, log_ns, t0), *_pose6(msg.pose)])
@@ -204,7 +230,7 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
                     state = kv.get('state') or kv.get('cia402_state')
                     if m and state:
                         s.drive_states.setdefault(f'slider_{m.group(1)}', []).append((t, state.upper()))
-                    if int(st.level) == 2 or kv.get('faults', '').strip().lower() not in ('', '[]', 'none', 'false', '0'):
+                    if _level(st.level) == 2 or kv.get('faults', '').strip().lower() not in ('', '[]', 'none', 'false', '0'):
                         s.faults.append((t, st.name, st.message or kv.get('faults', '')))
         bar.close()
     finally:
@@ -310,6 +336,13 @@ def _find_force_limit(data: Any) -> Optional[float]:
 
 
 def summarize(s: Session, lim: Limits) -> dict[str, Any]:
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)    # all-NaN columns (slider absent) -> NaN
+        return _summarize(s, lim)
+
+
+def _summarize(s: Session, lim: Limits) -> dict[str, Any]:
     out: dict[str, Any] = {'duration_s': s.duration, 'missing': list(s.missing), 'wrong_type': list(s.wrong_type)}
     if s.error is not None:
         e = s.error[1]
@@ -533,7 +566,7 @@ def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
     if src is not None and len(src.t) > 2:
         dt = np.diff(src.t) * 1e3
         dt = dt[np.isfinite(dt)]
-        a1.hist(dt, bins=80, log=True)
+        a1.hist(dt, bins=80 if np.ptp(dt) > 1e-9 else 1, log=True)
         a1.set_xlabel(f'interval of {T_STATE} stamps [ms]')
         a1.set_ylabel('count')
         a1.set_title(f'p50 {np.percentile(dt, 50):.2f} ms, p99 {np.percentile(dt, 99):.2f} ms, max {dt.max():.2f} ms',
