@@ -216,3 +216,67 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_hub):
         finally:
             stream.stop()
     assert ctl.stop(20) is not None and mock.alive()
+
+
+def _mock_states(rt):
+    from diagnostic_msgs.msg import DiagnosticArray
+    msgs = rt.subscribe_collect("/diagnostics", DiagnosticArray)
+    out = {}
+    for m in list(msgs):
+        for s in m.status:
+            if s.name.startswith("mock_drives: slider_"):
+                out[s.name.split(": ")[1]] = s.message.split(" (")[0]
+    return out
+
+
+def _set_mock_fault(rt, text):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    req = SetParameters.Request()
+    req.parameters = [Parameter(name="inject_fault", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                                          string_value=text))]
+    res = rt.call_service(SetParameters, "/mock_drives/set_parameters", req, timeout=20)
+    assert res.results[0].successful, res.results[0].reason
+
+
+def test_drive_fault_synchronized_stop_then_controller_killed_mock_quick_stops(proc_manager, can_hub):
+    """EMCY on slider 3 -> the controller leaves tracking and the master halts all six; after recover + arm,
+    SIGKILL of the controller -> the mock drives quick-stop on the lost master heartbeat / SYNC."""
+    import signal
+    from hexaglide_kinematics import load_robot
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    robot = load_robot()
+    mock, ctl = _start_rig(proc_manager, can_hub)
+    with RosTestNode() as rt:
+        rt.subscribe_collect("/diagnostics", DiagnosticArray)
+        wait_for(lambda: _diag(rt, "hexaglide/controller").get("homed") == "True", 90,
+                 message="controller did not boot and home the mock drives")
+        stream = SetpointStream(rt, robot, amp=0.05)
+        try:
+            stream.on.set()
+            r = _trigger(rt, "arm")
+            assert r.success, r.message
+            wait_for(lambda: _state(rt) == "tracking", 30)
+            wait_for(lambda: set(_mock_states(rt).values()) == {"OPERATION ENABLED"}, 10)
+            _set_mock_fault(rt, "emcy 3")
+            wait_for(lambda: _state(rt) == "fault", 10, message="drive fault not seen by the controller")
+            assert "slider_3" in _diag(rt, "hexaglide/controller").get("reason", "")
+            # synchronized halt: no drive stays in OPERATION ENABLED
+            wait_for(lambda: len(_mock_states(rt)) == 6 and "OPERATION ENABLED" not in _mock_states(rt).values(),
+                     10, message=f"not all six halted: {_mock_states(rt)}")
+            _set_mock_fault(rt, "clear 3")
+            r = _trigger(rt, "recover")
+            assert r.success, r.message
+            r = _trigger(rt, "arm")
+            assert r.success, r.message
+            wait_for(lambda: _state(rt) == "tracking", 30)
+            wait_for(lambda: set(_mock_states(rt).values()) == {"OPERATION ENABLED"}, 10)
+            ctl.popen.send_signal(signal.SIGKILL)
+            ctl.wait(10)
+            wait_for(lambda: "OPERATION ENABLED" not in _mock_states(rt).values(), 10,
+                     message=f"mock drives did not quick-stop after the controller died: {_mock_states(rt)}")
+            assert "QUICK STOP ACTIVE" in set(_mock_states(rt).values()) or "FAULT" in set(_mock_states(rt).values())
+        finally:
+            stream.stop()
+    assert mock.alive()

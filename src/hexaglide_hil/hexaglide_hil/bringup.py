@@ -71,6 +71,8 @@ def ros_params(values: dict[str, Any]) -> list[str]:
             txt = "true" if v else "false"
         elif isinstance(v, (list, tuple)):
             txt = "[" + ",".join(str(x) for x in v) + "]"
+        elif isinstance(v, str) and (not v or any(ch in v for ch in " {}:,[]")):
+            txt = '"' + v.replace('"', '\\"') + '"'     # a YAML string for rcl's parameter parser
         else:
             txt = str(v)
         out += ["-p", f"{k}:={txt}"]
@@ -156,7 +158,7 @@ class Session:
     def stop_all(self) -> None:
         # reverse start order: the source first, the controller parks, then recorder, mock drives, hub
         for p in reversed(self.procs):
-            rc = p.stop(grace=20.0 if p.name == "controller" else 8.0)
+            rc = p.stop(grace=40.0 if p.name == "controller" else 8.0)
             self.say(f"stopped {p.name} (pid {p.pid}, exit {rc})")
         self.procs.clear()
 
@@ -181,9 +183,14 @@ class Session:
         mock = {"interface": "remote", "channel": channel, "port": port}
         if a.mode == "closed_loop":
             mock["aero_model"] = "rotor_thrust"
+        over = a.drive_overrides if a.drive_overrides is not None else c.get("drive_overrides", "")
+        if over:
+            mock["overrides"] = over
         mock.update(c.get("mock_params") or {})
         self.start("hexaglide_drivers", "mock_drives", ros_params(mock))
         ctl = dict(bus)
+        if over:
+            ctl["drive_overrides"] = over
         if a.feedforward:
             ctl["feedforward"] = a.feedforward
         ctl.update(c.get("controller_params") or {})
@@ -316,6 +323,7 @@ def load_session_config(path: str = "session.yaml") -> dict:
         "bags_dir": sec.string("bags_dir", "bags"),
         "startup_timeout": sec.number("startup_timeout", 60.0, min=1.0),
         "settle_time": sec.number("settle_time", 3.0, min=0.0),
+        "drive_overrides": sec.string("drive_overrides", ""),
         "controller_params": dict(sec.raw("controller_params", {}) or {}),
         "mock_params": dict(sec.raw("mock_params", {}) or {}),
         "sea_state_params": dict(sec.raw("sea_state_params", {}) or {}),
@@ -331,6 +339,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--feedforward", choices=("none", "merlet", "full"), default=None)
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: random 120..230)")
     ap.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    ap.add_argument("--drive-overrides", default=None,
+                    help="YAML mapping merged over drives.yaml (default: session.drive_overrides)")
     args = ap.parse_args(argv)
     try:
         cfg = load_session_config(args.config)

@@ -461,7 +461,7 @@ class ControllerNode(Node):
 
     # -------------------------------------------------------------------- shutdown
     def park_and_stop(self) -> None:
-        """Soft park (jerk-limited to the park pose) if moving, then disable and close the bus."""
+        """Soft park (jerk-limited to the park pose) if moving, then disable and close the bus, time-bounded."""
         if self._run_thread is not None and self._run_thread.is_alive():
             if self.ctl.state in MOVING_STATES or self.ctl.state in ("waiting", "holding"):
                 self.ctl.park()
@@ -470,13 +470,14 @@ class ControllerNode(Node):
                     time.sleep(0.02)
                 if self.ctl.state != PARKED:
                     try:
-                        self.master.halt()
+                        self.master.halt("soft park did not complete")
                     except Exception:  # noqa: BLE001
                         pass
-            try:
-                self.master.disable()
-            except Exception:  # noqa: BLE001
-                pass
+            if self.ctl.enabled:
+                try:
+                    self.master.disable(timeout=3.0)
+                except Exception as exc:  # noqa: BLE001
+                    print(f"controller: disable on shutdown: {exc}", file=sys.stderr)
         self._stop.set()
         self._stop_cycle()
         try:
