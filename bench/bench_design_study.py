@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -35,6 +36,13 @@ from hexaglide_kinematics.study_laws import LAWS, StudySpec, law_cases, sample_t
 def load() -> str:
     a, b, c = os.getloadavg()
     return f"load average {a:.2f} {b:.2f} {c:.2f} ({os.cpu_count()} cores)"
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and its finished children (user + system) [s]."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
 
 
 def main() -> int:
@@ -58,21 +66,21 @@ def main() -> int:
 
     results = {}
     for jobs in jobs_list:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_seconds()
         res = run_study(robot, spec, LAWS, jobs=jobs)
-        t_study = time.perf_counter() - t0
+        t_study, c_study = time.perf_counter() - t0, cpu_seconds() - c0
         with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), cpu_seconds()
             rc = design_study.main(["--out", tmp, "--no-progress", "--quiet", "--jobs", str(jobs),
                                     "--samples", str(spec.samples_per_period)])
-            t_cmd = time.perf_counter() - t0
+            t_cmd, c_cmd = time.perf_counter() - t0, cpu_seconds() - c0
             n_files = sum(1 for _ in Path(tmp).rglob("*") if _.is_file())
         assert rc == 0
         poses = sum(lr.n_evaluated_poses for lr in res.laws)
         results[jobs] = (t_study, t_cmd)
-        print(f"batch, jobs={jobs}: study computation {t_study:6.2f} s ({poses} poses evaluated, "
-              f"{t_study / poses * 1e6:.1f} us/pose wall); whole command incl. {n_files} output files "
-              f"{t_cmd:6.2f} s   [{load()}]")
+        print(f"batch, jobs={jobs}: study computation {t_study:6.2f} s wall, {c_study:6.2f} s CPU "
+              f"({poses} poses evaluated, {t_study / poses * 1e6:.1f} us/pose wall); whole command incl. "
+              f"{n_files} output files {t_cmd:6.2f} s wall, {c_cmd:6.2f} s CPU   [{load()}]")
 
     # straightforward per-pose loop on a sample of cases, extrapolated
     rng = np.random.default_rng(1)
@@ -102,7 +110,8 @@ def main() -> int:
     print(f"after: {load()}")
     best = min(t for t, _ in results.values())
     print(f"target: complete Table 4-1 study <= 30 s wall -> best study computation {best:.1f} s, "
-          f"best whole command {min(c for _, c in results.values()):.1f} s")
+          f"best whole command {min(c for _, c in results.values()):.1f} s (CPU seconds above: the wall time "
+          f"of jobs=1 on an idle core)")
     return 0
 
 
