@@ -261,7 +261,7 @@ class ControllerNode(Node):
             try:
                 self.master.enable()
             except Exception as exc:  # noqa: BLE001
-                return False, f"enable failed: {exc}"
+                return False, f"enable failed: {type(exc).__name__}: {exc}"
             if not self._wait_feedback(lambda f: bool(f.all_enabled), 5.0):
                 return False, "drives did not reach Operation Enabled"
         return self.ctl.arm()
@@ -300,7 +300,7 @@ class ControllerNode(Node):
         try:
             self.master.recover()
         except Exception as exc:  # noqa: BLE001
-            resp.success, resp.message = False, f"recover failed: {exc}"
+            resp.success, resp.message = False, f"recover failed: {type(exc).__name__}: {exc}"
             return resp
         self.ctl.recover()
         resp.success, resp.message = True, "recovered: arm again"
