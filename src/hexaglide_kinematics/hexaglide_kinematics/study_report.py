@@ -36,6 +36,8 @@ GRID_QUANTITIES = ("stroke",) + ABS_QUANTITIES + ("ujoint_angle", "platform_angl
 # force for 4) mov. alpha (Fig. 4-14); ``--plots all`` draws every quantity of GRID_QUANTITIES for every law.
 PLOT_QUANTITIES = ("tau", "F_Az")
 EXTRA_PLOTS = (("mov_alpha", "U_force"),)
+_PLOT_INFO = {"ujoint_angle": ("max U-joint misalignment angle", "deg", "4.4.1"),
+              "platform_angle": ("max platform-joint misalignment angle", "deg", "4.4.1")}
 
 
 def _clean(obj: Any) -> Any:
@@ -100,7 +102,8 @@ def build_report(res: StudyResult, actuator_rows: list[dict] | None = None, actu
             "passive_joints": passive_joints(lr, ex),
             "leg_clearance": leg_clearance(lr, ex),
             "out_of_reach": out_of_reach(lr, res.margin_names),
-            "grid": {k: grid_map(lr, k, ex) for k in GRID_QUANTITIES + (("combined",) if "combined" in lr.red.absmax else ())},
+            "grid": {k: (np.degrees(grid_map(lr, k, ex)) if k in _PLOT_INFO else grid_map(lr, k, ex))
+                     for k in GRID_QUANTITIES + (("combined",) if "combined" in lr.red.absmax else ())},
         }
     if actuator_rows is not None:
         report["actuator_check"] = {"actuator": actuator_info or {}, "rows": actuator_rows,
@@ -187,7 +190,8 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
         with open(w(f"grid_{lk}.csv"), "w", newline="", encoding="utf-8") as fh:
             cw = csv.writer(fh)
             keys = list(lawd["grid"].keys())
-            cw.writerow(["iy", "iz", "y", "z", "chain"] + keys)
+            cw.writerow(["iy", "iz", "y [m]", "z [m]", "chain"] +
+                        [f"{k} [{(_PLOT_INFO.get(k) or QUANTITY_INFO[k])[1]}]" for k in keys])
             ys, zs = lawd["y_values"], lawd["z_values"]
             for iy in range(len(ys)):
                 for iz in range(len(zs)):
@@ -315,8 +319,6 @@ def summary_markdown(report: dict) -> str:
 
 
 _PLOT_REPORT: dict | None = None
-_PLOT_INFO = {"ujoint_angle": ("max U-joint misalignment angle", "rad", "4.4.1"),
-              "platform_angle": ("max platform-joint misalignment angle", "rad", "4.4.1")}
 
 
 def plot_tasks(report: dict, quantities: Sequence[str] | None = None) -> list[tuple[str, str]]:
