@@ -72,19 +72,19 @@ def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray
                    geometry: tuple[np.ndarray, np.ndarray] | None = None, n_cases: int | None = None
                    ) -> dict[str, np.ndarray]:
     """Every study quantity at every pose (M, 6) of the full rigid-body model, through the public core API only
-    (robot.ik, ik_velocity, ik_acceleration, inverse_dynamics_detail, limit_margins), one call each per batch.
+    (ik_velocity, ik_acceleration, inverse_dynamics_detail, limit_margins), one call each per batch.
 
     ``geometry`` = (subset, gather) of :func:`geometry_mirror` evaluates the pose-only limit margins once per
     distinct pose of a case-major (n_cases, N) batch. Passive-joint angles and leg distances are read off the
-    core's margins (angle = limit - margin, distance = margin + min distance); the test suite checks this
-    against robot.passive_joint_angles / robot.leg_distances.
+    core's margins (angle = limit - margin, distance = margin + min distance, lambda = stroke_low margin +
+    lam_min + slider_margin); the test suite checks this against robot.passive_joint_angles,
+    robot.leg_distances and robot.ik.
 
     Returns lam, lamd, lamdd, tau, F_Ay, F_Az, T_Ax, T_Ay, T_Az, U_force, UB_force (M, 6); ujoint_angle, platform_angle
     (M, 6) [rad]; leg_distance (M, 15) [m]; margins {name: (M, ...)} (>= 0 inside the limits); combined (M, 6).
     """
     pose = np.asarray(pose, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        lam = np.asarray(robot.ik(pose))
         lamd = np.asarray(robot.ik_velocity(pose, twist))
         lamdd = np.asarray(robot.ik_acceleration(pose, twist, accel))
         det = robot.inverse_dynamics_detail(pose, twist, accel)
@@ -101,6 +101,8 @@ def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray
             margins = {k: expand(v) for k, v in marg.items()}
         else:
             margins = {k: np.asarray(v) for k, v in robot.limit_margins(pose).items()}
+    # lambda (pose-only) from the stroke margin: stroke_low = lambda - (lam_min + slider_margin); NaN = no reach
+    lam = margins["stroke_low"] + (robot.lam_min + robot.slider_margin)
     uj = robot.ujoint_max_angle - margins["ujoint"]
     pj = robot.platform_joint_max_angle - margins["platform_joint"]
     dist = margins["leg_clearance"] + robot.min_leg_distance
