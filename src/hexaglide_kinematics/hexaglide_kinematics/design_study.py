@@ -107,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitudes", type=_parse_amplitudes,
                    help="sinusoid amplitudes 'x=0.5,y=0.3,z=0.25,angle=15' [m, m, m, deg]")
     p.add_argument("--workspace", help="WSd half-lengths 'y=0.3,z=0.25' [m]")
-    p.add_argument("--offsets", help="orientation offset set [deg], comma list (thesis: -15,0,15)")
+    p.add_argument("--offsets", help="orientation offset set [deg], comma list; write --offsets=-15,0,15 (a leading "
+                                     "minus needs the =) [thesis: -15,0,15]")
     p.add_argument("--mass-set", choices=sorted(MASS_SETS),
                    help="prototype = Tables 4-2..4-5 (hexaglide.yaml), rough = Table 3-2 (hexaglide_rough.yaml)")
     p.add_argument("--robot-config", help="robot model YAML (overrides --mass-set)")
