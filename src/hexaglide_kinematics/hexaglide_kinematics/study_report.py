@@ -12,6 +12,7 @@ Files written to the output directory:
 - ``actuator_check.csv``     pass/fail per chain and criterion with margin (when an actuator is given)
 - ``convergence.csv``        relative change of every maximum with sampling (``--convergence``)
 - ``summary.md``             readable summary
+- ``appendix_c.md``          per law and load: maximum per chain with the platform configuration (App. C form)
 - ``figures/*.png``          heatmaps like thesis Figs. 4-11..4-21
 """
 from __future__ import annotations
@@ -220,6 +221,8 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
 
     with open(w("summary.md"), "w", encoding="utf-8") as fh:
         fh.write(summary_markdown(report))
+    with open(w("appendix_c.md"), "w", encoding="utf-8") as fh:
+        fh.write(appendix_c_markdown(report))
 
     if plots:
         written += plot_heatmaps(report, out / "figures", plot_quantities, jobs)
@@ -238,6 +241,40 @@ def _where_short(where: dict | None) -> str:
     return (f"law {where['law']}, y0={where['y0']:+.3f}, z0={where['z0']:.3f}, "
             f"(a,b,g)0=({where['alpha0_deg']:+.0f},{where['beta0_deg']:+.0f},{where['gamma0_deg']:+.0f}) deg, "
             f"t={where['t']:.3f} s")
+
+
+APPENDIX_C_QUANTITIES = ("tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "UB_force")
+
+
+def appendix_c_markdown(report: dict) -> str:
+    """Thesis Appendix C form: per law and load, the maximum of every chain with the platform configuration
+    [x y z] [alpha beta gamma] at which it occurs (and the case it belongs to)."""
+    lines = ["# Maximum dynamic loads per chain with the platform configuration (thesis Appendix C form)", "",
+             "Position [x_TCP y_TCP z_TCP] in the base frame [m], orientation [alpha beta gamma] about the fixed x, y, z "
+             "axes [deg], at the instant t of the maximum; case = grid point (y0, z0) and orientation offsets.", ""]
+    for ld in report["laws"].values():
+        lines.append(f"## {ld['label']}")
+        for q in APPENDIX_C_QUANTITIES:
+            if q not in ld["maxima"]:
+                continue
+            label, unit, ref = QUANTITY_INFO[q]
+            lines.append(f"### {label} [{unit}] ({ref})")
+            rows = []
+            for ch, e in enumerate(ld["maxima"][q]):
+                w = e["where"]
+                if not w:
+                    rows.append([str(ch + 1), "-", "-", "-", "-", "-"])
+                    continue
+                p = w["pose"]
+                rows.append([str(ch + 1), _fmt(e["value"]),
+                             f"[{p['x']:.3f} {p['y']:.3f} {p['z']:.3f}]",
+                             f"[{p['alpha_deg']:.1f} {p['beta_deg']:.1f} {p['gamma_deg']:.1f}]",
+                             f"{w['t']:.3f}",
+                             f"y0={w['y0']:+.3f} z0={w['z0']:.3f} ({w['alpha0_deg']:+.0f},{w['beta0_deg']:+.0f},"
+                             f"{w['gamma0_deg']:+.0f})"])
+            lines.append(_table(rows, ["chain", f"max [{unit}]", "[x y z] m", "[alpha beta gamma] deg", "t [s]",
+                                       "case"]))
+    return "\n".join(lines) + "\n"
 
 
 def summary_markdown(report: dict) -> str:

@@ -18,7 +18,7 @@ def _run(tmp_path, *args):
 def test_small_study_writes_every_output(tmp_path, capsys):
     rc, out = _run(tmp_path, "--grid", "3", "--samples", "16", "--laws", "alpha,z")
     assert rc == 0
-    for name in ("summary.md", "results.json", "table_4_6.csv", "law_maxima.csv", "passive_joints.csv",
+    for name in ("summary.md", "appendix_c.md", "results.json", "table_4_6.csv", "law_maxima.csv", "passive_joints.csv",
                  "leg_clearance.csv", "out_of_reach.csv", "grid_mov_alpha.csv", "grid_mov_z.csv",
                  "actuator_check.csv"):
         assert (out / name).is_file(), name
