@@ -280,3 +280,35 @@ def test_per_step_phasor_recurrence_matches_exact_excitation(oc4):
     seq = np.array([sea._excitation_step(float(t0 + k * dtf)) for k in range(5000)])
     ref = sea.excitation(t0 + np.arange(5000) * dtf)
     assert np.abs(seq - ref).max() <= 1e-9 * np.abs(ref).max()
+
+
+def test_aero_low_pass_filter_unit_gain_and_attenuation(oc4):
+    cfg = SeaModelConfig(wave_kind="none", aero_ramp_time=0.0, aero_filter_hz=8.0)
+    sea = SeaModel(cfg, floater=oc4)
+    assert sea.filter_delay == pytest.approx(math.sqrt(2) / (2 * math.pi * 8.0))
+    sea.aero_t = 1e12
+    # steady input: passes unchanged from the first sample (filter starts at steady state)
+    sea.aero_model = np.array([1.0, 0, 0, 0, 2.0, 0])
+    for _ in range(5):
+        sea.step()
+    assert np.allclose(sea.aero_filtered, sea.aero_model)
+    # an input alternating at the model Nyquist rate is attenuated below 1 %
+    out = []
+    for i in range(200):
+        sea.aero_model = np.array([1.0 + (-1) ** i, 0, 0, 0, 2.0, 0])
+        sea.step()
+        out.append(sea.aero_filtered[0])
+    assert np.ptp(out[-50:]) < 0.02 and np.mean(out[-50:]) == pytest.approx(1.0, abs=0.02)
+    with pytest.raises(ConfigError, match="aero.filter_hz"):
+        SeaModel(SeaModelConfig(wave_kind="none", aero_filter_hz=150.0), floater=oc4)
+
+
+def test_inertial_loop_gain_of_the_rig_payload(oc4, robot):
+    from hexaglide_hil.inertial_compensation import inertial_loop_gain, payload_mass_matrix
+    mp = payload_mass_matrix(robot.balance_wrench, robot.home_pose)
+    assert mp[0, 0] == pytest.approx(10.0) and mp[4, 4] > 15.0          # 7 kg tower + 3 kg disk (Table 4-5)
+    g = inertial_loop_gain(mp, oc4.inertia_total, 75.0)
+    print(f"inertial loop gain at 1:75: {g:.3f}")
+    assert 2.0 < g < 3.0
+    # a lighter payload (a tenth) would be benign
+    assert inertial_loop_gain(mp / 10.0, oc4.inertia_total, 75.0) < 1.0
