@@ -726,10 +726,10 @@ class DriveMaster:
                     self._vel_inc[k] = (self._pos_inc[k] - self._prev_pos_inc[k]) / period
             elif not first:
                 ax.missed_tpdo += 1
+        self._supervise(fresh, first)
         position = sc.inc_to_position(self._pos_inc)
         velocity = sc.inc_to_velocity(self._vel_inc)
         force = sc.permille_to_force(self._torque_pm)
-        self._supervise(fresh, first)
         all_enabled = all(s == ds.OPERATION_ENABLED for s in self._state)
         fb = CycleFeedback(t=t, cycle=self._cycle, position=position, velocity=velocity, force=force,
                            statusword=self._statusword.copy(), state=list(self._state), fresh=fresh,
@@ -763,6 +763,9 @@ class DriveMaster:
                 if step > lim:
                     self._add_fault(f"jump:{ax.name}", f"{ax.name}: implausible position step {step * 1e3:.2f} mm "
                                     f"in one cycle (> {lim * 1e3:.2f} mm)")
+                    self._pos_inc[k] = self._prev_pos_inc[k]     # reject the sample, keep the last plausible one
+                    if not self.has_velocity_actual:
+                        self._vel_inc[k] = 0.0
         if self._halt_request is not None:
             self._latch_halt(self._halt_request)
             self._halt_request = None
@@ -805,8 +808,11 @@ class DriveMaster:
             self._tgt = tgt
             self._vel_off = sc.velocity_to_inc(np.clip(self._cmd_vel, -cfg.max_velocity, cfg.max_velocity))
             self._trq_off = sc.force_to_permille(np.clip(self._cmd_force, -cfg.max_force, cfg.max_force))
-        else:                                   # hold: follow the actual position, no feedforward
-            self._tgt = self._pos_inc.copy()
+        else:
+            # hold, no feed-forward: an enabled drive keeps its last target (never chase a possibly glitched
+            # measurement); a drive that is not enabled tracks its actual position so enabling starts there
+            oe = np.array([s == ds.OPERATION_ENABLED for s in self._state])
+            self._tgt = np.where(oe, self._sent_target_inc, self._pos_inc)
             self._vel_off = np.zeros(self.n, dtype=np.int64)
             self._trq_off = np.zeros(self.n, dtype=np.int64)
         # controlwords

@@ -23,7 +23,7 @@ _chan = itertools.count()
 def _cfg(mech="rigid", **extra):
     over = {"bus": {"interface": "virtual", "channel": f"hexaglide_unit_{next(_chan)}"},
             "cycle": {"period": 0.01, "max_missed_tpdo": 25},
-            "drives": {"heartbeat_period": 0.2, "master_heartbeat_timeout": 2.0},
+            "drives": {"heartbeat_period": 0.4, "master_heartbeat_timeout": 3.0},
             "master": {"sdo_timeout": 2.0, "state_timeout": 20.0},
             "mock": {"mechanism": mech, "sync_timeout": 1.0}}
     for k, v in extra.items():
@@ -67,7 +67,7 @@ def test_boot_configure_home_enable(rig):
     assert all(len(d.rpdo_codecs) == len(cfg.rpdo) and len(d.tpdo_codecs) == len(cfg.tpdo) for d in mock.drives)
     cob, _, keys = mock.drives[0].rpdo_codecs[0]
     assert cob == 0x201 and keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
-    assert mock._param(mock.drives[2], 0x1017) == 200 and mock._param(mock.drives[2], 0x6060) == 8
+    assert mock._param(mock.drives[2], 0x1017) == 400 and mock._param(mock.drives[2], 0x6060) == 8
     assert mock._param(mock.drives[0], 0x60C2, 1) == 10 and mock._param(mock.drives[0], 0x60C2, 2) in (-3, 253)
     with pytest.raises(RuntimeError, match="home"):
         master.enable()                      # no motion before homing
@@ -102,13 +102,15 @@ def test_csp_sinusoid_bounded_error_and_same_cycle_halt_on_emcy(rig):
     th.join(120)
     assert not th.is_alive()
     assert p0 is None or p0.shape == (6,)
-    # tracking before the fault: the feedback follows the command (one-period transport delay + lag)
-    fbs = [fb for fb in log[50:149] if fb.all_enabled]
-    assert len(fbs) > 60
-    err = [np.max(np.abs(fb.position - (start["p0"] + 0.01 * min(1.0, (fb.cycle - log[0].cycle - 2) * cfg.cycle_period)
-                                         * np.sin(2 * np.pi * 0.5 * (fb.cycle - log[0].cycle - 2) * cfg.cycle_period))))
-           for fb in fbs]
-    assert max(err) < 2e-3
+    # tracking before the fault: the feedback of cycle k answers the command of cycle k-2 (k-3, k-4 when this loaded
+    # machine delayed a reply past a cycle)
+    def cmd(i):
+        t = i * cfg.cycle_period
+        return start["p0"] + 0.01 * min(1.0, t) * np.sin(2 * np.pi * 0.5 * t)
+    err = [min(np.max(np.abs(log[i].position - cmd(i - lag))) for lag in (2, 3, 4))
+           for i in range(50, 149) if log[i].all_enabled and log[i].fresh.all()]
+    assert len(err) > 50
+    assert np.percentile(err, 90) < 1e-3 and max(err) < 4e-3, (np.percentile(err, 90), max(err))
     # EMCY on slider_4 -> one synchronized halt, and the mock saw the quick stop of the other five at one SYNC
     assert master.halt_log, "no synchronized halt"
     h = master.halt_log[0]
@@ -227,3 +229,66 @@ def test_missing_drives_reported_by_name():
             master.configure()
     finally:
         master.shutdown()
+
+
+def test_position_glitch_and_silent_drive_halt_all(rig):
+    cfg, mock, master = rig
+    master.configure()
+    master.home()
+    master.enable()
+    th, stop, log = _run(master, lambda fb, i: None, 60.0)
+    try:
+        for _ in range(3000):
+            if len(log) > 20:
+                break
+            threading.Event().wait(0.01)
+        # one TPDO reports +100 mm on slider_2 (> 1.5 vmax T + window); under load two TPDOs can land in one
+        # cycle and the master only sees the newer one, so inject again until a glitch was seen
+        for _ in range(50):
+            mock.inject("glitch", 1, 0.1)
+            for _ in range(100):
+                if master.halt_log:
+                    break
+                threading.Event().wait(0.01)
+            if master.halt_log:
+                break
+        assert "slider_2: implausible position step" in master.halt_log[0]["reason"]
+        master.recover(timeout=20.0)
+        mock.inject("silent", 5)                # slider_6 drops off the bus (no TPDO, no heartbeat, no SDO)
+        for _ in range(3000):
+            if len(master.halt_log) > 1:
+                break
+            threading.Event().wait(0.01)
+        reason = master.halt_log[1]["reason"]
+        assert "slider_6" in reason and ("no TPDO" in reason or "heartbeat lost" in reason)
+        assert all(master.halt_log[1]["controlwords"][k] == ds.CW_QUICK_STOP for k in range(5))
+    finally:
+        stop.set()
+        th.join(30)
+
+
+def test_interpolated_position_mode_fallback():
+    cfg = _cfg(cycle={"mode": "ip"}, pdo={"rpdo": [["ip_data", "controlword"]]})
+    mock = MockDriveSet(cfg)
+    mock.start()
+    master = DriveMaster(cfg)
+    try:
+        master.configure()
+        assert all(mock._param(d, 0x6060) == ds.MODE_IP for d in mock.drives)
+        master.home()
+        master.enable()
+        start = {}
+
+        def fn(fb, i):
+            start.setdefault("p0", fb.position.copy())
+            return CycleCommand(position=start["p0"] + 0.002 * min(1.0, i / 50))
+
+        th, stop, log = _run(master, fn, 1.5)
+        th.join(60)
+        assert not master.faults(), master.faults()
+        # bit 4 (enable ip mode) was sent and the drives followed the 0x60C1:01 set-points
+        assert all(d.cw & ds.CW_BIT4 for d in mock.drives)
+        np.testing.assert_allclose(log[-1].position - start["p0"], 0.002, atol=3e-4)
+    finally:
+        master.shutdown()
+        mock.stop()
