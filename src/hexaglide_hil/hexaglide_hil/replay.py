@@ -43,6 +43,7 @@ class ReplayOptions:
     restamp: bool = False                   # shift header.stamp by (publish wall time - logTime)
     qos_depth: int = 100
     max_loops: int = 0                      # with loop: stop after this many passes (0 = until stopped)
+    wait_subscribers: float = 0.0           # s: before playing, wait (up to this) until every topic is subscribed
 
 
 @dataclass
@@ -150,6 +151,12 @@ class Replayer:
     def run(self, should_stop: Any = lambda: False) -> ReplayStats:
         """Play (and loop) until the end of the bag or `should_stop()` is true."""
         o = self.options
+        if o.wait_subscribers > 0:
+            end = time.monotonic() + o.wait_subscribers
+            while time.monotonic() < end and not should_stop():
+                if all(p.get_subscription_count() > 0 for p in self.publishers.values()):
+                    break
+                time.sleep(0.02)
         t_wall0 = time.monotonic() + o.delay
         while True:
             for conn, t_ns, raw in self.reader.messages(connections=self.connections, start=self.start_ns,
@@ -195,14 +202,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help='play only /hexaglide/setpoint/* topics, re-stamped, into a live controller')
     ap.add_argument('--restamp', action='store_true', help='shift header stamps to the replay time')
     ap.add_argument('--qos-depth', type=int, default=100)
+    ap.add_argument('--wait-subscribers', type=float, default=0.0, metavar='S',
+                    help='wait up to S seconds until every played topic has a subscriber, then --delay')
+    ap.add_argument('--max-loops', type=int, default=0, help='with --loop: stop after this many passes')
     return ap
 
 
 def main(argv: Optional[list[str]] = None) -> int:
     import rclpy
-    from rclpy.utilities import remove_ros_args
     args_all = sys.argv if argv is None else ['replay'] + list(argv)
-    args = build_parser().parse_args(remove_ros_args(args_all)[1:])
+    # not rclpy's remove_ros_args: it also strips our 'FROM:=TO' --remap values
+    own = args_all[1:args_all.index('--ros-args')] if '--ros-args' in args_all else args_all[1:]
+    args = build_parser().parse_args(own)
     include = list(args.include)
     if args.redrive:
         include = [SETPOINT_PATTERN] if not include else include
@@ -214,11 +225,12 @@ def main(argv: Optional[list[str]] = None) -> int:
         opts = ReplayOptions(rate=args.rate, start_offset=args.start_offset, duration=args.duration,
                              loop=args.loop, include=tuple(include), exclude=tuple(args.exclude),
                              remap=parse_remap(args.remap), delay=args.delay,
-                             restamp=args.restamp or args.redrive, qos_depth=args.qos_depth)
+                             restamp=args.restamp or args.redrive, qos_depth=args.qos_depth,
+                             wait_subscribers=args.wait_subscribers, max_loops=args.max_loops)
     except ValueError as exc:
         print(f'replay: {exc}', file=sys.stderr)
         return 2
-    rclpy.init(args=args_all)
+    rclpy.init(args=[args_all[0]] + (args_all[args_all.index('--ros-args'):] if '--ros-args' in args_all else []))
     node = rclpy.create_node('replay')
     player = None
     try:
