@@ -611,7 +611,9 @@ class Controller:
             s = self.gen.state
             self._stop(now, f"command backstop: {why}")
         if under_control:
-            vel = s.velocity.copy() if self.cfg.velocity_feedforward else np.zeros(N)
+            # "none" is a pure position command (the honest baseline); merlet/full add the commanded slider
+            # velocity (velocity offset) and the inverse-dynamics force (torque offset)
+            vel = s.velocity.copy() if (self.cfg.velocity_feedforward and self.feedforward != "none") else np.zeros(N)
             force = np.asarray(tau, dtype=float)
             cmd = CycleCommand(position=s.position.copy(), velocity=vel, force=force)
         else:
