@@ -43,6 +43,8 @@ sea_model:
       command_topic: /hexaglide/platform/command   # controller's commanded state (MultiDOFJointTrajectory, 1 point)
       command_timeout: 0.2      # no command within this of a wrench sample's stamp -> own setpoint history [s]
       match_timeout: 0.03       # a wrench sample waits up to this for the command at its stamp [s]
+      tracking_tolerance: 0.01  # measured vs commanded pose beyond this [m] (or the next [rad]): the rig is not
+      tracking_tolerance_rot: 0.02  # tracking -> compensate with the measured pose at rest instead of the command
       measured_pose_topic: /hexaglide/platform/pose  # measured platform pose (loop-delay estimate)
     prediction:
       horizon: 0.1              # span of the future points in each message [s]

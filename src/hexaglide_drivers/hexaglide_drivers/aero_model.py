@@ -26,14 +26,6 @@ import numpy as np
 __all__ = ["RotorThrustModel", "rotor_geometry_from_robot_config"]
 
 
-def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    ca, cb, cg = np.cos(rpy)
-    sa, sb, sg = np.sin(rpy)
-    return np.array([[cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],
-                     [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
-                     [-sb, cb * sa, cb * ca]])
-
-
 def rotor_geometry_from_robot_config(name: str = "hexaglide.yaml") -> dict[str, Any] | None:
     """Hub position, axis and disk radius of the payload entry ``rotor`` of the robot config, or None."""
     try:
@@ -83,6 +75,10 @@ class RotorThrustModel:
                     raise ValueError(f"RotorThrustModel: {name}: expected a non-zero vector, got {v.tolist()}")
                 v = v / n
             setattr(self, name, v)
+        self._axis = tuple(float(x) for x in self.rotor_axis)
+        self._hub = tuple(float(x) for x in self.hub_position)
+        self._wind_dir = tuple(float(x) for x in self.wind_direction)
+        self._half_rho_a_ct = 0.5 * self.air_density * self.disk_area * self.thrust_coefficient
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None = None, robot_config: str | None = "hexaglide.yaml"
@@ -119,24 +115,37 @@ class RotorThrustModel:
         """Linearized aerodynamic damping dT/dv_hub = -rho A C_T U [N s/m] (u_rel > 0)."""
         return -self.air_density * self.disk_area * self.thrust_coefficient * self.wind(t)
 
-    def _eval(self, pose: np.ndarray, twist: np.ndarray, t: float) -> tuple[float, np.ndarray, np.ndarray]:
+    def _eval(self, pose: np.ndarray, twist: np.ndarray, t: float) -> tuple[float, tuple, tuple]:
+        # scalar float arithmetic: this runs inside the mock plant's integration loop (numpy call overhead of
+        # np.cross / small arrays is ~50x the arithmetic here)
         if pose.shape != (6,) or twist.shape != (6,):
             raise ValueError(f"RotorThrustModel: expected pose (6,) and twist (6,), got {pose.shape}, {twist.shape}")
-        r = _rpy_matrix(pose[3:6])
-        n = r @ self.rotor_axis
-        r_hub = r @ self.hub_position
-        v_hub = twist[0:3] + np.cross(twist[3:6], r_hub)
-        u_rel = self.wind(t) * float(self.wind_direction @ n) - float(v_hub @ n)
-        thrust = 0.5 * self.air_density * self.disk_area * self.thrust_coefficient * u_rel * abs(u_rel)
-        return thrust, n, r_hub
+        r = _rpy_tuple(float(pose[3]), float(pose[4]), float(pose[5]))
+        ax, ay, az = self._axis
+        hx, hy, hz = self._hub
+        n = (r[0] * ax + r[1] * ay + r[2] * az, r[3] * ax + r[4] * ay + r[5] * az, r[6] * ax + r[7] * ay + r[8] * az)
+        rh = (r[0] * hx + r[1] * hy + r[2] * hz, r[3] * hx + r[4] * hy + r[5] * hz, r[6] * hx + r[7] * hy + r[8] * hz)
+        vx, vy, vz, wx, wy, wz = (float(v) for v in twist)
+        vh = (vx + wy * rh[2] - wz * rh[1], vy + wz * rh[0] - wx * rh[2], vz + wx * rh[1] - wy * rh[0])
+        ex, ey, ez = self._wind_dir
+        u_rel = self.wind(t) * (ex * n[0] + ey * n[1] + ez * n[2]) - (vh[0] * n[0] + vh[1] * n[1] + vh[2] * n[2])
+        thrust = self._half_rho_a_ct * u_rel * abs(u_rel)
+        return thrust, n, rh
 
     def wrench(self, pose, twist, t: float = 0.0) -> np.ndarray:
         """(6,) aerodynamic wrench [N, N m] about the TCP, base frame, applied to the platform."""
-        thrust, n, r_hub = self._eval(np.asarray(pose, float), np.asarray(twist, float), t)
-        f = thrust * n
-        out = np.empty(6)
-        out[0:3] = f
-        out[3:6] = np.cross(r_hub, f)
+        thrust, n, rh = self._eval(np.asarray(pose, float), np.asarray(twist, float), t)
+        fx, fy, fz = thrust * n[0], thrust * n[1], thrust * n[2]
+        out = np.array([fx, fy, fz, rh[1] * fz - rh[2] * fy, rh[2] * fx - rh[0] * fz, rh[0] * fy - rh[1] * fx])
         if not np.all(np.isfinite(out)):
             raise ValueError(f"RotorThrustModel: non-finite wrench for pose {pose} twist {twist}")
         return out
+
+
+def _rpy_tuple(a: float, b: float, g: float) -> tuple:
+    """Row-major R = Rz(g) Ry(b) Rx(a) as a 9-tuple."""
+    ca, cb, cg = math.cos(a), math.cos(b), math.cos(g)
+    sa, sb, sg = math.sin(a), math.sin(b), math.sin(g)
+    return (cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa,
+            sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa,
+            -sb, cb * sa, cb * ca)

@@ -60,6 +60,7 @@ _NODE_DEFAULTS: dict[str, Any] = {
     "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
     "compensation.command_timeout": 0.2, "compensation.match_timeout": 0.03,
+    "compensation.tracking_tolerance": 0.01, "compensation.tracking_tolerance_rot": 0.02,
     "compensation.measured_pose_topic": "/hexaglide/platform/pose",
 }
 
@@ -126,6 +127,8 @@ class SeaModelNode(Node):
             self.loop_gain = inertial_loop_gain(mp, self.sea.params.inertia_total, self.cfg.scale)
         self.cmd_hist = StateHistory(span=2.0)
         self.sp_hist = StateHistory(span=2.0)
+        self.meas_hist = StateHistory(span=2.0)
+        self.n_not_tracking = 0
         self.lag = LagEstimator(max_lag=self.cfg.delay_max)
         self.wrench_age = float("nan")
         self.n_wrench = 0
@@ -220,6 +223,19 @@ class SeaModelNode(Node):
                 # own setpoint history, each entry at the time the rig is expected to be there (t + delay)
                 state = self.sp_hist.at(t_w, tolerance=0.5)
                 self.comp_source = "own_setpoints"
+            meas = self.meas_hist.at(t_w, tolerance=0.1)
+            if state is not None and meas is not None:
+                d = np.abs(state[0] - meas[0])
+                if d[0:3].max() > self.values["compensation.tracking_tolerance"] or \
+                        d[3:6].max() > self.values["compensation.tracking_tolerance_rot"]:
+                    # the rig does not follow its command (held, halted, faulted): the command's inertia is not
+                    # what the balance sees; the measured pose at rest is the better estimate
+                    state = (meas[0], np.zeros(6), np.zeros(6))
+                    self.comp_source = "measured_pose (rig not tracking)"
+                    self.n_not_tracking += 1
+            if state is None and meas is not None:
+                state = (meas[0], np.zeros(6), np.zeros(6))
+                self.comp_source = "measured_pose"
             if state is None:
                 p = self.cfg.mean_pose
                 state = (p, np.zeros(6), np.zeros(6))
@@ -258,7 +274,9 @@ class SeaModelNode(Node):
         except ValueError:
             return
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.lag.add_measurement(self.model_time(stamp_ns), pose)
+        t = self.model_time(stamp_ns)
+        self.lag.add_measurement(t, pose)
+        self.meas_hist.add(t, pose, np.zeros(6), np.zeros(6))
 
     def update_delay(self) -> None:
         if self.cfg.delay_mode != "auto":
@@ -353,7 +371,7 @@ class SeaModelNode(Node):
         kv = dict(self.sea.status())
         kv.update({
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
-            "aero_clipped": str(self.n_aero_clipped),
+            "aero_clipped": str(self.n_aero_clipped), "samples_rig_not_tracking": str(self.n_not_tracking),
             "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.comp_source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
             "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",
