@@ -65,6 +65,7 @@ def main() -> int:
     print(f"before: {load()}")
 
     results = {}
+    cpu = {}
     for jobs in jobs_list:
         t0, c0 = time.perf_counter(), cpu_seconds()
         res = run_study(robot, spec, LAWS, jobs=jobs)
@@ -78,6 +79,7 @@ def main() -> int:
         assert rc == 0
         poses = sum(lr.n_evaluated_poses for lr in res.laws)
         results[jobs] = (t_study, t_cmd)
+        cpu[jobs] = (c_study, c_cmd)
         print(f"batch, jobs={jobs}: study computation {t_study:6.2f} s wall, {c_study:6.2f} s CPU "
               f"({poses} poses evaluated, {t_study / poses * 1e6:.1f} us/pose wall); whole command incl. "
               f"{n_files} output files {t_cmd:6.2f} s wall, {c_cmd:6.2f} s CPU   [{load()}]")
@@ -86,27 +88,39 @@ def main() -> int:
     rng = np.random.default_rng(1)
     t_all = sample_times(spec)
     loop_time_2p = 0.0
+    loop_cpu_2p = 0.0
     loop_cases = 0
     per_law_case_time = {}
+    per_law_case_cpu = {}
     for law in LAWS:
         lc = law_cases(law, spec)
         pick = rng.choice(lc.n, size=min(args.loop_cases, lc.n), replace=False)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for c in pick:
             run_case_loop(robot, law, lc.offsets[c], lc.amplitude, spec.frequency, t_all)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         per_law_case_time[law.number] = dt / len(pick)
+        per_law_case_cpu[law.number] = dc / len(pick)
         loop_time_2p += dt
+        loop_cpu_2p += dc
         loop_cases += len(pick)
     extrap_2p = sum(per_law_case_time[law.number] * law_cases(law, spec).n for law in LAWS)
     extrap_1p = extrap_2p / spec.periods
-    print(f"per-pose loop: {loop_cases} cases x {n_t} samples timed in {loop_time_2p:.2f} s "
-          f"({loop_time_2p / (loop_cases * n_t) * 1e6:.0f} us/pose); extrapolated to the {n_cases} cases: "
-          f"{extrap_2p:.0f} s for both periods ({extrap_2p / 60:.1f} min), {extrap_1p:.0f} s for one period")
+    cpu_2p = sum(per_law_case_cpu[law.number] * law_cases(law, spec).n for law in LAWS)
+    cpu_1p = cpu_2p / spec.periods
+    print(f"per-pose loop: {loop_cases} cases x {n_t} samples timed in {loop_time_2p:.2f} s wall, "
+          f"{loop_cpu_2p:.2f} s CPU ({loop_time_2p / (loop_cases * n_t) * 1e6:.0f} us/pose wall, "
+          f"{loop_cpu_2p / (loop_cases * n_t) * 1e6:.0f} us/pose CPU); extrapolated to the {n_cases} cases: "
+          f"{extrap_2p:.0f} s wall / {cpu_2p:.0f} s CPU for both periods ({cpu_2p / 60:.1f} CPU-min), "
+          f"{extrap_1p:.0f} s wall / {cpu_1p:.0f} s CPU for one period   [{load()}]")
     for jobs, (t_study, t_cmd) in results.items():
-        print(f"speed-up, jobs={jobs}: {extrap_2p / t_study:6.0f}x vs the loop over both periods, "
-              f"{extrap_1p / t_study:6.0f}x vs the loop over one period (same samples as the batch); "
-              f"whole command {extrap_2p / t_cmd:.0f}x / {extrap_1p / t_cmd:.0f}x")
+        c_study, c_cmd = cpu[jobs]
+        print(f"speed-up, jobs={jobs}, wall: {extrap_2p / t_study:6.0f}x vs the loop over both periods, "
+              f"{extrap_1p / t_study:6.0f}x vs one period; whole command {extrap_2p / t_cmd:.0f}x / "
+              f"{extrap_1p / t_cmd:.0f}x (wall times were taken at different loads)")
+        print(f"speed-up, jobs={jobs}, CPU:  {cpu_2p / c_study:6.0f}x vs the loop over both periods, "
+              f"{cpu_1p / c_study:6.0f}x vs one period (same samples as the batch); whole command "
+              f"{cpu_2p / c_cmd:.0f}x / {cpu_1p / c_cmd:.0f}x")
     print(f"after: {load()}")
     best = min(t for t, _ in results.values())
     print(f"target: complete Table 4-1 study <= 30 s wall -> best study computation {best:.1f} s, "
