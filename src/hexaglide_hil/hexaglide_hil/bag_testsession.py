@@ -172,7 +172,7 @@ class SessionPublisher:
             self._send(topic, js)
         te = TwistStamped()
         te.header.stamp, te.header.frame_id = now, 'hexaglide_base'
-        e = sp - meas
+        e = meas - sp                   # measured - commanded, as the controller publishes it
         te.twist.linear.x, te.twist.linear.y, te.twist.linear.z = (float(v) for v in e[:3])
         te.twist.angular.x, te.twist.angular.y, te.twist.angular.z = (float(v) for v in e[3:])
         self._send('/hexaglide/tracking_error', te)

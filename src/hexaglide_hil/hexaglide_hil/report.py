@@ -106,6 +106,7 @@ class Session:
     setpoint_source: str = ''
     error: Optional[tuple[np.ndarray, np.ndarray]] = None          # t, (N,6) lin [m], rotvec [rad]
     error_source: str = ''
+    error_states: list[str] = field(default_factory=list)          # header.frame_id = controller state
     state: Optional[Joint] = None
     command: Optional[Joint] = None
     feedforward: Optional[Joint] = None
@@ -217,6 +218,7 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
                 tw = msg.twist
                 err.append([_time(msg.header, log_ns, t0), tw.linear.x, tw.linear.y, tw.linear.z,
                             tw.angular.x, tw.angular.y, tw.angular.z])
+                s.error_states.append(msg.header.frame_id)
             elif topic in js:
                 js[topic].append((_time(msg.header, log_ns, t0), list(msg.name), msg.position, msg.velocity,
                                   msg.effort))
@@ -249,9 +251,11 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
     elif sp_pose:
         s.setpoint, s.setpoint_source = arr(sp_pose), T_SP_POSE
     if err:
+        order = np.argsort(np.asarray(err)[:, 0], kind='stable')
+        s.error_states = [s.error_states[i] for i in order]
         s.error, s.error_source = arr(err), T_ERR
     elif s.pose is not None and s.setpoint is not None:
-        s.error, s.error_source = computed_error(s.setpoint, s.pose), f'computed from {s.setpoint_source} - {T_POSE}'
+        s.error, s.error_source = computed_error(s.setpoint, s.pose), f'computed: {T_POSE} - {s.setpoint_source}'
     s.state, s.command, s.feedforward = _joint(js[T_STATE]), _joint(js[T_CMD]), _joint(js[T_FF])
     return s
 
@@ -266,8 +270,8 @@ def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
 
 def computed_error(setpoint: tuple[np.ndarray, np.ndarray], pose: tuple[np.ndarray, np.ndarray]
                    ) -> Optional[tuple[np.ndarray, np.ndarray]]:
-    """Setpoint (interpolated to the measurement times) minus measured: position [m] and the rotation vector of
-    R_set R_meas^T [rad], as the controller defines /hexaglide/tracking_error."""
+    """Measured minus setpoint (interpolated to the measurement times), as the controller defines
+    /hexaglide/tracking_error: position [m] and the rotation vector of R_meas R_set^T [rad]."""
     ts, ps = setpoint
     tm, pm = pose
     keep = (tm >= ts[0]) & (tm <= ts[-1])
@@ -275,8 +279,8 @@ def computed_error(setpoint: tuple[np.ndarray, np.ndarray], pose: tuple[np.ndarr
         return None
     tm, pm = tm[keep], pm[keep]
     sp = np.stack([np.interp(tm, ts, np.unwrap(ps[:, k]) if k >= 3 else ps[:, k]) for k in range(6)], -1)
-    lin = sp[:, :3] - pm[:, :3]
-    rot = matrix_to_rotvec(_rpy_matrix(sp[:, 3:]) @ np.swapaxes(_rpy_matrix(pm[:, 3:]), -1, -2))
+    lin = pm[:, :3] - sp[:, :3]
+    rot = matrix_to_rotvec(_rpy_matrix(pm[:, 3:]) @ np.swapaxes(_rpy_matrix(sp[:, 3:]), -1, -2))
     return tm, np.concatenate([lin, rot], -1)
 
 
@@ -346,6 +350,12 @@ def _summarize(s: Session, lim: Limits) -> dict[str, Any]:
     out: dict[str, Any] = {'duration_s': s.duration, 'missing': list(s.missing), 'wrong_type': list(s.wrong_type)}
     if s.error is not None:
         e = s.error[1]
+        # the controller stamps its state into header.frame_id: judge tracking only while 'tracking'
+        if s.error_source == T_ERR and 'tracking' in s.error_states:
+            e = e[np.array([st == 'tracking' for st in s.error_states])]
+            out['error_samples'] = f'{len(e)} samples while the controller was tracking'
+        else:
+            out['error_samples'] = f'{len(e)} samples'
         out['rms'] = dict(zip(ERR_DOF, np.sqrt(np.nanmean(e ** 2, axis=0)).tolist()))
         out['max'] = dict(zip(ERR_DOF, np.nanmax(np.abs(e), axis=0).tolist()))
     for name, j in (('state', s.state), ('feedforward', s.feedforward), ('command', s.command)):
@@ -407,7 +417,7 @@ def write_markdown(s: Session, summ: dict[str, Any], lim: Limits, out: Path, plo
         L.append('')
     L += ['## Tracking error', '']
     if 'rms' in summ:
-        L += ['| DoF | RMS | max |', '|---|---|---|']
+        L += [f'{summ["error_samples"]}, measured - setpoint', '', '| DoF | RMS | max |', '|---|---|---|']
         for k in ERR_DOF:
             f, unit = (1e3, 'mm') if k in ('x', 'y', 'z') else (180 / math.pi, 'deg')
             L.append(f'| {k} | {summ["rms"][k] * f:.3f} {unit} | {summ["max"][k] * f:.3f} {unit} |')

@@ -226,7 +226,7 @@ def test_report_missing_topics_still_writes_plots(tmp_path):
 
 
 def test_report_computes_tracking_error_when_topic_missing(tmp_path):
-    """Setpoint and measured pose only: error = setpoint - measured, known offset recovered."""
+    """Setpoint and measured pose only: error = measured - setpoint (controller's sign), known offset recovered."""
     import numpy as np
     from hexaglide_hil import report
     w = BagWriter(tmp_path / 'err')
@@ -245,6 +245,6 @@ def test_report_computes_tracking_error_when_topic_missing(tmp_path):
     w.close()
     md, summ = report.make_report(tmp_path / 'err', tmp_path / 'rep', progress=False)
     assert summ['rms']['x'] == pytest.approx(0.002, rel=1e-3)
-    assert summ['rms']['rot_z'] == pytest.approx(0.01, rel=1e-3)      # R_set R_meas^T = Rz(-0.01)... |.|
+    assert summ['rms']['rot_z'] == pytest.approx(0.01, rel=1e-3)      # R_meas R_set^T = Rz(0.01)
     assert summ['rms']['y'] == pytest.approx(0.0, abs=1e-9)
-    assert 'computed from' in md.read_text()
+    assert 'computed: /hexaglide/platform/pose - /hexaglide/setpoint/pose' in md.read_text()
