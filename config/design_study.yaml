@@ -19,7 +19,7 @@ design_study:
   laws: all                         # 1..6 or mov_x, mov_y, mov_z, mov_alpha, mov_beta, mov_gamma
   periods: 2                        # simulated periods (thesis: two)
   samples_per_period: 64            # per period; maxima change < 0.2 % from 64 to 128 (docs/design_study.md, --convergence)
-  chunk_poses: 60000                # poses per call of the physics core (memory bound)
+  chunk_poses: 100000               # poses per call of the physics core (memory bound)
   jobs: 2                           # worker processes (the target machine has 2 cores; use 1 on a busy machine)
   actuator: actuators/festo_egc_80_tb_kf.yaml
   exclude_limit_violations: false   # true: cases violating a limit are left out of the maxima

@@ -315,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         spec = make_spec(args, cfg, float(robot.home_pose[2]))
         act_name = args.actuator if args.actuator is not None else cfg.raw("actuator", None)
         actuator = None if act_name in (None, "", "none") else load_actuator(str(act_name))
-        chunk = args.chunk if args.chunk else cfg.integer("chunk_poses", 60000, min=1)
+        chunk = args.chunk if args.chunk else cfg.integer("chunk_poses", 100000, min=1)
         exclude = args.exclude_violations or cfg.boolean("exclude_limit_violations", False)
         jobs = args.jobs if args.jobs is not None else cfg.integer("jobs", 2, min=1)
         if jobs < 1:

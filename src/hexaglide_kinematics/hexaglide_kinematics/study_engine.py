@@ -357,7 +357,7 @@ def _mirror_reduction(sub: CaseReduction, src: np.ndarray, flip: np.ndarray, shi
         {k: scalar(v) for k, v in sub.worst_margin.items()}, {k: scalar(v, True) for k, v in sub.worst_arg.items()})
 
 
-def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk_poses: int = 60000,
+def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk_poses: int = 100000,
               periodic_shortcut: bool = True, exclude_limit_violations: bool = False,
               combined_fn: Callable[[dict], np.ndarray] | None = None, progress: bool = False,
               jobs: int = 1, symmetry: str = "auto") -> StudyResult:
