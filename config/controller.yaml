@@ -37,5 +37,5 @@ controller:
       workspace_check_every: 5       # robot.check of commanded poses off the setpoint every N cycles
       workspace_check_points: 4      # robot.check on this many points of each message (first, last, between; 0 = all)
       limit_tolerance: 1.0e-6        # relative tolerance of the final command limit check
-      min_message_interval: 0.02     # [s] a message this soon after the last one is skipped while the last one's
+      min_message_interval: 0.03     # [s] a message this soon after the last one is skipped while the last one's
                                      # preview still covers the next cycles (validation shares the GIL with the cycle)

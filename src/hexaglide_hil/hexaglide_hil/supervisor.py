@@ -74,7 +74,7 @@ class SupervisorConfig:
     stroke_margin: float | None = None  # None: robot.slider_margin from hexaglide.yaml
     workspace_check_every: int = 5      # robot.check of a commanded pose off the setpoint every N cycles
     limit_tolerance: float = 1e-6       # relative tolerance of the command limit checks
-    min_message_interval: float = 0.02  # messages closer than this are skipped while the latest still covers [s]
+    min_message_interval: float = 0.03  # messages closer than this are skipped while the latest still covers [s]
     workspace_check_points: int = 4     # robot.check on at most this many points per message (0 = all)
 
     @classmethod
@@ -90,7 +90,7 @@ class SupervisorConfig:
             stroke_margin=None if margin is None else sec.number("stroke_margin", min=0.0),
             workspace_check_every=sec.integer("workspace_check_every", 5, min=1, max=1000),
             limit_tolerance=sec.number("limit_tolerance", 1e-6, min=0.0),
-            min_message_interval=sec.number("min_message_interval", 0.02, min=0.0, max=1.0),
+            min_message_interval=sec.number("min_message_interval", 0.03, min=0.0, max=1.0),
             workspace_check_points=sec.integer("workspace_check_points", 4, min=0, max=1000),
         )
 
