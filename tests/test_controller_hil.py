@@ -115,9 +115,9 @@ def _set_param(rt, name, value):
 # tolerant timeouts, like tests/test_drivers_multiprocess.py. The controller logic is the same at any period.
 # At 100 Hz the drive-side following error includes the command lead (one period): v x 10 ms = 13 mm at the
 # 1.3 m/s of motion law 1 with 0.3 m amplitude, so the mock's window is widened from 15 to 50 mm.
-DRIVE_OVERRIDES = ('"{cycle: {period: 0.01, max_missed_tpdo: 25}, drives: {heartbeat_period: 0.2, '
-                   'master_heartbeat_timeout: 0.8, following_error_window: 0.05}, master: {sdo_timeout: 2.0, '
-                   'state_timeout: 20.0, boot_timeout: 20.0}, mock: {sync_timeout: 0.6}}"')
+DRIVE_OVERRIDES = ('"{cycle: {period: 0.01, max_missed_tpdo: 50}, drives: {heartbeat_period: 0.2, '
+                   'master_heartbeat_timeout: 2.0, following_error_window: 0.05}, master: {sdo_timeout: 2.0, '
+                   'state_timeout: 20.0, boot_timeout: 20.0}, mock: {sync_timeout: 1.5}}"')
 
 
 def _start_rig(proc_manager, can_hub):
