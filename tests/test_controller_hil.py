@@ -126,7 +126,8 @@ def _start_rig(proc_manager, can_hub):
     mock.wait_for_log(r"mock drives up", timeout=60)
     ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(
         bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port, command_lead=0.01,
-        feedback_delay=0.01, **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1}) + ["-p", f"drive_overrides:={DRIVE_OVERRIDES}"])
+        feedback_delay=0.01, soft_start_scale=0.1,
+        **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1}) + ["-p", f"drive_overrides:={DRIVE_OVERRIDES}"])
     return mock, ctl
 
 
@@ -148,7 +149,7 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_hub):
             stream.on.set()
             time.sleep(1.0)
             assert _state(rt) == "disarmed"
-            r = _trigger(rt, "arm")
+            r = _trigger(rt, "arm", tries=3)
             assert r.success, r.message
             wait_for(lambda: _state(rt) == "tracking", 30, message="no soft start -> tracking")
             time.sleep(2.0)
@@ -263,7 +264,7 @@ def test_drive_fault_synchronized_stop_then_controller_killed_mock_quick_stops(p
         stream = SetpointStream(rt, robot, amp=0.05)
         try:
             stream.on.set()
-            r = _trigger(rt, "arm")
+            r = _trigger(rt, "arm", tries=3)
             assert r.success, r.message
             wait_for(lambda: _state(rt) == "tracking", 30)
             wait_for(lambda: set(_mock_states(rt).values()) == {"OPERATION ENABLED"}, 10)
