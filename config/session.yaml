@@ -10,7 +10,7 @@ session:
   # YAML mapping merged over drives.yaml for the mock drives AND the controller's master. The default keeps the
   # 4 ms SYNC period but tolerates a shared, loaded machine (python-can-remote hub: late TPDOs, slow SDO); on the
   # real rig (socketcan) set it to "".
-  drive_overrides: "{cycle: {max_missed_tpdo: 25}, drives: {heartbeat_period: 0.2, master_heartbeat_timeout: 0.8}, master: {sdo_timeout: 2.0, state_timeout: 20.0, boot_timeout: 20.0}, mock: {sync_timeout: 0.6}}"
+  drive_overrides: "{cycle: {max_missed_tpdo: 50}, drives: {heartbeat_period: 0.2, master_heartbeat_timeout: 2.0}, master: {sdo_timeout: 2.0, state_timeout: 20.0, boot_timeout: 20.0}, mock: {sync_timeout: 1.5}}"
   controller_params: {}              # extra controller parameters (key: value)
   mock_params: {}                    # extra mock_drives parameters
   sea_state_params: {}               # extra sea_state / sea_model parameters
