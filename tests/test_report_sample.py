@@ -37,7 +37,7 @@ def test_report_runs_on_sample_bag(proc_manager, tmp_path):
         assert section in md
     rows = [line for line in md.splitlines() if line.startswith(('| x |', '| y |', '| z |', '| rot_'))]
     assert len(rows) == 6 and all('mm' in r or 'deg' in r for r in rows)
-    assert md.count('| slider_') == 6
+    assert sum(line.startswith('| slider_') for line in md.splitlines()) == 6
     for topic in ('/hexaglide/platform/pose', '/hexaglide/sliders/state', '/hexaglide/tracking_error'):
         assert f'`{topic}` (' not in md          # not listed as missing
     assert 'missed deadlines: ' in md and 'missed deadlines: unknown' not in md

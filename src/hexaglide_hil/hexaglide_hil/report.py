@@ -375,11 +375,14 @@ def _summarize(s: Session, lim: Limits) -> dict[str, Any]:
     missed = _timing_counter(s, 'missed')
     out['missed_deadlines'] = missed
     out['cycles'] = _timing_counter(s, 'cycles')
-    faults: dict[tuple[str, str], list[float]] = {}
+    faults: dict[str, dict[str, Any]] = {}
     for t, name, msg in s.faults:
-        faults.setdefault((name, msg), []).append(t)
-    out['faults'] = [{'status': k[0], 'message': k[1], 'first_s': v[0], 'last_s': v[-1], 'count': len(v)}
-                     for k, v in faults.items()]
+        f = faults.setdefault(name, {'status': name, 'message': msg, 'first_s': t, 'last_s': t, 'count': 0,
+                                     'messages': set()})
+        f['last_s'], f['count'] = t, f['count'] + 1
+        f['messages'].add(msg)
+    out['faults'] = [{**{k: v for k, v in f.items() if k != 'messages'}, 'distinct': len(f['messages'])}
+                     for f in faults.values()]
     return out
 
 
@@ -448,9 +451,10 @@ def write_markdown(s: Session, summ: dict[str, Any], lim: Limits, out: Path, plo
         L.append('- last timing values: ' + ', '.join(f'{k}={v}' for k, v in last.items()))
     L += ['', '## Faults', '']
     if summ['faults']:
-        L += ['| status | message | first [s] | last [s] | count |', '|---|---|---|---|---|']
-        L += [f'| {f["status"]} | {f["message"]} | {f["first_s"]:.2f} | {f["last_s"]:.2f} | {f["count"]} |'
-              for f in summ['faults']]
+        L += ['| status | first message | first [s] | last [s] | reports | distinct messages |',
+              '|---|---|---|---|---|---|']
+        L += [f'| {f["status"]} | {f["message"][:200].replace("|", "/")} | {f["first_s"]:.2f} | {f["last_s"]:.2f} | '
+              f'{f["count"]} | {f["distinct"]} |' for f in summ['faults']]
     else:
         L.append('none reported on /diagnostics')
     L += ['', '## Plots', ''] + [f'![{p}]({p})' for p in plots]
