@@ -93,4 +93,6 @@ class SessionStats:
             lines.append(f"Controller: state {c.get('state', '?')}, feedforward {c.get('feedforward', '?')}, "
                          f"setpoints accepted {c.get('setpoints_accepted', 0)}, rejected {c.get('setpoints_rejected', 0)}, "
                          f"command backstop hits {c.get('command_backstop_hits', '?')}")
+            if c.get("state") in ("fault", "estop", "stopping", "holding"):
+                lines.append(f"  reason: {c.get('reason', '')[:300]}")
         return "\n".join(lines)
