@@ -39,11 +39,23 @@ def _canonical_by_topic(messages):
 def test_recorder_live_session_matches_published(proc_manager, tmp_path):
     rec = proc_manager.start('hexaglide_hil', 'recorder',
                              ros_args=params(bag_dir=str(tmp_path), session='live', diagnostics_period=0.0))
+    # a second recorder at the same time, with include / exclude patterns
+    sel = proc_manager.start('hexaglide_hil', 'recorder',
+                             ros_args=params(bag_dir=str(tmp_path), session='selected', diagnostics_period=0.0,
+                                             include=['^/hexaglide/sliders/', '^/hexaglide/session/'],
+                                             exclude=['command$']))
     rec.wait_for_log('recording to', timeout=60)
+    sel.wait_for_log('recording to', timeout=60)
     pub, log = _start_session(proc_manager, tmp_path, duration=4.0)
     assert pub.wait(timeout=180) == 0, pub.log_tail()
     rec.stop()
+    sel.stop()
     assert rec.clean_exit(), rec.log_tail()
+    assert sel.clean_exit(), sel.log_tail()
+    selected = bag_check.per_topic(bag_check.read_anyreader(tmp_path / 'selected'))
+    assert set(selected) == {'/hexaglide/sliders/state', '/hexaglide/sliders/feedforward', '/hexaglide/session/info'}
+    # (the publisher waits for the first recorder only: this one may miss the first cycles)
+    assert len(selected['/hexaglide/sliders/state']) >= 900
     bag = tmp_path / 'live'
     published = {t: [h for h, _ in v] for t, v in json.loads(log.read_text()).items()}
     assert len(published['/hexaglide/sliders/state']) == 1000
