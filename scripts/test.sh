@@ -11,9 +11,9 @@ bash "$ROOT/scripts/setup.sh"
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh"
 
-echo "[test] $HEXAGLIDE_PY -m pytest -ra $*"
+echo "[test] $HEXAGLIDE_PY -m pytest -ra --durations=15 $*"
 set +e
-"$HEXAGLIDE_PY" -m pytest -ra "$@"
+"$HEXAGLIDE_PY" -m pytest -ra --durations=15 "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then
