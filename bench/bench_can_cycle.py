@@ -87,8 +87,9 @@ def run_rate(rate: float, duration: float, port: int, args) -> dict:
         cfg = load_drive_config(overrides=over)
         note = " (velocity_offset RPDO dropped and bus.max_load raised to 90 % for this rate)"
     master = DriveMaster(cfg)
-    listener = Listener(f"ws://127.0.0.1:{port}/")
-    listener.start()
+    listener = Listener(f"ws://127.0.0.1:{port}/") if args.listener else None
+    if listener is not None:
+        listener.start()
     try:
         budget = master.configure()
         master.home()
@@ -111,20 +112,27 @@ def run_rate(rate: float, duration: float, port: int, args) -> dict:
             t = i * period
             return CycleCommand(position=state["p0"] + 0.002 * np.sin(w * t), velocity=np.full(6, 0.002 * w * np.cos(w * t)))
 
-        listener.counting = True
+        if listener is not None:
+            listener.counting = True
         th = threading.Thread(target=master.run, args=(fn, stop))
         th.start()
         th.join(duration * 3 + 60)
-        listener.counting = False
+        if listener is not None:
+            listener.counting = False
         st = master.timing.stats()
         faults = master.faults()
     finally:
         master.shutdown()
-        listener.close()
-    sync = np.asarray(listener.sync_t)
-    lper = np.diff(sync) * 1e3 if sync.size > 2 else np.zeros(1)
-    span = (listener.t1 - listener.t0) if listener.t0 and listener.t1 else float("nan")
-    meas_load = listener.bits / span / cfg.bus.bitrate if span and span > 0 else float("nan")
+        if listener is not None:
+            listener.close()
+    if listener is not None:
+        sync = np.asarray(listener.sync_t)
+        lper = np.diff(sync) * 1e3 if sync.size > 2 else np.zeros(1)
+        span = (listener.t1 - listener.t0) if listener.t0 and listener.t1 else float("nan")
+        meas_load = listener.bits / span / cfg.bus.bitrate if span and span > 0 else float("nan")
+        frames = listener.frames
+    else:
+        lper, span, meas_load, frames = None, float("nan"), float("nan"), 0
     print(f"\n=== {rate:g} Hz, {duration:g} s{note}")
     print(budget.table())
     tot = st["cycles"] + st["skipped"]
@@ -132,11 +140,12 @@ def run_rate(rate: float, duration: float, port: int, args) -> dict:
           f"(late > {st['tolerance_ms']:.2f} ms, incl. {st['skipped']} dropped deadlines)")
     if "jitter_ms" in st:
         print(f"SYNC period jitter at the master [ms]    {pct(np.abs(np.diff(master.timing.sync_ns[:min(st['cycles'], master.timing.size)]) / 1e6 - period * 1e3))}")
-        print(f"SYNC period jitter at a listener [ms]    {pct(np.abs(lper - period * 1e3))}")
+        if lper is not None:
+            print(f"SYNC period jitter at a listener [ms]    {pct(np.abs(lper - period * 1e3))}")
         print(f"SYNC lateness vs deadline [ms]           {pct(master.timing.late_ns[:min(st['cycles'], master.timing.size)] / 1e6)}")
-        print(f"compute (wake -> SYNC sent) [ms]         {pct(master.timing.compute_ns[:min(st['cycles'], master.timing.size)] / 1e6)}")
+        print(f"compute (feedback+cycle+RPDOs) [ms]    {pct(master.timing.compute_ns[:min(st['cycles'], master.timing.size)] / 1e6)}")
     print(f"TPDO fresh in {100 * fresh[:min(n, state['i'])].mean():.2f} % of cycles; "
-          f"bus load measured {100 * meas_load:.1f} % ({listener.frames} frames in {span:.1f} s), "
+          f"bus load measured {100 * meas_load:.1f} % ({frames} frames in {span:.1f} s), "
           f"budget {100 * budget.load:.1f} %")
     if faults:
         print("faults during the run:", "; ".join(faults)[:400])
@@ -148,22 +157,29 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=120.0, help="seconds per rate (>= 120 for the figures)")
     ap.add_argument("--rates", type=float, nargs="+", default=[250.0, 500.0])
     ap.add_argument("--spin-margin", type=float, default=0.0004, help="cycle.spin_margin [s]")
-    ap.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority for the cycle thread (0 = off)")
+    ap.add_argument("--rt-priority", type=int, default=20,
+                    help="SCHED_FIFO priority for the master's cycle thread, the hub and the mock's SYNC thread (0 = off)")
+    ap.add_argument("--listener", action=argparse.BooleanOptionalAction, default=True,
+                    help="a passive hub client measuring bus load and SYNC arrival jitter (one more client to serve)")
     ap.add_argument("--mechanism", default="full", choices=["full", "rigid"], help="mock plant")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     logging.getLogger("canopen").setLevel(logging.ERROR)
     import rosproc
     load = os.getloadavg()
+    print(f"SCHED_FIFO priorities: master cycle {args.rt_priority}, hub {args.rt_priority}, mock SYNC thread "
+          f"{max(0, args.rt_priority - 5)} (0 = normal scheduling); mock plant: {args.mechanism}")
     print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start "
           f"(shared with other users: figures are pessimistic)")
     port = rosproc.free_port()
     env = rosproc.ros_env()
-    hub = rosproc.start_installed("hexaglide_drivers", "can_hub", ["--port", port, "--channel", "bench"], env=env)
+    hub = rosproc.start_installed("hexaglide_drivers", "can_hub", ["--port", port, "--channel", "bench",
+                                                                   "--rt-priority", args.rt_priority], env=env)
     try:
         rosproc.wait_for(lambda: rosproc.port_open(port), 20, message="can_hub did not start")
         mock = rosproc.start_installed("hexaglide_drivers", "mock_drives", env=env,
-                                       ros_args=rosproc.params(port=port, mechanism=args.mechanism)
+                                       ros_args=rosproc.params(port=port, mechanism=args.mechanism,
+                                                               realtime_priority=max(0, args.rt_priority - 5))
                                        + ["-p", 'overrides:="{mock: {sync_timeout: 1.0}}"'])
         try:
             mock.wait_for_log(r"mock drives up", timeout=60)

@@ -18,9 +18,16 @@ cycle:
   period: 0.004              # SYNC period [s] owned by DriveMaster.run (0x60C2 interpolation period)
   mode: csp                  # csp (CiA 402 mode 8, default) | ip (mode 7, linear interpolation, 0x60C1:01)
   deadline_tolerance: 0.25   # a cycle whose SYNC leaves later than this fraction of the period counts as missed
-  spin_margin: 0.0004        # [s] sleep until this long before the deadline, then spin (yielding the GIL)
+  spin_margin: 0.0004        # [s] sleep until this long before the wake-up, then spin (yielding the GIL)
+  initial_lead: 0.25         # feedback + cycle_fn + RPDOs start this fraction of a period before the SYNC deadline;
+  max_lead: 0.5              # the lead then adapts to the p99 of that work + 0.1 ms, at most max_lead x period
   max_missed_tpdo: 5         # consecutive cycles without a TPDO from a drive -> fault (synchronized halt)
-  realtime_priority: 0       # >0: try SCHED_FIFO with this priority for the cycle thread (needs CAP_SYS_NICE)
+  realtime_priority: 0       # >0: SCHED_FIFO with this priority for the cycle + bus receive threads (needs
+                             # CAP_SYS_NICE; falls back with a warning). Set 20 on the rig: measured here under load
+                             # 11, virtual bus, 250 Hz: 21 % missed deadlines with 0, 0-0.1 % with 20. Off by default
+                             # because several engineers' test loops share this 2-core machine.
+  gil_switch_interval: 0.0005  # [s] sys.setswitchinterval while run() is active (another thread holds the GIL at most
+                             # this long when the cycle thread wakes; Python's default is 5 ms)
 
 master:
   node_id: 127               # the master's own heartbeat producer id (the drives consume it, 0x1016)

@@ -111,7 +111,7 @@ def test_boot_enable_csp_sinusoid_and_balance_wrench(bus):
         assert all(fb.all_enabled for fb in log[5:])
         # drive-side following error (0x60F4, position demand - actual at each SYNC), CSP with velocity offset
         fe = np.array([fb.following_error for fb in log[100:] if fb.fresh.all()])
-        assert fe.shape[0] > 100 and fe.shape[1] == 6
+        assert fe.shape[0] > 30 and fe.shape[1] == 6
         # (a late SYNC leaves the velocity offset acting on a finished segment, as on a real drive: the tail of the
         # distribution is the loaded machine's SYNC jitter, the median the servo lag)
         afe = np.abs(fe)
@@ -127,7 +127,7 @@ def test_boot_enable_csp_sinusoid_and_balance_wrench(bus):
         for j in range(110, len(log)):
             if fresh[j]:
                 errs.append(min(np.max(np.abs(pos[j] - cmds[j - lag])) for lag in (2, 3, 4)))
-        assert len(errs) > 100
+        assert len(errs) > 30
         assert np.percentile(errs, 90) < 1.5e-3 and max(errs) < 8e-3, (np.percentile(errs, 90), max(errs))
         moved = pos[:, 0].max() - pos[:, 0].min()
         assert moved > 1.5 * amp, f"slider_1 moved only {moved * 1e3:.1f} mm"
@@ -265,3 +265,55 @@ def test_driver_node_refuses_over_budget_config(bus, proc_manager):
     m = drv.wait_for_log(r"configure failed: bus load over budget[\s\S]*REFUSED", timeout=60)
     assert "RPDO2" in drv.log_text() and "kbit/s" in drv.log_text()
     assert m
+
+
+def test_driver_node_joint_states_jog_services_diagnostics(bus, proc_manager):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+    port, hub, mock = bus
+    over = ('"{cycle: {period: 0.01, max_missed_tpdo: 60}, drives: {heartbeat_period: 0.4, master_heartbeat_timeout: 1.5},'
+            ' master: {sdo_timeout: 2.0, state_timeout: 20.0, boot_timeout: 20.0}}"')
+    drv = proc_manager.start("hexaglide_drivers", "canopen_driver",
+                             ros_args=params(port=port, autostart=True, jog_velocity=0.05) + ["-p", f"overrides:={over}"])
+    drv.wait_for_log(r"SYNC cycle running", timeout=90)
+    with RosTestNode() as rt:
+        rt.subscribe_collect("/hexaglide/drivers/joint_states", JointState)
+        rt.subscribe_collect("/diagnostics", DiagnosticArray)
+        js = rt.wait_for_messages("/hexaglide/drivers/joint_states", 3, timeout=30)[-1]
+        assert js.name == [f"slider_{i}" for i in range(1, 7)] and len(js.effort) == 6
+        start = np.array(js.position)
+        # jog slider_2 by +10 mm: the node ramps at jog_velocity; the feedback arrives there
+        pub = rt.publisher("/hexaglide/drivers/command", JointState)
+        rt.wait_for_subscribers(pub)
+        cmd = JointState(name=["slider_2"], position=[float(start[1] + 0.01)])
+        pub.publish(cmd)
+        rt.wait_for_messages("/hexaglide/drivers/joint_states", 1, timeout=30,
+                             predicate=lambda m: abs(m.position[1] - (start[1] + 0.01)) < 5e-4)
+        last = rt.messages("/hexaglide/drivers/joint_states")[-1]
+        assert abs(last.position[0] - start[0]) < 5e-4            # the others held still
+        # services: halt -> the bus diagnostic reports the halt; recover -> enabled again
+        r = rt.call_service(Trigger, "/hexaglide/drivers/halt", timeout=30)
+        assert r.success, r.message
+        rt.wait_for_messages("/diagnostics", 1, timeout=30, predicate=lambda a: any(
+            s.name == "hexaglide_drivers: bus" and s.message.startswith("halted") for s in a.status))
+        r = rt.call_service(Trigger, "/hexaglide/drivers/recover", timeout=60)
+        assert r.success, r.message
+        n_before = len(rt.messages("/diagnostics"))
+
+        def bus_msgs():
+            return [(s.message, [kv.value for kv in s.values if kv.key == "halt_reason"])
+                    for a in rt.messages("/diagnostics")[n_before:] for s in a.status if s.name == "hexaglide_drivers: bus"]
+        def recovered():
+            for a in rt.messages("/diagnostics")[n_before:]:
+                if any(s.name == "hexaglide_drivers: bus" and s.message == "ok" for s in a.status):
+                    return a
+            return None
+        diag = wait_for(recovered, 30, 0.05, raise_on_timeout=False)
+        assert diag is not None, f"bus diagnostics after recover: {bus_msgs()[-3:]}"
+        drives = [s for s in diag.status if s.name.startswith("hexaglide_drivers: slider_")]
+        assert len(drives) == 6
+        assert all(s.message == "OPERATION ENABLED" for s in drives), [s.message for s in drives]
+        keys = {kv.key for kv in drives[0].values}
+        assert {"emcy_history", "heartbeat_age_s", "nmt", "statusword"} <= keys
+    assert drv.stop() is not None

@@ -89,6 +89,9 @@ class DriveConfig:
     spin_margin: float
     max_missed_tpdo: int
     realtime_priority: int
+    gil_switch_interval: float
+    initial_lead: float
+    max_lead: float
     master_node_id: int
     master_heartbeat_period: float
     boot_timeout: float
@@ -283,6 +286,9 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
         spin_margin=c.number("spin_margin", 0.0004, min=0.0, max=0.01),
         max_missed_tpdo=c.integer("max_missed_tpdo", 3, min=1, max=1000),
         realtime_priority=c.integer("realtime_priority", 0, min=0, max=99),
+        gil_switch_interval=c.number("gil_switch_interval", 0.0005, min=0.0, max=0.1),
+        initial_lead=c.number("initial_lead", 0.25, min=0.0, max=0.9),
+        max_lead=c.number("max_lead", 0.5, min=0.0, max=0.9),
         master_node_id=master_id,
         master_heartbeat_period=m.number("heartbeat_period", 0.1, min=0.01, max=10.0),
         boot_timeout=m.number("boot_timeout", 5.0, min=0.1),

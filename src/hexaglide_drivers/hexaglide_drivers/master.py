@@ -17,6 +17,7 @@ import gc
 import logging
 import os
 import struct
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -80,7 +81,7 @@ class CycleTiming:
         self.size = size
         self.sync_ns = np.zeros(size, dtype=np.int64)     # time the SYNC left
         self.late_ns = np.zeros(size, dtype=np.int64)     # SYNC time - deadline
-        self.compute_ns = np.zeros(size, dtype=np.int64)  # wake-up -> SYNC sent
+        self.compute_ns = np.zeros(size, dtype=np.int64)  # wake-up -> RPDOs written (feedback + cycle_fn + RPDOs)
         self.count = 0
         self.missed = 0          # SYNC later than the tolerance after its deadline (incl. skipped deadlines)
         self.skipped = 0         # deadlines dropped entirely because a cycle overran a whole period
@@ -203,6 +204,9 @@ class DriveMaster:
         self._have_cmd = False
         self.last_feedback: CycleFeedback | None = None
         self.halt_log: list[dict] = []        # every synchronized halt: cycle, reason, commanded controlwords
+        self.realtime = False                         # the last run() got SCHED_FIFO
+        self.lead_ns = 0                              # current compute lead before the SYNC deadline [ns]
+        self._rx_rt_pending = False
         self.lost_detected_at: float | None = None     # monotonic time the last heartbeat loss was detected
         self.lost_last_heartbeat: float | None = None  # ... and the time of that drive's last heartbeat
         self._tgt = np.zeros(self.n, dtype=np.int64)
@@ -245,6 +249,12 @@ class DriveMaster:
         def cb(pdo_map):
             ax.tpdo_data[i] = bytes(pdo_map.data)
             ax.tpdo_count[i] += 1
+            if self._rx_rt_pending:
+                self._rx_rt_pending = False       # runs in the bus receive thread: give it SCHED_FIFO too
+                try:
+                    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(max(1, self.cfg.realtime_priority - 1)))
+                except (OSError, AttributeError) as e:
+                    log.debug("receive thread SCHED_FIFO: %s", e)
         return cb
 
     # ------------------------------------------------------------------ service thread
@@ -633,12 +643,17 @@ class DriveMaster:
         period_ns = self.timing.period_ns
         spin_ns = int(cfg.spin_margin * 1e9)
         self.timing.reset()
+        rt_set = False
         if cfg.realtime_priority > 0:
-            try:
+            try:     # Linux: applies to the calling thread only; the kernel's RT throttling stays in force
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(cfg.realtime_priority))
+                rt_set = True
                 log.info("cycle thread runs SCHED_FIFO priority %d", cfg.realtime_priority)
             except (OSError, AttributeError) as e:
                 log.warning("SCHED_FIFO %d not available (%s): normal scheduling", cfg.realtime_priority, e)
+        self.realtime = rt_set
+        if rt_set:
+            self._rx_rt_pending = True
         for ax in self.axes:
             ax.tpdo_seen = list(ax.tpdo_count)
             ax.missed_tpdo = 0
@@ -646,17 +661,26 @@ class DriveMaster:
         self._sent_target_inc[:] = self._pos_inc
         gc.collect()
         gc.freeze()
+        old_switch = sys.getswitchinterval()
+        if cfg.gil_switch_interval > 0:
+            sys.setswitchinterval(cfg.gil_switch_interval)   # bounds how long another thread can keep the GIL
         self._running = True
         mono = time.monotonic_ns
         sleep = time.sleep
         deadline = mono() + period_ns
         first = True
+        # The SYNC leaves at the absolute deadline; feedback, cycle_fn and the RPDOs are done `lead` before it.
+        # lead adapts to the p99 of that work (+0.1 ms), within [0.1 ms, max_lead x period].
+        lead = int(min(cfg.max_lead * period_ns, max(1e5, cfg.initial_lead * period_ns)))
+        lead_max = int(cfg.max_lead * period_ns)
+        work_ns = np.zeros(256, dtype=np.int64)
         try:
             while not stop_event.is_set():
-                # ---- wait for the absolute deadline: coarse sleep, then spin (yielding the GIL)
+                # ---- wait for deadline - lead: coarse sleep, then spin (yielding the GIL)
+                target = deadline - lead
                 while True:
                     now = mono()
-                    rem = deadline - now
+                    rem = target - now
                     if rem <= 0:
                         break
                     if rem > spin_ns:
@@ -681,15 +705,32 @@ class DriveMaster:
                         cmd = None
                 self._apply_command(cmd, fb)
                 self._write_rpdos()
+                done = mono()
+                while True:                         # RPDOs are out: release the SYNC at the deadline
+                    rem = deadline - mono()
+                    if rem <= 0:
+                        break
+                    sleep((rem - spin_ns) * 1e-9 if rem > spin_ns else 0)
                 self.network.sync.transmit()
                 t_sync = mono()
-                self.timing.record(t_sync, t_sync - deadline, t_sync - wake)
+                self.timing.record(t_sync, t_sync - deadline, done - wake)
+                c = self._cycle
+                work_ns[c & 255] = done - wake
+                if c & 255 == 255:
+                    lead = int(min(lead_max, max(100_000, np.percentile(work_ns, 99) + 100_000)))
+                self.lead_ns = lead
                 self._cycle += 1
                 self._cycle_event.set()
                 deadline += period_ns
         finally:
             self._running = False
             gc.unfreeze()
+            sys.setswitchinterval(old_switch)
+            if rt_set:
+                try:
+                    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+                except OSError:
+                    pass
         return self.timing.stats()
 
     def _read_feedback(self, t: float, first: bool) -> CycleFeedback:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import struct
 import threading
 import time
@@ -87,8 +88,10 @@ class MockDriveSet:
     """The six mock drives and their plant on one bus. ``start()`` announces them (boot-up)."""
 
     def __init__(self, cfg: DriveConfig, robot=None, aero: Optional[Callable] = None,
-                 bus: can.BusABC | None = None):
+                 bus: can.BusABC | None = None, rt_priority: int = 0):
         self.cfg = cfg
+        self.rt_priority = rt_priority      # >0: SCHED_FIFO for the bus thread that serves the SYNCs
+        self._rt_done = False
         self.n = cfg.n
         self.params = PlantParams.from_config(cfg)
         if robot is None:
@@ -581,6 +584,14 @@ class MockDriveSet:
 
     # ------------------------------------------------------------------ SYNC
     def _on_sync(self, can_id, data, timestamp):
+        if not self._rt_done:
+            self._rt_done = True
+            if self.rt_priority > 0:
+                try:
+                    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+                    log.info("SYNC thread runs SCHED_FIFO priority %d", self.rt_priority)
+                except (OSError, AttributeError) as e:
+                    log.warning("SCHED_FIFO not available (%s)", e)
         now = time.monotonic()
         with self.lock:
             self.sync_count += 1

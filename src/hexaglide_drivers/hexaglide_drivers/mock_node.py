@@ -58,6 +58,7 @@ class MockDrivesNode(Node):
         p("joint_state_rate", 50.0)
         p("diagnostics_rate", 1.0)
         p("inject_fault", "")
+        p("realtime_priority", 0)   # >0: SCHED_FIFO for the thread that answers the SYNCs
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         over: dict = _overrides(g("overrides"))
         over.setdefault("bus", {})
@@ -86,7 +87,7 @@ class MockDrivesNode(Node):
         self.frame = g("wrench_frame")
         if self.frame not in ("hexaglide_base", "hexaglide_platform"):
             raise ValueError(f"parameter wrench_frame: expected hexaglide_base or hexaglide_platform, got {self.frame!r}")
-        self.drives = MockDriveSet(self.cfg, aero=aero)
+        self.drives = MockDriveSet(self.cfg, aero=aero, rt_priority=int(g("realtime_priority")))
         self.drives.start()
         self.pub_w = self.create_publisher(WrenchStamped, "/hexaglide/balance/wrench", 10)
         self.pub_js = self.create_publisher(JointState, "/hexaglide/mock/joint_states", 10)

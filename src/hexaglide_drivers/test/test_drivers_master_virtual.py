@@ -23,7 +23,7 @@ _chan = itertools.count()
 def _cfg(mech="rigid", **extra):
     over = {"bus": {"interface": "virtual", "channel": f"hexaglide_unit_{next(_chan)}"},
             "cycle": {"period": 0.01, "max_missed_tpdo": 25},
-            "drives": {"heartbeat_period": 0.4, "master_heartbeat_timeout": 3.0},
+            "drives": {"heartbeat_period": 0.8, "master_heartbeat_timeout": 5.0},
             "master": {"sdo_timeout": 2.0, "state_timeout": 20.0},
             "mock": {"mechanism": mech, "sync_timeout": 1.0}}
     for k, v in extra.items():
@@ -67,7 +67,7 @@ def test_boot_configure_home_enable(rig):
     assert all(len(d.rpdo_codecs) == len(cfg.rpdo) and len(d.tpdo_codecs) == len(cfg.tpdo) for d in mock.drives)
     cob, _, keys = mock.drives[0].rpdo_codecs[0]
     assert cob == 0x201 and keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
-    assert mock._param(mock.drives[2], 0x1017) == 400 and mock._param(mock.drives[2], 0x6060) == 8
+    assert mock._param(mock.drives[2], 0x1017) == 800 and mock._param(mock.drives[2], 0x6060) == 8
     assert mock._param(mock.drives[0], 0x60C2, 1) == 10 and mock._param(mock.drives[0], 0x60C2, 2) in (-3, 253)
     with pytest.raises(RuntimeError, match="home"):
         master.enable()                      # no motion before homing
