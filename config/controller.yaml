@@ -8,7 +8,9 @@ controller:
     include_payload: true            # the feedforward includes the payload (wind-turbine model on the balance)
     feedforward: full                # none | merlet (massless legs) | full (legs + sliders, thesis Ch. 3)
     velocity_feedforward: true       # commanded slider velocity sent as the drives' velocity offset (0x60B1)
-    command_lead: 0.004              # [s] known loop delay: the setpoint is sampled this far ahead (one SYNC)
+    command_lead: 0.0035             # [s] known loop delay: the setpoint is sampled this far ahead: one SYNC
+                                     # (4 ms) minus the servo's residual lag (0.5 ms on the mock drives' plant,
+                                     # tests/test_controller_plant.py); calibrate on the rig (bench_controller)
     feedback_delay: 0.004            # [s] age of the slider feedback (TPDO sampled at the previous SYNC)
     soft_start_scale: 0.3            # soft start / resume use this fraction of the v/a/j limits
     park_scale: 0.3                  # soft park on shutdown
@@ -18,6 +20,9 @@ controller:
     velocity_limit: []               # optional per-slider overrides [m/s] (6 values, <= robot limits)
     acceleration_limit: []           # [m/s^2]
     jerk_limit: []                   # [m/s^3]
+    belt_stiffness: 1.0e+6           # [N/m] belt compliance compensation: the motor side leads the carriage by
+                                     # F_ff / k (drives.yaml mock.belt.stiffness; identify on the rig; 0 = off)
+    feedforward_midpoint: true       # velocity/force offsets taken at the middle of the interpolated SYNC period
     record_decimation: 5             # cycles per record handed to the publishers (250 Hz / 5 = 50 Hz)
     transition_dynamics_every: 1     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
     publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command

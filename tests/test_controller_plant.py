@@ -20,13 +20,15 @@ DT = 0.004
 W = 2 * np.pi * 0.7
 
 
-def run_law1(ff: str, seconds: float = 6.5, amp: float = 0.5):
+def run_law1(ff: str, seconds: float = 6.5, amp: float = 0.5, belt: bool = True, **cfg):
     from hexaglide_drivers.config import load_drive_config
     from hexaglide_drivers.plant import PlantParams, SliderPlant
     robot = load_robot()
-    plant = SliderPlant(PlantParams.from_config(load_drive_config()), robot)
+    params = PlantParams.from_config(load_drive_config())
+    plant = SliderPlant(params, robot)
     clock = SimpleNamespace(t=1000.0)
-    ctl = Controller(robot, ControllerConfig(feedforward=ff), DT, clock=lambda: clock.t)
+    k = float(np.mean(params.k_belt)) if belt else 0.0      # belt compliance compensation with the axis' stiffness
+    ctl = Controller(robot, ControllerConfig(feedforward=ff, belt_stiffness=k, **cfg), DT, clock=lambda: clock.t)
     t0 = clock.t
 
     def law(t):
@@ -76,12 +78,12 @@ def test_law1_tracking_with_full_feedforward_within_bound(results):
     rms, mx, fmax = results["full"]
     print(f"motion law 1, full feedforward: TCP RMS x {rms[0] * 1e3:.3f} mm, max {mx[0] * 1e3:.3f} mm; "
           f"peak feedforward {fmax:.0f} N")
-    assert rms[0] < 1.5e-3 and mx[0] < 3e-3          # stated bound: 1.5 mm RMS, 3 mm max at 0.5 m / 0.7 Hz
-    assert np.all(rms[1:] < 1e-3)                     # no cross-coupling into y, z
+    assert rms[0] < 0.3e-3 and mx[0] < 0.6e-3        # stated bound: 0.3 mm RMS, 0.6 mm max at 0.5 m / 0.7 Hz
+    assert np.all(rms[1:] < 0.2e-3)                   # no cross-coupling into y, z (belt stretch compensated)
     assert fmax > 50.0                                # the feedforward is really applied
 
 
 def test_full_feedforward_cuts_the_tracking_error_substantially(results):
     full, none = results["full"][0][0], results["none"][0][0]
     print(f"motion law 1 TCP RMS x: full {full * 1e3:.3f} mm, none {none * 1e3:.3f} mm ({none / full:.0f}x)")
-    assert full < none / 5.0
+    assert full < none / 5.0                          # issue target: >= 5x better with the full feedforward

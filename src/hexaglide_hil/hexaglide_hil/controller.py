@@ -76,7 +76,7 @@ class ControllerConfig:
     include_payload: bool = True
     feedforward: str = "full"
     velocity_feedforward: bool = True
-    command_lead: float = 0.004         # setpoint sampled this far ahead: the known command loop delay [s]
+    command_lead: float = 0.0035        # setpoint sampled this far ahead: the known command loop delay [s]
     feedback_delay: float = 0.004       # age of the slider feedback relative to the cycle start [s]
     soft_start_scale: float = 0.3       # fraction of the v/a/j limits used by soft start and resume
     park_scale: float = 0.3
@@ -87,6 +87,8 @@ class ControllerConfig:
     acceleration_limit: tuple = ()
     jerk_limit: tuple = ()
     record_decimation: int = 5          # one record for the publishers every N cycles
+    belt_stiffness: float = 0.0         # [N/m] belt compliance compensation (0 = off)
+    feedforward_midpoint: bool = True   # velocity/force offsets at the middle of the interpolated SYNC period
     transition_dynamics_every: int = 1  # off the setpoint: FK + inverse dynamics every N cycles (held between)
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
 
@@ -109,7 +111,7 @@ class ControllerConfig:
             include_payload=sec.boolean("include_payload", True),
             feedforward=sec.string("feedforward", "full", choices=FEEDFORWARD_MODES),
             velocity_feedforward=sec.boolean("velocity_feedforward", True),
-            command_lead=sec.number("command_lead", 0.004, min=0.0, max=0.5),
+            command_lead=sec.number("command_lead", 0.0035, min=0.0, max=0.5),
             feedback_delay=sec.number("feedback_delay", 0.004, min=0.0, max=0.5),
             soft_start_scale=sec.number("soft_start_scale", 0.3, min=0.01, max=1.0),
             park_scale=sec.number("park_scale", 0.3, min=0.01, max=1.0),
@@ -120,6 +122,8 @@ class ControllerConfig:
             acceleration_limit=vec("acceleration_limit"),
             jerk_limit=vec("jerk_limit"),
             record_decimation=sec.integer("record_decimation", 5, min=1, max=10000),
+            belt_stiffness=sec.number("belt_stiffness", 0.0, min=0.0),
+            feedforward_midpoint=sec.boolean("feedforward_midpoint", True),
             transition_dynamics_every=sec.integer("transition_dynamics_every", 1, min=1, max=100),
             supervisor=SupervisorConfig.from_section(sec.section("supervisor", {})),
         )
@@ -281,6 +285,8 @@ class Controller:
         self._requests: collections.deque = collections.deque()
         self._cycle = 0
         self._slow = 0
+        self._belt_k = float(cfg.belt_stiffness)
+        self._prev_tau: np.ndarray | None = None
         lag = int(round((cfg.command_lead + cfg.feedback_delay) / self.dt))
         self._pose_hist: collections.deque = collections.deque(maxlen=max(lag, 0) + 1)
         self.records: collections.deque = collections.deque(maxlen=2048)
@@ -430,6 +436,8 @@ class Controller:
     def _follow_measured(self, fb: Any) -> None:
         """Keep the generator on the measured sliders (drives not under our control)."""
         pos = np.asarray(fb.position, dtype=float)
+        if self._belt_k > 0.0:          # the carriage, not the motor side, is the generator's state
+            pos = pos - np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float) / self._belt_k
         if np.all(np.isfinite(pos)):
             self.gen.reset(pos)
             self._initialised = True
@@ -613,9 +621,24 @@ class Controller:
         if under_control:
             # "none" is a pure position command (the honest baseline); merlet/full add the commanded slider
             # velocity (velocity offset) and the inverse-dynamics force (torque offset)
-            vel = s.velocity.copy() if (self.cfg.velocity_feedforward and self.feedforward != "none") else np.zeros(N)
+            # The drive interpolates the position target linearly over the next SYNC period and holds the
+            # offsets constant over it: the velocity and force offsets are taken at the middle of that period.
             force = np.asarray(tau, dtype=float)
-            cmd = CycleCommand(position=s.position.copy(), velocity=vel, force=force)
+            if self.cfg.feedforward_midpoint:
+                vel = s.velocity - s.acceleration * (0.5 * self.dt)
+                if self._prev_tau is not None:
+                    force = 0.5 * (force + self._prev_tau)
+            else:
+                vel = s.velocity.copy()
+            self._prev_tau = np.asarray(tau, dtype=float)
+            if not (self.cfg.velocity_feedforward and self.feedforward != "none"):
+                vel = np.zeros(N)
+            pos = s.position.copy()
+            if self._belt_k > 0.0 and self.feedforward != "none":
+                # belt compliance: the drive controls the motor side; it must lead the carriage by the belt
+                # stretch F / k under the feedforward force F so that the carriage follows the reference
+                pos = pos + force / self._belt_k
+            cmd = CycleCommand(position=pos, velocity=vel, force=force)
         else:
             cmd = self._hold_command(fb.position)
             force = np.zeros(N)
@@ -626,8 +649,12 @@ class Controller:
         self.timing.add(t_start, compute)
         if self._cycle % self.cfg.record_decimation == 0:
             ref = self._pose_hist[0] if len(self._pose_hist) == self._pose_hist.maxlen else None
+            lam_m = np.asarray(fb.position, dtype=float)
+            f_m = np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float)
+            if self._belt_k > 0.0:
+                lam_m = lam_m - f_m / self._belt_k      # carriage = motor side - belt stretch (motor force / k)
             self.records.append(CycleRecord(
-                now, self._cycle, self.state, np.asarray(fb.position, dtype=float),
+                now, self._cycle, self.state, lam_m,
                 np.asarray(getattr(fb, "velocity", np.zeros(N)), dtype=float),
                 np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float),
                 cmd.position, s.velocity, s.acceleration, cmd.force, self._pose_cmd, self._twist_cmd,
