@@ -31,9 +31,9 @@ sea_model:
     aero:
       enabled: true             # feed the measured (compensated) aerodynamic wrench into the model
       gain: 1.0
-      ramp_time: 20.0           # cosine ramp-in of the aero wrench [s] (avoids a thrust step at start)
+      ramp_time: 20.0           # cosine ramp-in of the aero wrench from its first accepted sample [s] (no thrust step)
       timeout: 0.25             # wrench older than this -> aero input 0 and a WARN diagnostic [s]
-      filter_hz: 8.0            # 2nd-order Butterworth low-pass of the compensated aero wrench [Hz] (0: off); its
+      filter_hz: 4.0            # 2nd-order Butterworth low-pass of the compensated aero wrench [Hz] (0: off); its
                                 # group delay is added to the compensated delay (see docs: inertial loop gain)
       max_force: 30.0           # compensated aero force beyond this is clipped (diagnostic count) [N]
       max_moment: 60.0          # ... and moment [N m]
@@ -43,8 +43,9 @@ sea_model:
       command_topic: /hexaglide/platform/command   # controller's commanded state (MultiDOFJointTrajectory, 1 point)
       command_timeout: 0.2      # no command within this of a wrench sample's stamp -> own setpoint history [s]
       match_timeout: 0.03       # a wrench sample waits up to this for the command at its stamp [s]
-      tracking_tolerance: 0.01  # measured vs commanded pose beyond this [m] (or the next [rad]): the rig is not
-      tracking_tolerance_rot: 0.02  # tracking -> compensate with the measured pose at rest instead of the command
+      servo_lag: auto           # auto: use the command of t_w - (measured lag of the platform pose behind the command)
+      tracking_tolerance: 0.003     # measured vs commanded pose beyond this [m] (or the next [rad]): the rig is not
+      tracking_tolerance_rot: 0.005 # tracking its command -> the last tracked aero input is held (see docs)
       measured_pose_topic: /hexaglide/platform/pose  # measured platform pose (loop-delay estimate)
     prediction:
       horizon: 0.1              # span of the future points in each message [s]

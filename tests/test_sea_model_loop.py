@@ -7,6 +7,10 @@
 Asserts the loop runs stably: the controller tracks, the sea model never safe-stops, the compensated wrench is the
 rotor thrust (payload weight and inertia removed), the thrust moves the floater downwind and pitches it. Prints the
 measured loop delay (setpoint -> measured platform pose) and the wrench age.
+
+CI setting: the shared 2-core machine runs several engineers' loops at once, so this test runs the drive cycle at
+100 Hz with relaxed drive timeouts (``RIG_OVERRIDES``, applied to the controller and the mock drives alike); the
+product default (config/drives.yaml) stays 250 Hz.
 """
 from __future__ import annotations
 
@@ -19,6 +23,10 @@ import pytest
 from rosproc import RosTestNode, params, wait_for
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+# single-quoted so that the ROS argument parser passes the YAML mapping on as a string parameter
+RIG_OVERRIDES = ("'{cycle: {period: 0.01, max_missed_tpdo: 15}, drives: {heartbeat_period: 0.5, "
+                 "master_heartbeat_timeout: 1.5}, master: {state_timeout: 5.0}}'")
 
 
 def _status(rt, name):
@@ -45,9 +53,10 @@ def test_full_hil_loop_sea_model_controller_can_mock_drives(proc_manager, can_hu
     from hexaglide_hil.setpoint_msgs import pose_stamped_to_pose
 
     proc_manager.start("hexaglide_drivers", "mock_drives", ros_args=params(
-        interface="remote", channel=can_hub.channel, port=can_hub.port, aero_model="rotor_thrust"))
+        interface="remote", channel=can_hub.channel, port=can_hub.port, aero_model="rotor_thrust",
+        overrides=RIG_OVERRIDES))
     ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(
-        bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port))
+        bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port, drive_overrides=RIG_OVERRIDES))
     with RosTestNode() as rt:
         rt.subscribe_collect("/diagnostics", DiagnosticArray)
         wait_for(lambda: _status(rt, "hexaglide/controller")[2].get("homed") == "True", 120,

@@ -57,7 +57,7 @@ class SeaModelConfig:
     aero_gain: float = 1.0
     aero_ramp_time: float = 20.0             # [s] model scale: cosine ramp-in of the measured aero wrench
     aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
-    aero_filter_hz: float = 8.0              # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off)
+    aero_filter_hz: float = 4.0              # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off)
     horizon: float = 0.1                     # [s] span of the published future points
     points: int = 6                          # number of trajectory points (>= 1)
     delay_mode: str = "auto"                 # auto | fixed | off
@@ -203,10 +203,13 @@ class LagEstimator:
     """Loop delay between the published setpoint stream s(t) and the rig's motion m(t) ~= s(t - L).
 
     L minimizes the mean squared difference over a sliding window on a grid of candidate lags (resolution
-    ``step``); it is only updated while the setpoint moves enough to be observable (std above ``min_std``).
+    ``step``); it is only updated while the setpoint moves enough to be observable (std above ``min_std``) and when
+    the best lag explains the data (relative misfit below ``max_residual``, not at the end of the search range).
     """
 
-    def __init__(self, max_lag: float = 0.2, window: float = 4.0, step: float = 0.001, min_std: float = 1e-4):
+    def __init__(self, max_lag: float = 0.2, window: float = 4.0, step: float = 0.001, min_std: float = 1e-4,
+                 max_residual: float = 0.05):
+        self.max_residual = max_residual   # mean squared misfit per DoF relative to its variance
         self.max_lag = max_lag
         self.window = window
         self.step = step
@@ -251,8 +254,10 @@ class LagEstimator:
                 err += np.mean((pm[:, d] - ref) ** 2) / spread[d] ** 2
             cost[i] = err
         i = int(np.argmin(cost))
+        self.residual = float(cost[i] / np.count_nonzero(use))
+        if self.residual > self.max_residual or i == lags.size - 1:
+            return self.lag            # no delay explains the data (transient, not tracking): keep the last value
         self.lag = float(lags[i])
-        self.residual = float(cost[i])
         return self.lag
 
 
@@ -276,6 +281,7 @@ class SeaModel:
         self.steps = 0
         self.aero_model = np.zeros(6)          # latest compensated aero wrench, model scale
         self.aero_filtered = np.zeros(6)       # low-passed (model rate)
+        self._aero_t0: float | None = None
         self.aero_t: float | None = None       # model time of that sample
         self.aero_stale = True
         self._init_aero_filter()
@@ -378,6 +384,8 @@ class SeaModel:
             return False
         self.aero_model = w
         self.aero_t = self.t if t is None else float(t)
+        if self._aero_t0 is None:
+            self._aero_t0 = self.aero_t          # the ramp-in starts with the first accepted sample
         self.aero_stale = False
         return True
 
@@ -388,7 +396,7 @@ class SeaModel:
         if not c.aero_enabled or self.aero_t is None or t - self.aero_t > c.aero_timeout:
             self.aero_stale = self.aero_t is None or t - self.aero_t > c.aero_timeout
             return np.zeros(6)
-        g = c.aero_gain * _ramp(float(t), c.aero_ramp_time)
+        g = c.aero_gain * _ramp(float(t) - (self._aero_t0 or 0.0), c.aero_ramp_time)
         w = self.aero_filtered if self._filt is not None and self._fy_init else self.aero_model
         out = np.empty(6)
         out[0:3] = w[0:3] * (g * self.n ** 3)
@@ -496,6 +504,7 @@ class SeaModel:
         self.diverged_reason = ""
         self.last_pose = self.cfg.mean_pose.copy()
         self.aero_t = None
+        self._aero_t0 = None
         self._init_aero_filter()
 
     # ------------------------------------------------------------------ outputs

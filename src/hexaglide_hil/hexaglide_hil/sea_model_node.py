@@ -60,7 +60,8 @@ _NODE_DEFAULTS: dict[str, Any] = {
     "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
     "compensation.command_timeout": 0.2, "compensation.match_timeout": 0.03,
-    "compensation.tracking_tolerance": 0.01, "compensation.tracking_tolerance_rot": 0.02,
+    "compensation.servo_lag": "auto",
+    "compensation.tracking_tolerance": 0.003, "compensation.tracking_tolerance_rot": 0.005,
     "compensation.measured_pose_topic": "/hexaglide/platform/pose",
 }
 
@@ -129,7 +130,18 @@ class SeaModelNode(Node):
         self.sp_hist = StateHistory(span=2.0)
         self.meas_hist = StateHistory(span=2.0)
         self.n_not_tracking = 0
+        self._last_tracked_aero: np.ndarray | None = None
         self.lag = LagEstimator(max_lag=self.cfg.delay_max)
+        # lag of the measured platform pose behind the controller's command (servo + measurement)
+        self.servo_lag_est = LagEstimator(max_lag=0.1, window=3.0)
+        self.servo_lag = 0.0
+        sl = str(values["compensation.servo_lag"])
+        if sl != "auto":
+            try:
+                self.servo_lag = float(sl)
+            except ValueError:
+                raise ConfigError(f"{cfg_file}: compensation.servo_lag: expected 'auto' or a number of seconds, "
+                                  f"got {sl!r}") from None
         self.wrench_age = float("nan")
         self.n_wrench = 0
         self.n_wrench_rejected = 0
@@ -208,7 +220,7 @@ class SeaModelNode(Node):
         fresh = latest is not None and t_now - latest < max(2.0, self.values["compensation.command_timeout"])
         while self._pending:
             t_w, w, header = self._pending[0]
-            if (self.comp is not None and fresh and latest < t_w and not force
+            if (self.comp is not None and fresh and latest < t_w - self.servo_lag and not force
                     and t_now - t_w < self.values["compensation.match_timeout"]):
                 return                      # wait for the matching command
             self._pending.popleft()
@@ -217,22 +229,31 @@ class SeaModelNode(Node):
     def _apply_wrench(self, t_w: float, w: np.ndarray, header, fresh: bool, t_now: float) -> None:
         aero = w
         if self.comp is not None:
-            state = self.cmd_hist.at(t_w, tolerance=self.values["compensation.command_timeout"]) if fresh else None
+            # the command the rig is executing at t_w: commanded states lead the measured motion by the servo lag
+            t_c = t_w - self.servo_lag
+            state = self.cmd_hist.at(t_c, tolerance=self.values["compensation.command_timeout"]) if fresh else None
             self.comp_source = "command"
+            meas = self.meas_hist.at(t_w, tolerance=0.1)
+            if (state is None and self.cmd_hist.latest_time is not None) or \
+                    (meas is None and self.meas_hist.latest_time is not None):
+                # the controller's streams exist but do not cover this sample (stalled, stopped): the rig's state
+                # is unknown -> hold the last tracked aero input rather than guess
+                self._hold_aero(t_now, "held (command/pose stream stale)")
+                return
             if state is None:
-                # own setpoint history, each entry at the time the rig is expected to be there (t + delay)
+                # no controller streams at all: own setpoint history, each entry filed at the time the rig is
+                # expected to be there (t + delay)
                 state = self.sp_hist.at(t_w, tolerance=0.5)
                 self.comp_source = "own_setpoints"
-            meas = self.meas_hist.at(t_w, tolerance=0.1)
             if state is not None and meas is not None:
                 d = np.abs(state[0] - meas[0])
                 if d[0:3].max() > self.values["compensation.tracking_tolerance"] or \
                         d[3:6].max() > self.values["compensation.tracking_tolerance_rot"]:
-                    # the rig does not follow its command (held, halted, faulted): the command's inertia is not
-                    # what the balance sees; the measured pose at rest is the better estimate
-                    state = (meas[0], np.zeros(6), np.zeros(6))
-                    self.comp_source = "measured_pose (rig not tracking)"
-                    self.n_not_tracking += 1
+                    # the rig does not follow its command (soft start, held, halted, faulted): the command's
+                    # inertia is not what the balance sees, and with an inertial loop gain > 1 feeding that error
+                    # back would drive the model away. Hold the last tracked aero input instead.
+                    self._hold_aero(t_now, "held (rig not tracking its command)")
+                    return
             if state is None and meas is not None:
                 state = (meas[0], np.zeros(6), np.zeros(6))
                 self.comp_source = "measured_pose"
@@ -246,6 +267,8 @@ class SeaModelNode(Node):
             self.n_aero_clipped += 1
             aero = np.clip(aero, -lim, lim)
         if self.sea.set_aero(aero, t_now):
+            if not self.comp_source.startswith("held"):
+                self._last_tracked_aero = aero
             self.n_wrench += 1
             self.last_aero = aero
             out = WrenchStamped()
@@ -257,6 +280,12 @@ class SeaModelNode(Node):
         else:
             self.n_wrench_rejected += 1
 
+    def _hold_aero(self, t_now: float, why: str) -> None:
+        self.n_not_tracking += 1
+        self.comp_source = why
+        if self._last_tracked_aero is not None:
+            self.sea.set_aero(self._last_tracked_aero, t_now)
+
     def on_command(self, msg: MultiDOFJointTrajectory) -> None:
         try:
             stamp_ns, frame, t_off, poses, twists, accels = parse_trajectory(msg, fill_missing=0.0)
@@ -264,7 +293,9 @@ class SeaModelNode(Node):
             return
         if not (np.all(np.isfinite(poses[0])) and np.all(np.isfinite(twists[0])) and np.all(np.isfinite(accels[0]))):
             return
-        self.cmd_hist.add(self.model_time(stamp_ns) + float(t_off[0]), poses[0], twists[0], accels[0])
+        t_c = self.model_time(stamp_ns) + float(t_off[0])
+        self.cmd_hist.add(t_c, poses[0], twists[0], accels[0])
+        self.servo_lag_est.add_setpoint(t_c, poses[0])
         if self._pending:
             self._process_pending(self.model_time())
 
@@ -276,9 +307,14 @@ class SeaModelNode(Node):
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         t = self.model_time(stamp_ns)
         self.lag.add_measurement(t, pose)
+        self.servo_lag_est.add_measurement(t, pose)
         self.meas_hist.add(t, pose, np.zeros(6), np.zeros(6))
 
     def update_delay(self) -> None:
+        if self.values["compensation.servo_lag"] == "auto":
+            lag = self.servo_lag_est.update()
+            if lag is not None:
+                self.servo_lag = lag
         if self.cfg.delay_mode != "auto":
             return
         lag = self.lag.update()
@@ -371,9 +407,10 @@ class SeaModelNode(Node):
         kv = dict(self.sea.status())
         kv.update({
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
-            "aero_clipped": str(self.n_aero_clipped), "samples_rig_not_tracking": str(self.n_not_tracking),
+            "aero_clipped": str(self.n_aero_clipped), "aero_samples_held": str(self.n_not_tracking),
             "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.comp_source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
+            "servo_lag_s": f"{self.servo_lag:.4f}",
             "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",
             "aero_filter_delay_s": f"{self.sea.filter_delay:.4f}",
             "tick_compute_mean_us": f"{1e6 * self.step_time_sum / max(self.step_count, 1):.1f}",
