@@ -225,22 +225,27 @@ class PoseDifferentiator:
 
     def __init__(self, max_gap: float = 0.1):
         self.max_gap = max_gap
-        self._prev: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._prev: tuple[float, np.ndarray, np.ndarray, bool] | None = None
 
     def __call__(self, t: float, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(twist, accel) at ``t``; zero until two (twist) / three (accel) samples within ``max_gap`` exist."""
         pose = np.asarray(pose, dtype=float)
         twist = np.zeros(N)
         accel = np.zeros(N)
         prev = self._prev
+        valid = False
         if prev is not None and 0.0 < t - prev[0] <= self.max_gap and np.all(np.isfinite(pose)):
             h = t - prev[0]
             rates = (pose - prev[1]) / h
             rates[3:] = (rates[3:] * h + math.pi) % (2 * math.pi) / h - math.pi / h   # wrap angle steps
             twist[:3] = rates[:3]
             twist[3:] = rot.omega_from_rpy_rates(pose[3:], rates[3:])
-            accel = (twist - prev[2]) / h
-        self._prev = (t, pose, twist)
-        return twist, accel
+            valid = True
+            if prev[3]:                      # the previous twist was an estimate too: difference it
+                accel = (twist - prev[2]) / h
+        self._prev = (t, pose, twist, valid)
+        # the backward difference is the velocity half a sample ago: bring it to t with the acceleration
+        return twist + accel * (0.5 * (t - prev[0]) if valid else 0.0), accel
 
 
 # ----------------------------------------------------------------------------------------------- controller

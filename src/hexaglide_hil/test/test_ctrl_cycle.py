@@ -215,3 +215,31 @@ def test_fuzzed_setpoints_never_produce_a_command_outside_the_limits(robot):
     assert rig.ctl.violations == 0
     assert sup.counters.get("rejected", 0) > 5000 and accepted > 500
     assert {"tracking", "stopping"} <= states
+
+
+def test_pose_stamped_setpoints_are_differentiated_and_yield_to_trajectories(robot):
+    """PoseStamped stream (velocity/acceleration estimated by backward differences) is tracked; while a
+    trajectory stream is fresh, pose messages are ignored."""
+    from hexaglide_hil.controller import PoseDifferentiator
+    rig = Rig(robot)
+    diff = PoseDifferentiator()
+    rig.step(2, stream=False)
+    rig.ctl.arm()
+
+    def pose_msg():
+        now = rig.clock.t
+        p, _, _ = law1(robot, now - rig.t0, amp=0.1)
+        tw, ac = diff(now, p[0])
+        return Setpoint(now, "hexaglide_base", np.array([now]), p, tw[None], ac[None], now, "pose")
+
+    for k in range(1500):
+        if k % 2 == 0:                     # 125 Hz pose stream
+            assert rig.ctl.submit(pose_msg()).ok
+        rig.step(1, stream=False)
+    assert rig.ctl.state == "tracking"
+    p, tw, _ = law1(robot, rig.clock.t - DT - rig.t0 + rig.ctl.cfg.command_lead, amp=0.1)
+    assert np.max(np.abs(rig.lam - robot.ik(p[0]))) < 2e-3       # finite-difference velocity: mm-level
+    rig.ctl.submit(law_setpoint(robot, rig.clock.t, rig.t0, amp=0.1))
+    v = rig.ctl.submit(pose_msg())
+    assert v.ok and "ignored" in v.reason
+    assert rig.ctl.supervisor.counters["pose_ignored"] == 1
