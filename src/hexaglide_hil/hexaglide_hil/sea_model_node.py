@@ -34,6 +34,7 @@ import numpy as np  # noqa: E402
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
@@ -103,8 +104,16 @@ class SeaModelNode(Node):
         for key, val in defaults.items():
             if isinstance(val, list):
                 val = [float(v) for v in val]
-            self.declare_parameter(key, val)
-            values[key] = self.get_parameter(key).value
+            if isinstance(val, str):
+                # dynamic typing: `-p prediction.delay_mode:=off` arrives as YAML bool false, `servo_lag:=0.01`
+                # as a double; SeaModelConfig / the checks below validate and name the key
+                self.declare_parameter(key, val, ParameterDescriptor(dynamic_typing=True))
+            else:
+                self.declare_parameter(key, val)
+            v = self.get_parameter(key).value
+            if isinstance(val, str) and isinstance(v, bool):
+                v = "off" if v is False else "on"
+            values[key] = v
         self.values = values
         self.cfg = SeaModelConfig.from_mapping({k: v for k, v in values.items() if k not in _NODE_DEFAULTS
                                                 and not k.startswith("compensation.")}, where=cfg_file)
