@@ -38,6 +38,7 @@ def main() -> int:
     ap.add_argument('--duration', type=float, default=300.0, help='s of session (>= 300 for the issue figure)')
     ap.add_argument('--rate', type=float, default=250.0)
     ap.add_argument('--keep', help='directory to keep the bag in (default: a temp dir, deleted)')
+    ap.add_argument('--pub-depth', type=int, default=500, help='keep_last depth of the publishers (2 s at 250 Hz)')
     args = ap.parse_args()
 
     from rosproc import installed_executable, ros_env
@@ -57,7 +58,7 @@ def main() -> int:
         time.sleep(2.0)
         pub = subprocess.Popen([sys.executable, '-m', 'hexaglide_hil.bag_testsession', '--duration',
                                 str(args.duration), '--rate', str(args.rate), '--wait-subscribers', '1',
-                                '--counts', str(counts_file), '--linger', '2.0'],
+                                '--counts', str(counts_file), '--linger', '2.0', '--depth', str(args.pub_depth)],
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
         line = b''
         while b'publishing' not in line:
@@ -93,6 +94,15 @@ def main() -> int:
     print(f'recorder CPU: {100 * (cpu1 - cpu0) / wall:.1f} % of one core over {wall:.1f} s '
           f'({tot_r / wall:.0f} msg/s)')
     print(f'bag: {size / 1e6:.2f} MB, {size / wall / 1e3:.1f} kB/s ({size / max(tot_r, 1):.0f} B/msg, zstd chunks)')
+    lags = []
+    for m in read_mcap(bag):
+        if m.topic in published:
+            lags.append((m.log_time - m.publish_time) / 1e9)
+    if lags:
+        import numpy as np
+        la = np.asarray(lags) * 1e3
+        print(f'receive - source time (middleware delivery incl. reliable repairs): p50 {np.percentile(la, 50):.1f} ms, '
+              f'p99 {np.percentile(la, 99):.1f} ms, max {la.max():.0f} ms; publisher depth {args.pub_depth}')
     if not args.keep:
         import shutil
         shutil.rmtree(work, ignore_errors=True)

@@ -96,12 +96,12 @@ def motion(n: int, rate: float, seed: int = 1) -> dict[str, np.ndarray]:
 class SessionPublisher:
     """Publishes precomputed cycles on a node; catches up when the timer is late so counts are exact."""
 
-    def __init__(self, node: Any, rate: float, duration: float, log: bool, seed: int = 1):
+    def __init__(self, node: Any, rate: float, duration: float, log: bool, seed: int = 1, depth: int = 500):
         self.node, self.rate, self.log = node, rate, log
         self.n = int(round(duration * rate))
         self.m = motion(self.n, rate, seed)
-        rel = QoSProfile(depth=500)
-        be = QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT)
+        rel = QoSProfile(depth=depth)
+        be = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.pubs = {t: node.create_publisher(c, t, be if t in BEST_EFFORT else rel) for t, c in CYCLE_TOPICS.items()}
         self.pubs['/diagnostics'] = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.latched = node.create_publisher(String, LATCHED, QoSProfile(
@@ -230,11 +230,12 @@ def main(argv: Optional[list[str]] = None) -> int:
                     help='wait until every cycle topic has this many subscribers before publishing')
     ap.add_argument('--wait-timeout', type=float, default=60.0)
     ap.add_argument('--linger', type=float, default=1.0, help='s to stay alive after the last message')
+    ap.add_argument('--depth', type=int, default=500, help='keep_last depth of the publishers')
     args = ap.parse_args(argv)
     rclpy.init()
     node = rclpy.create_node('bag_testsession')
     try:
-        sp = SessionPublisher(node, args.rate, args.duration, log=bool(args.log))
+        sp = SessionPublisher(node, args.rate, args.duration, log=bool(args.log), depth=args.depth)
         sp.publish_latched()
         if args.wait_subscribers and not sp.wait_for_subscribers(args.wait_subscribers, args.wait_timeout):
             print('bag_testsession: subscribers did not appear', file=sys.stderr)
