@@ -38,8 +38,9 @@ geometry:
   carriage_reference_offset: [0.0, 0.0, -0.06]
 
 limits:
-  # Slider stroke [m] about lambda = 0. Chosen to contain the thesis' Table 4-1 study (x +-0.5 m about any point of
-  # the desired workspace) with margin; the design study reports the stroke actually used.
+  # Slider stroke [m] about lambda = 0 (the rig's usable rail travel; the thesis gives none). It contains the
+  # Table 2-3 laws and the sea states at model scale, but NOT the whole Table 4-1 study: mov. x (+-0.5 m) at the
+  # workspace edges needs lambda up to +1.41 m on chains 1/6 (see the design study's stroke table).
   slider_min: [-1.0, -1.0, -1.0, -1.0, -1.0, -1.0]
   slider_max: [ 1.0,  1.0,  1.0,  1.0,  1.0,  1.0]
   slider_margin: 0.02                # safety supervisor keeps this far from the stroke ends [m]

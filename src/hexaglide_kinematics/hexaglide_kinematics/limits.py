@@ -75,7 +75,11 @@ def limit_margins(model: "RobotModel", pose: np.ndarray, stroke_margin: float | 
     finite = np.all(np.isfinite(Jinv), axis=(-2, -1))
     cond = np.full(finite.shape, np.inf)
     if np.any(finite):
-        cond[finite] = np.linalg.cond(Jinv[finite])
+        # 2-norm condition number from the eigenvalues of J^-T J^-1 (same value as np.linalg.cond, half the cost)
+        ev = np.linalg.eigvalsh(np.einsum("...ki,...kj->...ij", Jinv[finite], Jinv[finite]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond[finite] = np.sqrt(ev[..., -1] / ev[..., 0])
+        cond[finite] = np.where(ev[..., 0] > 0.0, cond[finite], np.inf)
     return {
         "reach": cs.disc,
         "stroke_low": lam - (model.lam_min + sm),
