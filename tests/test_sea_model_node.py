@@ -72,7 +72,7 @@ class IdealRobot:
             if self.nan_burst > 0:
                 w = w * np.nan
                 self.nan_burst -= 1
-            self.true_aero.append((now, a))
+            self.true_aero.append((ns, a))
             m = self.WrenchStamped()
             m.header.stamp = self.spm.ns_to_stamp(ns)
             m.header.frame_id = "hexaglide_base"
@@ -124,8 +124,13 @@ def test_sea_model_node_closed_through_ideal_robot(proc_manager):
             assert len(sps) > 100
             # -- inertial compensation in the node: the compensated wrench is the thrust model's wrench
             # (payload weight ~98 N and inertia removed); compare against the true aero at the same stamps
-            got = np.array([[m.wrench.force.x, m.wrench.force.z, m.wrench.torque.y] for m in list(comp)[-200:]])
-            true = np.array([a for _, a in stand_in.true_aero[-200:]])
+            # matched sample by sample through the header stamp the node keeps on the compensated wrench
+            truth = dict(stand_in.true_aero)
+            pairs = [(m, truth[spm.stamp_to_ns(m.header.stamp)]) for m in list(comp)[-300:]
+                     if spm.stamp_to_ns(m.header.stamp) in truth]
+            assert len(pairs) > 50, f"only {len(pairs)} compensated samples matched by stamp"
+            got = np.array([[m.wrench.force.x, m.wrench.force.z, m.wrench.torque.y] for m, _ in pairs])
+            true = np.array([a for _, a in pairs])
             print(f"compensated Fx {got[:, 0].mean():.3f} N (true {true[:, 0].mean():.3f}), Fz {got[:, 1].mean():.3f} "
                   f"N, My {got[:, 2].mean():.3f} N m (true {true[:, 4].mean():.3f})")
             assert got[:, 0].mean() == pytest.approx(true[:, 0].mean(), rel=0.05)

@@ -546,22 +546,26 @@ class SeaModel:
         acc = states @ m.f_cont[6:12].T + force @ m.m_inv.T
         return floater_to_tcp(states[:, 0:6], states[:, 6:12], acc, self.n, self.cfg.mean_pose)
 
-    def setpoints(self) -> SetpointBatch:
-        """The trajectory to publish now: points at t + delay + t_offsets, clamped; or the safe-stop ramp."""
+    def setpoints(self, t_ref: float | None = None) -> SetpointBatch:
+        """The trajectory to publish now: points at t_ref + delay + t_offsets, clamped; or the safe-stop ramp.
+
+        ``t_ref`` (>= the model time, default the model time) is the stamp time: a node whose tick runs late predicts
+        from the model state to the wall clock, so that the message is never older than its stamp says."""
         c = self.cfg
+        t_ref = self.t if t_ref is None else max(float(t_ref), self.t)
         k = max(1, c.points)
         offs = np.linspace(0.0, c.horizon, k) if k > 1 else np.zeros(1)
         delay = 0.0 if c.delay_mode == "off" else min(max(self.delay, 0.0), c.delay_max)
         if self.mode != "running":
-            poses, twists, accels = self._stop_ramp(self.t + offs)
+            poses, twists, accels = self._stop_ramp(t_ref + offs)
             self.last_pose = poses[0].copy()
-            return SetpointBatch(self.t, offs, poses, twists, accels, delay, False, "", self.mode)
-        poses, twists, accels = self.tcp_at(self.t + delay + offs)
+            return SetpointBatch(t_ref, offs, poses, twists, accels, delay, False, "", self.mode)
+        poses, twists, accels = self.tcp_at(t_ref + delay + offs)
         clamped, reason = self._clamp(poses, twists, accels)
         if clamped:
             self.clamp_count += 1
         self.last_pose = poses[0].copy()
-        return SetpointBatch(self.t, offs, poses, twists, accels, delay, clamped, reason, self.mode)
+        return SetpointBatch(t_ref, offs, poses, twists, accels, delay, clamped, reason, self.mode)
 
     def _stop_ramp(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         c = self.cfg

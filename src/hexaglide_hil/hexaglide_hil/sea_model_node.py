@@ -351,7 +351,7 @@ class SeaModelNode(Node):
             self.step_count += n
 
     def publish_setpoints(self) -> None:
-        batch = self.sea.setpoints()
+        batch = self.sea.setpoints(t_ref=self.model_time())     # stamped with the wall clock at publish time
         stamp_ns = self.t0_ns + int(round(batch.t * 1e9))
         self.pub_sp.publish(make_trajectory(stamp_ns, self.frame_id, batch.t_offsets, batch.poses, batch.twists,
                                             batch.accels))
