@@ -33,7 +33,7 @@ sea_model:
       gain: 1.0
       ramp_time: 20.0           # cosine ramp-in of the aero wrench from its first accepted sample [s] (no thrust step)
       timeout: 0.25             # wrench older than this -> aero input 0 and a WARN diagnostic [s]
-      filter_hz: 4.0            # 2nd-order Butterworth low-pass of the compensated aero wrench [Hz] (0: off); its
+      filter_hz: 1.5            # 2nd-order Butterworth low-pass of the compensated aero wrench [Hz] (0: off); its
                                 # group delay is added to the compensated delay (see docs: inertial loop gain)
       max_force: 30.0           # compensated aero force beyond this is clipped (diagnostic count) [N]
       max_moment: 60.0          # ... and moment [N m]

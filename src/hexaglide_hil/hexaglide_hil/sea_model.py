@@ -57,7 +57,7 @@ class SeaModelConfig:
     aero_gain: float = 1.0
     aero_ramp_time: float = 20.0             # [s] model scale: cosine ramp-in of the measured aero wrench
     aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
-    aero_filter_hz: float = 4.0              # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off)
+    aero_filter_hz: float = 1.5              # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off)
     horizon: float = 0.1                     # [s] span of the published future points
     points: int = 6                          # number of trajectory points (>= 1)
     delay_mode: str = "auto"                 # auto | fixed | off
