@@ -12,7 +12,7 @@ Prints figures; asserts nothing. The machine may be loaded by other work: quote 
    the node republishes with that stamp, (b) the first /hexaglide/setpoint/trajectory whose acceleration reflects
    the step (the model acceleration is algebraic in the force, so it changes at the first model step that uses
    the sample), by receive time and by the setpoint's header stamp. The aero low-pass is off here
-   (aero.filter_hz 0); with it on, its group delay (28 ms at 8 Hz) adds to the response.
+   (aero.filter_hz 0); with it on, its group delay sqrt(2)/(2 pi f_c) (150 ms at the default 1.5 Hz) adds.
 """
 from __future__ import annotations
 
