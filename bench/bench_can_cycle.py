@@ -152,34 +152,82 @@ def run_rate(rate: float, duration: float, port: int, args) -> dict:
     return {"rate": rate, "stats": st, "load": budget.load, "measured_load": meas_load}
 
 
+def run_loop_only(rate: float, duration: float, args) -> None:
+    """The scheduling loop alone: DriveMaster.run on an in-process virtual bus without drives (no hub, no mock)."""
+    from hexaglide_drivers.config import load_drive_config
+    from hexaglide_drivers.master import CycleCommand, DriveMaster
+    period = 1.0 / rate
+    over = {"bus": {"interface": "virtual", "channel": "bench_loop", "max_load": 0.9},
+            "pdo": {"rpdo": [["target_position", "torque_offset", "controlword"]]},
+            "cycle": {"period": period, "max_missed_tpdo": 1000, "spin_margin": args.spin_margin,
+                      "realtime_priority": args.rt_priority}}
+    master = DriveMaster(load_drive_config(overrides=over))
+    master.configured = master.homed = True        # no drives on this bus: measure the loop, not the devices
+    n = int(round(duration * rate))
+    stop = threading.Event()
+    count = [0]
+
+    def fn(fb):
+        count[0] += 1
+        if count[0] >= n:
+            stop.set()
+        return CycleCommand(position=fb.position)
+    try:
+        st = master.run(fn, stop)
+    finally:
+        master.configured = False
+        master.shutdown()
+    tot = st["cycles"] + st["skipped"]
+    print(f"\n=== loop only (virtual bus, no drives), {rate:g} Hz, {duration:g} s, SCHED_FIFO {args.rt_priority}")
+    print(f"cycles {st['cycles']}  missed deadlines {st['missed']} = {100 * st['missed'] / max(1, tot):.3f} % "
+          f"(late > {st['tolerance_ms']:.2f} ms, incl. {st['skipped']} dropped)")
+    for key, label in (("jitter_ms", "SYNC period jitter [ms]"), ("late_ms", "SYNC lateness [ms]"),
+                       ("compute_ms", "compute [ms]")):
+        if key in st:
+            print(f"{label:<40} p50 {st[key]['p50']:7.3f}  p99 {st[key]['p99']:7.3f}  max {st[key]['max']:8.3f}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=120.0, help="seconds per rate (>= 120 for the figures)")
     ap.add_argument("--rates", type=float, nargs="+", default=[250.0, 500.0])
     ap.add_argument("--spin-margin", type=float, default=0.0004, help="cycle.spin_margin [s]")
     ap.add_argument("--rt-priority", type=int, default=20,
-                    help="SCHED_FIFO priority for the master's cycle thread, the hub and the mock's SYNC thread (0 = off)")
+                    help="SCHED_FIFO priority of the master's cycle thread (its bus receive thread gets one less; 0 = off)")
+    ap.add_argument("--mock-rt", type=int, default=15, help="SCHED_FIFO priority of the mock's SYNC thread (0 = off)")
+    ap.add_argument("--hub-rt", type=int, default=0,
+                    help="SCHED_FIFO priority of the hub's threads (default off: the pure-Python hub needs ~1.5 cores "
+                         "here and at FIFO it starves the master and trips the kernel's RT throttling)")
     ap.add_argument("--listener", action=argparse.BooleanOptionalAction, default=True,
                     help="a passive hub client measuring bus load and SYNC arrival jitter (one more client to serve)")
     ap.add_argument("--mechanism", default="full", choices=["full", "rigid"], help="mock plant")
+    ap.add_argument("--loop-only", action="store_true",
+                    help="measure only the master's scheduling loop on an in-process virtual bus (no hub, no mock)")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     logging.getLogger("canopen").setLevel(logging.ERROR)
+    if args.loop_only:
+        logging.getLogger("hexaglide_drivers").setLevel(logging.CRITICAL)   # no drives: TPDO faults are expected
+        load = os.getloadavg()
+        print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+        for rate in args.rates:
+            run_loop_only(rate, args.duration, args)
+        return 0
     import rosproc
     load = os.getloadavg()
-    print(f"SCHED_FIFO priorities: master cycle {args.rt_priority}, hub {args.rt_priority}, mock SYNC thread "
-          f"{max(0, args.rt_priority - 5)} (0 = normal scheduling); mock plant: {args.mechanism}")
+    print(f"SCHED_FIFO priorities: master cycle {args.rt_priority}, hub {args.hub_rt}, mock SYNC thread "
+          f"{args.mock_rt} (0 = normal scheduling); mock plant: {args.mechanism}")
     print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start "
           f"(shared with other users: figures are pessimistic)")
     port = rosproc.free_port()
     env = rosproc.ros_env()
     hub = rosproc.start_installed("hexaglide_drivers", "can_hub", ["--port", port, "--channel", "bench",
-                                                                   "--rt-priority", args.rt_priority], env=env)
+                                                                   "--rt-priority", args.hub_rt], env=env)
     try:
         rosproc.wait_for(lambda: rosproc.port_open(port), 20, message="can_hub did not start")
         mock = rosproc.start_installed("hexaglide_drivers", "mock_drives", env=env,
                                        ros_args=rosproc.params(port=port, mechanism=args.mechanism,
-                                                               realtime_priority=max(0, args.rt_priority - 5))
+                                                               realtime_priority=args.mock_rt)
                                        + ["-p", 'overrides:="{mock: {sync_timeout: 1.0}}"'])
         try:
             mock.wait_for_log(r"mock drives up", timeout=60)

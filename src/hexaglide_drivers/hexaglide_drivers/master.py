@@ -922,11 +922,14 @@ class DriveMaster:
         if self._running:
             raise RuntimeError("shutdown() while run() is active: set its stop_event first")
         if self.configured:
-            try:
-                for k in range(self.n):
+            for k in range(self.n):
+                if self.axes[k].lost:
+                    continue                          # a drive that is gone would only cost SDO timeouts
+                self.nodes[k].sdo.MAX_RETRIES = 0
+                try:
                     self._sdo_write(k, ds.CONTROLWORD, None, ds.CW_SHUTDOWN)
-            except DriveError as e:
-                log.warning("shutdown: %s", e)
+                except DriveError as e:
+                    log.warning("shutdown: %s", e)
         self.configured = False
         self._service_stop.set()
         self._service.join(2.0)

@@ -739,11 +739,13 @@ class MockDriveSet:
                             and now - self.last_sync > self.params.sync_timeout):
                         d.sync_armed = False
                         self._quick_stop_self(d, 0x8700, f"SYNC lost ({now - self.last_sync:.3f} s)")
-                # free run: no SYNC -> keep the plant moving in wall-clock time (at most 0.1 s per tick)
+                # free run: no SYNC -> keep the plant moving in wall-clock time; at most two periods per tick so the
+                # lock is never held for long (an overloaded mock drops simulated time instead, counted)
                 lag = now - self.plant_wall
                 if lag > 2.0 * self._ref_T and (self.last_sync is None or now - self.last_sync > 2.0 * self._ref_T):
                     self._new_segment_hold()
-                    todo = min(lag, 0.1)
+                    todo = min(lag, 2.0 * self._ref_T)
+                    self.time_dropped += lag - todo
                     while todo > 1e-6:
                         step = min(todo, self._ref_T)
                         self._integrate(step)

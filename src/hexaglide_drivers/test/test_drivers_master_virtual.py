@@ -263,6 +263,7 @@ def test_position_glitch_and_silent_drive_halt_all(rig):
         assert "slider_6" in reason and ("no TPDO" in reason or "heartbeat lost" in reason)
         assert all(master.halt_log[1]["controlwords"][k] == ds.CW_QUICK_STOP for k in range(5))
     finally:
+        mock.inject("clear")                    # back on the bus so the teardown's SDO writes are answered
         stop.set()
         th.join(30)
 
