@@ -39,6 +39,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from hexaglide_kinematics.configio import deep_merge
+
 from .setpoint_msgs import BASE_FRAME, POSE_TOPIC, TRAJECTORY_TOPIC, make_pose_stamped, make_trajectory
 from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
 
@@ -76,16 +78,6 @@ def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _deep_merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
 def _given(cfg: dict) -> dict[str, Any]:
     """Sea-state parameters whose values differ from the embedded defaults (flattened, dotted keys)."""
     flat_def = _flatten(DEFAULTS)
@@ -100,8 +92,8 @@ def sea_spec(cfg: dict, preset: dict | None = None, where: str = "preset") -> di
     unknown = sorted(set(preset) - set(SEA_KEYS))
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {unknown}; expected some of {list(SEA_KEYS)}")
-    merged = _deep_merge({k: copy.deepcopy(DEFAULTS[k]) for k in SEA_KEYS}, preset)
-    return _deep_merge(merged, SeaStateNode._nest(_given(cfg)))
+    merged = deep_merge({k: copy.deepcopy(DEFAULTS[k]) for k in SEA_KEYS}, preset)
+    return deep_merge(merged, SeaStateNode._nest(_given(cfg)))
 
 
 class SeaStateNode(Node):

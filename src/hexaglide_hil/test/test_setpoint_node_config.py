@@ -3,7 +3,7 @@ import yaml
 
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import find_config
-from hexaglide_hil.sea_state_node import DEFAULTS, SEA_KEYS, _deep_merge, _flatten
+from hexaglide_hil.sea_state_node import DEFAULTS, SEA_KEYS, deep_merge, _flatten
 from hexaglide_hil.setpoint_sources import build_source, check_feasibility
 
 
@@ -26,14 +26,14 @@ def test_embedded_default_sea_state_fits_the_workspace():
 
 def test_preset_merge_replaces_only_given_keys():
     base = {k: DEFAULTS[k] for k in SEA_KEYS}
-    merged = _deep_merge(base, {"source": "regular", "regular": {"height": 2.0}})
+    merged = deep_merge(base, {"source": "regular", "regular": {"height": 2.0}})
     assert merged["regular"]["height"] == 2.0 and merged["regular"]["period"] == DEFAULTS["regular"]["period"]
     assert DEFAULTS["regular"]["height"] == 6.0        # defaults untouched
 
 
 def test_preset_precedence_defaults_preset_then_given_parameters():
     from hexaglide_hil.sea_state_node import sea_spec
-    cfg = _deep_merge(DEFAULTS, {"duration": 65.0, "jonswap": {"seed": 9}})      # as if given with -p
+    cfg = deep_merge(DEFAULTS, {"duration": 65.0, "jonswap": {"seed": 9}})      # as if given with -p
     preset = {"source": "regular", "duration": 120.0, "regular": {"height": 2.0, "period": 8.0}}
     spec = sea_spec(cfg, preset)
     assert spec["source"] == "regular" and spec["regular"]["height"] == 2.0     # from the preset

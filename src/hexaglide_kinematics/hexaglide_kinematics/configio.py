@@ -9,6 +9,7 @@ Validation errors are :class:`ConfigError` and always name the dotted key and th
 """
 from __future__ import annotations
 
+import copy
 import math
 import os
 from pathlib import Path
@@ -62,6 +63,17 @@ def find_config(name: str | os.PathLike) -> Path:
         if (d / p).is_file():
             return d / p
     raise ConfigError(f"{name}: config file not found in {[str(d) for d in config_dirs()]}")
+
+
+def deep_merge(base: Mapping, over: Mapping) -> dict:
+    """A copy of ``base`` with ``over`` merged in recursively (mappings merge, everything else replaces)."""
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
 
 
 def repo_root() -> Path | None:

@@ -6,7 +6,6 @@ base-frame angular velocity omega (the thesis' S-dot); accel = TCP linear accele
 """
 from __future__ import annotations
 
-import copy
 import functools
 import os
 from dataclasses import dataclass, field, replace
@@ -18,7 +17,7 @@ import numpy as np
 from . import dynamics as _dyn
 from . import kinematics as _kin
 from . import limits as _lim
-from .configio import ConfigError, Section, load_yaml
+from .configio import ConfigError, Section, deep_merge, load_yaml
 
 N_CHAINS = 6
 
@@ -264,16 +263,6 @@ class RobotModel:
 
 # ---------------------------------------------------------------------- loading
 
-def _deep_merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
 def _load_merged(path: str | os.PathLike, depth: int = 0) -> tuple[dict, Path]:
     data, resolved = load_yaml(path)
     if "base" in data:
@@ -282,7 +271,7 @@ def _load_merged(path: str | os.PathLike, depth: int = 0) -> tuple[dict, Path]:
         base_name = data["base"]
         base_path = resolved.parent / base_name if (resolved.parent / str(base_name)).is_file() else base_name
         base, _ = _load_merged(base_path, depth + 1)
-        data = _deep_merge(base, {k: v for k, v in data.items() if k != "base"})
+        data = deep_merge(base, {k: v for k, v in data.items() if k != "base"})
     return data, resolved
 
 
