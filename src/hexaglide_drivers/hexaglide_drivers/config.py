@@ -1,7 +1,6 @@
 """Validated drive configuration (config/drives.yaml) for the master, the driver node and the mock drives."""
 from __future__ import annotations
 
-import copy
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -9,7 +8,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from hexaglide_kinematics.configio import ConfigError, Section, load_yaml
+from hexaglide_kinematics.configio import ConfigError, Section, deep_merge, load_yaml
 
 from .units import AxisScaling
 
@@ -133,16 +132,6 @@ class DriveConfig:
         return {e.name for m in self.tpdo for e in m}
 
 
-def _deep_merge(base: dict, over: Mapping) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
 def per_axis(sec: Section, key: str, default: Any = ..., *, n: int = N_AXES, min: float | None = None,
              max: float | None = None, min_exclusive: bool = False) -> np.ndarray:
     """A scalar (broadcast to all axes) or a list of ``n`` numbers, each checked against the bounds."""
@@ -199,7 +188,7 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
     """Load and validate config/drives.yaml (or ``path``); ``overrides`` is deep-merged over the YAML first."""
     data, p = load_yaml(path if path is not None else "drives.yaml")
     if overrides:
-        data = _deep_merge(data, overrides)
+        data = deep_merge(data, overrides)
     where = Path(p).name
     root = Section(data, where)
 
