@@ -31,8 +31,8 @@ REPO = Path(__file__).resolve().parents[1]
 for sub in ("src/hexaglide_kinematics", "src/hexaglide_drivers", "src/hexaglide_hil", "tests"):
     sys.path.insert(0, str(REPO / sub))
 
-from hexaglide_hil.controller import Controller, ControllerConfig  # noqa: E402
-from hexaglide_hil.supervisor import Setpoint  # noqa: E402
+from hexaglide_hil.control.controller import Controller, ControllerConfig  # noqa: E402
+from hexaglide_hil.control.supervisor import Setpoint  # noqa: E402
 from hexaglide_kinematics import load_robot  # noqa: E402
 
 W = 2 * np.pi * 0.7

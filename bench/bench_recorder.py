@@ -3,7 +3,7 @@
 
     python bench/bench_recorder.py [--duration 300] [--rate 250] [--keep DIR]
 
-Starts the installed recorder and a HIL-like publisher process (hexaglide_hil.bag_testsession: setpoint
+Starts the installed recorder and a HIL-like publisher process (hexaglide_hil.recording.bag_testsession: setpoint
 trajectory + pose, measured pose, slider state / command / feedforward, tracking error, balance wrench at the
 cycle rate, /diagnostics at 1 Hz, one latched topic) as separate processes on a private ROS domain, then prints
 per topic: messages published vs recorded, the recorder's CPU share (of one core, from /proc) and the bag's
@@ -42,7 +42,7 @@ def main() -> int:
     args = ap.parse_args()
 
     from rosproc import installed_executable, ros_env
-    from hexaglide_hil.bag_check import read_mcap
+    from hexaglide_hil.recording.bag_check import read_mcap
     domain = random.randint(150, 200)
     env = ros_env(domain)
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix='bench_recorder_'))
@@ -56,7 +56,7 @@ def main() -> int:
     pub = None
     try:
         time.sleep(2.0)
-        pub = subprocess.Popen([sys.executable, '-m', 'hexaglide_hil.bag_testsession', '--duration',
+        pub = subprocess.Popen([sys.executable, '-m', 'hexaglide_hil.recording.bag_testsession', '--duration',
                                 str(args.duration), '--rate', str(args.rate), '--wait-subscribers', '1',
                                 '--counts', str(counts_file), '--linger', '2.0', '--depth', str(args.pub_depth)],
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)

@@ -38,8 +38,8 @@ def _pct(x) -> str:
 
 
 def bench_library(steps: int) -> None:
-    from hexaglide_hil.floater import FloaterModel, load_floater
-    from hexaglide_hil.sea_model import SeaModel, SeaModelConfig
+    from hexaglide_hil.sea.floater import FloaterModel, load_floater
+    from hexaglide_hil.sea.sea_model import SeaModel, SeaModelConfig
     from hexaglide_kinematics import load_robot
 
     p = load_floater()

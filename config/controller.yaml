@@ -1,4 +1,4 @@
-# HIL motion controller (hexaglide_hil.controller / controller_node). ros__parameters of the `controller` node;
+# HIL motion controller (hexaglide_hil.control.controller / controller_node). ros__parameters of the `controller` node;
 # every key can be overridden with `--ros-args -p key:=value` (nested keys as `supervisor.stall_timeout`).
 # Units SI. Slider limits come from config/hexaglide.yaml (limits.slider_*_max) unless overridden here.
 controller:

@@ -1,4 +1,4 @@
-# Parameters of the `sea_model` node (hexaglide_hil.sea_model_node): the HIL floating-platform model that turns
+# Parameters of the `sea_model` node (hexaglide_hil.sea.sea_model_node): the HIL floating-platform model that turns
 # waves + the measured aerodynamic wrench into rig setpoints. docs/sea_model.md explains every key.
 # Start: ros2 run hexaglide_hil sea_model --ros-args --params-file config/sea_model.yaml
 # (the node reads this file as its defaults, parameter `config_file`; --ros-args -p key:=value overrides).

@@ -1,4 +1,4 @@
-# Parameters of the `sea_state` node (hexaglide_hil.sea_state_node): wave-motion setpoints for the controller.
+# Parameters of the `sea_state` node (hexaglide_hil.sea.sea_state_node): wave-motion setpoints for the controller.
 # Start: ros2 run hexaglide_hil sea_state --ros-args --params-file config/sea_state.yaml
 # (the node's embedded defaults are these values; docs/sea_states.md explains every key).
 # Time values are MODEL-scale seconds; sea parameters (Hs, Tp, H, T, depth, reference_point_offset) are FULL scale

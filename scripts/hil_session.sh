@@ -17,13 +17,13 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 has_module() { "$HEXAGLIDE_PY" -c "import importlib.util, sys; sys.exit(0 if importlib.util.find_spec('$1') else 1)" 2>/dev/null; }
 
 EXE="$ROOT/ros2_ws/install/hexaglide_hil/lib/hexaglide_hil/hil_session"
-if [[ -x "$EXE" ]] && has_module hexaglide_hil.bringup; then
+if [[ -x "$EXE" ]] && has_module hexaglide_hil.bringup.hil_session; then
     echo "[hil_session] running $EXE $*"
     exec "$EXE" "$@"
 elif has_module hexaglide_kinematics.demo; then
-    echo "[hil_session] hexaglide_hil.bringup not available yet: running the kinematics demo (python -m hexaglide_kinematics.demo $*)"
+    echo "[hil_session] hexaglide_hil.bringup.hil_session not available yet: running the kinematics demo (python -m hexaglide_kinematics.demo $*)"
     exec "$HEXAGLIDE_PY" -m hexaglide_kinematics.demo "$@"
 else
-    echo "[hil_session] ERROR: neither hexaglide_hil.bringup (hil_session) nor hexaglide_kinematics.demo is installed" >&2
+    echo "[hil_session] ERROR: neither hexaglide_hil.bringup.hil_session (hil_session) nor hexaglide_kinematics.demo is installed" >&2
     exit 1
 fi

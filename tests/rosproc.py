@@ -206,7 +206,7 @@ def installed_executable(pkg: str, exe: str) -> Path:
 
 
 def entry_module(pkg: str, exe: str) -> str:
-    """The module named by the console_scripts entry ``exe`` in src/<pkg>/setup.py (e.g. 'hexaglide_hil.bringup')."""
+    """The module named by the console_scripts entry ``exe`` in src/<pkg>/setup.py (e.g. 'hexaglide_hil.bringup.hil_session')."""
     text = (REPO / "src" / pkg / "setup.py").read_text(encoding="utf-8")
     m = re.search(rf"['\"]\s*{re.escape(exe)}\s*=\s*([\w.]+)\s*:\s*\w+\s*['\"]", text)
     if not m:
@@ -215,7 +215,7 @@ def entry_module(pkg: str, exe: str) -> str:
 
 
 def module_source(module: str) -> Path:
-    """Source file of a project module, e.g. 'hexaglide_hil.bringup' -> src/hexaglide_hil/hexaglide_hil/bringup.py."""
+    """Source file of a project module, e.g. 'hexaglide_hil.bringup.hil_session' -> src/hexaglide_hil/hexaglide_hil/bringup/hil_session.py."""
     pkg = module.split(".")[0]
     return REPO / "src" / pkg / (module.replace(".", "/") + ".py")
 

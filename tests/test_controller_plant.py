@@ -12,8 +12,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hexaglide_hil.controller import Controller, ControllerConfig
-from hexaglide_hil.supervisor import Setpoint
+from hexaglide_hil.control.controller import Controller, ControllerConfig
+from hexaglide_hil.control.supervisor import Setpoint
 from hexaglide_kinematics import load_robot
 
 DT = 0.004

@@ -10,8 +10,8 @@ import time
 import pytest
 import yaml
 
-from hexaglide_hil import bag_check
-from hexaglide_hil.bag_testsession import BEST_EFFORT
+from hexaglide_hil.recording import bag_check
+from hexaglide_hil.recording.bag_testsession import BEST_EFFORT
 from rosproc import params
 
 pytestmark = pytest.mark.ros
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.ros
 
 def _start_session(proc_manager, tmp_path, duration, name='session'):
     log = tmp_path / f'{name}.json'
-    pub = proc_manager.start_cmd([sys.executable, '-m', 'hexaglide_hil.bag_testsession', '--duration', str(duration),
+    pub = proc_manager.start_cmd([sys.executable, '-m', 'hexaglide_hil.recording.bag_testsession', '--duration', str(duration),
                                   '--wait-subscribers', '1', '--log', str(log), '--linger', '1.0'], name=name)
     return pub, log
 

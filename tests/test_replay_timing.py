@@ -13,8 +13,8 @@ from rclpy.serialization import serialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from sensor_msgs.msg import JointState
 
-from hexaglide_hil import bagio
-from hexaglide_hil.bagio import INFINITE, BagWriter
+from hexaglide_hil.recording import bagio
+from hexaglide_hil.recording.bagio import INFINITE, BagWriter
 from rosproc import RosTestNode
 
 pytestmark = pytest.mark.ros

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hexaglide_hil import bag_check
+from hexaglide_hil.recording import bag_check
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / 'bags' / 'sample_hil_session'

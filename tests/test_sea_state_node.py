@@ -43,9 +43,9 @@ def test_sea_state_publishes_the_analytic_jonswap_motion(proc_manager):
     from std_srvs.srv import Trigger
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-    from hexaglide_hil.sea_state_node import DEFAULTS, SEA_KEYS
+    from hexaglide_hil.sea.sea_state_node import DEFAULTS, SEA_KEYS
     from hexaglide_hil.setpoint_msgs import parse_trajectory, pose_stamped_to_pose
-    from hexaglide_hil.setpoint_sources import build_source
+    from hexaglide_hil.sea.setpoint_sources import build_source
     from hexaglide_kinematics import load_robot
 
     duration, ramp = 6.0, 1.5

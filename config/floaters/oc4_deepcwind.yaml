@@ -73,7 +73,7 @@ damping_quadratic:
 excitation:
   # Wave excitation force per unit wave amplitude, heading 0 (waves travel along +x), eta = Re(e^{i w t}) at the
   # reference point: F_j = Re(amplitude_j e^{i phase_j} e^{i w t}) [N/m, N m/m]. ILLUSTRATIVE [EST]: long-wave
-  # (G. I. Taylor inertia + Froude-Krylov) estimates, hexaglide_hil.floater.estimate_long_wave_tables() with the
+  # (G. I. Taylor inertia + Froude-Krylov) estimates, hexaglide_hil.sea.floater.estimate_long_wave_tables() with the
   # parameters under `estimate` (a unit test regenerates the tables from them):
   #   rho_v  = rho * 13917 m^3 displaced volume [OC4*];  a11, c33 [PUB];
   #   i_wp   = water-plane moment of inertia about y: 3 columns r = 6 m at R = 28.87 m + centre column r = 3.25 m
@@ -100,7 +100,7 @@ radiation:
   # Radiation damping B_ij(w) [N s/m, N m s/rad, N s/rad], ILLUSTRATIVE [EST]: from the excitation estimate above by
   # the Haskind relation (deep water): B11 = k w |X1|^2/(4 rho g^2), B33 = k w |X3|^2/(2 rho g^2),
   # B55 = k w |X5|^2/(4 rho g^2), B15 = k w Re(X1 X5*)/(4 rho g^2); B22 = B11, B44 = B55, B24 = -B15.
-  # No yaw radiation. Each entry is fitted by a state-space model (hexaglide_hil.radiation: impulse-invariant
+  # No yaw radiation. Each entry is fitted by a state-space model (hexaglide_hil.sea.radiation: impulse-invariant
   # Kung / Hankel-SVD realization of K(t) = (2/pi) int B cos(w t) dw) to a normalized RMS kernel error below
   # fit_tolerance (docs/sea_model.md reports the achieved errors).
   fit_tolerance: 0.02

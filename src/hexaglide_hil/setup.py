@@ -41,14 +41,14 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'controller = hexaglide_hil.controller_node:main',
-            'sea_state = hexaglide_hil.sea_state_node:main',
-            'sea_model = hexaglide_hil.sea_model_node:main',
-            'recorder = hexaglide_hil.recorder_node:main',
-            'replay = hexaglide_hil.replay:main',
-            'report = hexaglide_hil.report:main',
-            'reindex = hexaglide_hil.reindex:main',
-            'hil_session = hexaglide_hil.bringup:main',
+            'controller = hexaglide_hil.control.controller_node:main',
+            'sea_state = hexaglide_hil.sea.sea_state_node:main',
+            'sea_model = hexaglide_hil.sea.sea_model_node:main',
+            'recorder = hexaglide_hil.recording.recorder_node:main',
+            'replay = hexaglide_hil.recording.replay:main',
+            'report = hexaglide_hil.recording.report:main',
+            'reindex = hexaglide_hil.recording.reindex:main',
+            'hil_session = hexaglide_hil.bringup.hil_session:main',
         ],
     },
 )

@@ -13,8 +13,8 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from hexaglide_hil import bag_check, bagio, reindex
-from hexaglide_hil.bagio import BagWriter, BagWriterOptions, INFINITE
+from hexaglide_hil.recording import bag_check, bagio, reindex
+from hexaglide_hil.recording.bagio import BagWriter, BagWriterOptions, INFINITE
 
 TYPES = ['geometry_msgs/msg/PoseStamped', 'trajectory_msgs/msg/MultiDOFJointTrajectory',
          'diagnostic_msgs/msg/DiagnosticArray', 'sensor_msgs/msg/JointState', 'geometry_msgs/msg/TwistStamped',
@@ -214,7 +214,7 @@ def test_bag_writer_refuses_existing_bag_and_bad_options(tmp_path):
 
 
 def test_report_missing_topics_still_writes_plots(tmp_path):
-    from hexaglide_hil import report
+    from hexaglide_hil.recording import report
     w, _ = _write_bag(tmp_path / 'partial', n=600)
     w.close()
     md, summ = report.make_report(tmp_path / 'partial', tmp_path / 'rep', progress=False)
@@ -229,7 +229,7 @@ def test_report_missing_topics_still_writes_plots(tmp_path):
 def test_report_computes_tracking_error_when_topic_missing(tmp_path):
     """Setpoint and measured pose only: error = measured - setpoint (controller's sign), known offset recovered."""
     import numpy as np
-    from hexaglide_hil import report
+    from hexaglide_hil.recording import report
     w = BagWriter(tmp_path / 'err')
     tm = w.add_topic(report.T_POSE, 'geometry_msgs/msg/PoseStamped', [qos()])
     ts = w.add_topic(report.T_SP_POSE, 'geometry_msgs/msg/PoseStamped', [qos()])

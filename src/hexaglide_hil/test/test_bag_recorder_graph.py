@@ -9,9 +9,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from hexaglide_hil import bag_check
-from hexaglide_hil.bagio import BagWriter
-from hexaglide_hil.recorder import Recorder, RecorderOptions
+from hexaglide_hil.recording import bag_check
+from hexaglide_hil.recording.bagio import BagWriter
+from hexaglide_hil.recording.recorder import Recorder, RecorderOptions
 from rosproc import ros_env_fixture  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros

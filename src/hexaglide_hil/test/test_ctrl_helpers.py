@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from hexaglide_hil.supervisor import BASE_FRAME, Setpoint
+from hexaglide_hil.control.supervisor import BASE_FRAME, Setpoint
 
 DT = 0.004
 W = 2 * np.pi * 0.7

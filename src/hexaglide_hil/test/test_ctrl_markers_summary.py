@@ -4,9 +4,9 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from visualization_msgs.msg import Marker
 
-from hexaglide_hil.bringup import find_executable, load_session_config, ros_params
-from hexaglide_hil.markers import robot_markers
-from hexaglide_hil.session_summary import SessionStats
+from hexaglide_hil.bringup.hil_session import find_executable, load_session_config, ros_params
+from hexaglide_hil.control.markers import robot_markers
+from hexaglide_hil.bringup.session_summary import SessionStats
 from hexaglide_kinematics import load_robot
 
 

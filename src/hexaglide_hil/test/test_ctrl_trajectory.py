@@ -1,8 +1,8 @@
-"""Unit tests of the ruckig wrapper (hexaglide_hil.slider_trajectory)."""
+"""Unit tests of the ruckig wrapper (hexaglide_hil.control.slider_trajectory)."""
 import numpy as np
 import pytest
 
-from hexaglide_hil.slider_trajectory import SliderLimits, SliderTrajectory, clamp_target
+from hexaglide_hil.control.slider_trajectory import SliderLimits, SliderTrajectory, clamp_target
 from hexaglide_kinematics.configio import ConfigError, Section
 
 DT = 0.004

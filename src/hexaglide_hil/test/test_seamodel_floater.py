@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hexaglide_hil.floater import (FloaterModel, estimate_long_wave_tables, load_floater,
+from hexaglide_hil.sea.floater import (FloaterModel, estimate_long_wave_tables, load_floater,
                                    rigid_body_mass_matrix)
 from hexaglide_kinematics.configio import ConfigError, find_config
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from hexaglide_drivers.aero_model import RotorThrustModel
-from hexaglide_hil.floater import load_floater
-from hexaglide_hil.inertial_compensation import InertialCompensator, StateHistory
-from hexaglide_hil.sea_model import LagEstimator, SeaModel, SeaModelConfig, floater_to_tcp
+from hexaglide_hil.sea.floater import load_floater
+from hexaglide_hil.sea.inertial_compensation import InertialCompensator, StateHistory
+from hexaglide_hil.sea.sea_model import LagEstimator, SeaModel, SeaModelConfig, floater_to_tcp
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
 
@@ -304,7 +304,7 @@ def test_aero_low_pass_filter_unit_gain_and_attenuation(oc4):
 
 
 def test_inertial_loop_gain_of_the_rig_payload(oc4, robot):
-    from hexaglide_hil.inertial_compensation import inertial_loop_gain, payload_mass_matrix
+    from hexaglide_hil.sea.inertial_compensation import inertial_loop_gain, payload_mass_matrix
     mp = payload_mass_matrix(robot.balance_wrench, robot.home_pose)
     assert mp[0, 0] == pytest.approx(10.0) and mp[4, 4] > 15.0          # 7 kg tower + 3 kg disk (Table 4-5)
     g = inertial_loop_gain(mp, oc4.inertia_total, 75.0)

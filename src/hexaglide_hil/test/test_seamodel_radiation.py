@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from hexaglide_hil.floater import load_floater
-from hexaglide_hil.radiation import (added_mass_from_damping, convolve_kernel, expm, fit_radiation,
+from hexaglide_hil.sea.floater import load_floater
+from hexaglide_hil.sea.radiation import (added_mass_from_damping, convolve_kernel, expm, fit_radiation,
                                      retardation_kernel)
 
 

@@ -1,10 +1,10 @@
-"""hexaglide_hil.motion_laws: thesis laws, analytic derivatives vs finite differences, omega vs dR/dt R^T."""
+"""hexaglide_hil.sea.motion_laws: thesis laws, analytic derivatives vs finite differences, omega vs dR/dt R^T."""
 import math
 
 import numpy as np
 import pytest
 
-from hexaglide_hil.motion_laws import LAW_NAMES, SinusoidalMotion, euler_to_twist_accel, thesis_law
+from hexaglide_hil.sea.motion_laws import LAW_NAMES, SinusoidalMotion, euler_to_twist_accel, thesis_law
 
 HOME = np.array([0.0, 0.0, 0.98, 0.0, 0.0, 0.0])
 

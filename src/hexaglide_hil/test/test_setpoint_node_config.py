@@ -3,8 +3,8 @@ import yaml
 
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import find_config
-from hexaglide_hil.sea_state_node import DEFAULTS, SEA_KEYS, deep_merge, _flatten
-from hexaglide_hil.setpoint_sources import build_source, check_feasibility
+from hexaglide_hil.sea.sea_state_node import DEFAULTS, SEA_KEYS, deep_merge, _flatten
+from hexaglide_hil.sea.setpoint_sources import build_source, check_feasibility
 
 
 def test_config_file_equals_embedded_defaults():
@@ -32,7 +32,7 @@ def test_preset_merge_replaces_only_given_keys():
 
 
 def test_preset_precedence_defaults_preset_then_given_parameters():
-    from hexaglide_hil.sea_state_node import sea_spec
+    from hexaglide_hil.sea.sea_state_node import sea_spec
     cfg = deep_merge(DEFAULTS, {"duration": 65.0, "jonswap": {"seed": 9}})      # as if given with -p
     preset = {"source": "regular", "duration": 120.0, "regular": {"height": 2.0, "period": 8.0}}
     spec = sea_spec(cfg, preset)
@@ -46,7 +46,7 @@ def test_preset_precedence_defaults_preset_then_given_parameters():
 
 def test_controller_limits_follow_the_controller_config(tmp_path):
     import numpy as np
-    from hexaglide_hil.setpoint_sources import controller_limits
+    from hexaglide_hil.sea.setpoint_sources import controller_limits
     robot = load_robot()
     v, a, where = controller_limits(robot)                 # the repository's config/controller.yaml
     assert np.all(v <= robot.v_max) and np.all(a <= robot.a_max) and "controller.yaml" in where

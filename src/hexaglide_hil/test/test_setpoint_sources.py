@@ -1,4 +1,4 @@
-"""hexaglide_hil.setpoint_sources: RAO application, ramps, Froude scaling, lever arm, CSV playback, refusal."""
+"""hexaglide_hil.sea.setpoint_sources: RAO application, ramps, Froude scaling, lever arm, CSV playback, refusal."""
 import math
 from dataclasses import replace
 
@@ -7,9 +7,9 @@ import pytest
 
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
-from hexaglide_hil import waves
-from hexaglide_hil.motion_laws import thesis_law
-from hexaglide_hil.setpoint_sources import (CsvSource, MotionLawSource, MotionRefused, RAOTable, WaveMotionSource,
+from hexaglide_hil.sea import waves
+from hexaglide_hil.sea.motion_laws import thesis_law
+from hexaglide_hil.sea.setpoint_sources import (CsvSource, MotionLawSource, MotionRefused, RAOTable, WaveMotionSource,
                                             build_source, check_feasibility, ensure_feasible, jonswap_source,
                                             regular_wave_source, savgol_derivatives)
 

@@ -1,4 +1,4 @@
-"""Unit tests of the safety supervisor (hexaglide_hil.supervisor): every rejection reason, braking distance."""
+"""Unit tests of the safety supervisor (hexaglide_hil.control.supervisor): every rejection reason, braking distance."""
 import os
 import sys
 from dataclasses import replace
@@ -6,8 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hexaglide_hil.slider_trajectory import SliderLimits, SliderTrajectory
-from hexaglide_hil.supervisor import Supervisor, SupervisorConfig, stopping_distance
+from hexaglide_hil.control.slider_trajectory import SliderLimits, SliderTrajectory
+from hexaglide_hil.control.supervisor import Supervisor, SupervisorConfig, stopping_distance
 from hexaglide_kinematics import load_robot
 
 sys.path.insert(0, os.path.dirname(__file__))

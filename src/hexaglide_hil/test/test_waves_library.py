@@ -1,11 +1,11 @@
-"""hexaglide_hil.waves: JONSWAP, components, dispersion, ramp, Froude scaling."""
+"""hexaglide_hil.sea.waves: JONSWAP, components, dispersion, ramp, Froude scaling."""
 import math
 
 import numpy as np
 import pytest
 
-from hexaglide_hil import waves
-from hexaglide_hil.waves import (FROUDE_EXPONENTS, cosine_ramp, cosine_ramp_derivs, default_gamma, froude_scale,
+from hexaglide_hil.sea import waves
+from hexaglide_hil.sea.waves import (FROUDE_EXPONENTS, cosine_ramp, cosine_ramp_derivs, default_gamma, froude_scale,
                                  hs_from_components, jonswap_spectrum, regular_component, spectral_moment,
                                  wave_components, wavenumber)
 

@@ -41,7 +41,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics.configio import deep_merge
 
-from .setpoint_msgs import BASE_FRAME, POSE_TOPIC, TRAJECTORY_TOPIC, make_pose_stamped, make_trajectory
+from ..setpoint_msgs import BASE_FRAME, POSE_TOPIC, TRAJECTORY_TOPIC, make_pose_stamped, make_trajectory
 from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
 
 EXIT_REFUSED = 2

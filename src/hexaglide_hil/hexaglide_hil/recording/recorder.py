@@ -1,5 +1,5 @@
 """Recording engine: discovers topics on a node's graph, subscribes raw with rosbag2's QoS adaptation and
-writes every message into a :class:`~hexaglide_hil.bagio.BagWriter` (logTime = receive time,
+writes every message into a :class:`~hexaglide_hil.recording.bagio.BagWriter` (logTime = receive time,
 publishTime = source time).
 
 Taking messages: rclpy's Python executor costs ~150-200 us per message here (wait-set rebuild per

@@ -5,7 +5,7 @@ Chain per step (real time = model-scale time):
     measured balance wrench --(inertial compensation, :mod:`inertial_compensation`)--> aerodynamic wrench [model]
       --(Froude: force * n^3, moment * n^4)--> full-scale F_aero
     F_exc(t) (regular / JONSWAP through the excitation coefficients, cosine ramp) + F_aero
-      --> :class:`~hexaglide_hil.floater.FloaterModel` (Cummins, full scale, dt_full = dt_model * sqrt(n))
+      --> :class:`~hexaglide_hil.sea.floater.FloaterModel` (Cummins, full scale, dt_full = dt_model * sqrt(n))
       --> floater motion x at the SWL reference point --(Froude, TCP mapping)--> TCP pose/twist/accel [model]
       --> prediction (integrate ahead, input held / waves known) by the compensated delay, clamp, safe stop.
 

@@ -1,4 +1,4 @@
-"""``sea_model``: the HIL floating-platform model as a node (thin adapter over :mod:`hexaglide_hil.sea_model`).
+"""``sea_model``: the HIL floating-platform model as a node (thin adapter over :mod:`hexaglide_hil.sea.sea_model`).
 
 In:  ``/hexaglide/balance/wrench`` (geometry_msgs/WrenchStamped, balance at the TCP, base frame),
      ``/hexaglide/platform/command`` (trajectory_msgs/MultiDOFJointTrajectory, 1 point: the controller's commanded
@@ -47,7 +47,7 @@ from hexaglide_kinematics.configio import ConfigError, load_yaml
 from .floater import DOF_NAMES
 from .inertial_compensation import InertialCompensator, StateHistory
 from .sea_model import LagEstimator, SeaModel, SeaModelConfig
-from .setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
+from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
 
 SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"
 AERO_TOPIC = "/hexaglide/sea_model/aero_wrench"

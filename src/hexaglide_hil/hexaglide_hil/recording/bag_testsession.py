@@ -1,6 +1,6 @@
 """HIL-like traffic generator for recorder tests, the benchmark and the fallback sample bag.
 
-    python -m hexaglide_hil.bag_testsession --duration 10 --rate 250 --log published.json
+    python -m hexaglide_hil.recording.bag_testsession --duration 10 --rate 250 --log published.json
 
 Publishes every topic the controller of a HIL session publishes, at the session's rates, with a physically
 consistent content: a wave-like platform setpoint, the "measured" pose (the setpoint delayed by 2 cycles plus
@@ -146,7 +146,7 @@ class SessionPublisher:
         sp, meas = m['sp'][k], m['meas'][k]
         qc, qm = m['q_cmd'][k], m['q_meas'][k]
         try:
-            from .setpoint_msgs import make_trajectory
+            from ..setpoint_msgs import make_trajectory
             h = 3
             idx = [min(k + i, self.n - 1) for i in range(h)]
             traj = make_trajectory(now.sec * 1_000_000_000 + now.nanosec, 'hexaglide_base',

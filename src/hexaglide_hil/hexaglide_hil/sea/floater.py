@@ -1,7 +1,7 @@
 """6-DoF linear floating-body model in the Cummins form, full scale, plain numpy (no ROS).
 
     (M + A_inf) x'' + C_r z + B_lin x' + B_quad x'|x'| + (C_hs + C_grav + K_moor) x = F_exc(t) + F_ext(t)
-    z' = A_r z + B_r x'                  (radiation memory, fitted by :mod:`hexaglide_hil.radiation`)
+    z' = A_r z + B_r x'                  (radiation memory, fitted by :mod:`hexaglide_hil.sea.radiation`)
 
 x = [surge, sway, heave, roll, pitch, yaw] of the floater's reference point (on the still water line, SWL), earth
 axes = the rig's base axes (REP-103, z up); rotations are small angles, used as roll/pitch/yaw. Forces and moments

@@ -1,6 +1,6 @@
 """The HIL motion controller: one ``cycle(feedback) -> command`` per SYNC period (ARCHITECTURE.md, "The one loop").
 
-Pure numpy + ruckig, no ROS: the node (:mod:`hexaglide_hil.controller_node`) only swaps the latest-setpoint
+Pure numpy + ruckig, no ROS: the node (:mod:`hexaglide_hil.control.controller_node`) only swaps the latest-setpoint
 buffer (:meth:`Controller.submit`, called from the ROS thread) and drains the decimated record queue
 (:attr:`Controller.records`). Nothing in :meth:`Controller.cycle` waits on DDS or on a lock.
 
@@ -13,9 +13,9 @@ One cycle, in order:
    setpoint is extrapolated (Taylor, at most ``supervisor.max_extrapolation``);
 3. inverse kinematics position/velocity/acceleration of the setpoint (eq. 2.8, 2.18, 2.19). The IK of every
    point is evaluated, vectorized, when the message is validated; the cycle interpolates it;
-4. safety supervisor (:mod:`hexaglide_hil.supervisor`): target limits, setpoint stall -> jerk-limited stop and
+4. safety supervisor (:mod:`hexaglide_hil.control.supervisor`): target limits, setpoint stall -> jerk-limited stop and
    hold, braking distance to the stroke ends, workspace of the commanded pose, command limits;
-5. ruckig step (:mod:`hexaglide_hil.slider_trajectory`), 6 DoF, per-slider v/a/j limits;
+5. ruckig step (:mod:`hexaglide_hil.control.slider_trajectory`), 6 DoF, per-slider v/a/j limits;
 6. forward kinematics of the commanded sliders (warm start from the last commanded pose), platform twist and
    acceleration (robot.twist_from_sliders / accel_from_sliders);
 7. inverse dynamics (``none`` | ``merlet`` | ``full``, thesis Ch. 3) with the configured payload -> slider force

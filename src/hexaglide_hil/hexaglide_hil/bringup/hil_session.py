@@ -196,7 +196,7 @@ class Session:
         ctl.update(c.get("controller_params") or {})
         self.start("hexaglide_hil", "controller", ros_params(ctl))
         if c.get("record", True) and not a.no_record:
-            if find_executable("hexaglide_hil", "recorder") is not None and _module_exists("hexaglide_hil.recorder_node"):
+            if find_executable("hexaglide_hil", "recorder") is not None and _module_exists("hexaglide_hil.recording.recorder_node"):
                 rec = {"bag_dir": str(Path(c.get("bags_dir", "bags")).resolve()),
                        "session": time.strftime("hil_%Y%m%d_%H%M%S", time.gmtime())}
                 self.start("hexaglide_hil", "recorder", ros_params(rec))

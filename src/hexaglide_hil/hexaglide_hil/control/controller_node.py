@@ -1,6 +1,6 @@
 """``controller`` node: the HIL motion controller embedding the CANopen master (hexaglide_drivers.master).
 
-The cycle (:meth:`hexaglide_hil.controller.Controller.cycle`) runs inside ``DriveMaster.run`` on its own thread,
+The cycle (:meth:`hexaglide_hil.control.controller.Controller.cycle`) runs inside ``DriveMaster.run`` on its own thread,
 timed by the SYNC period; this node only
 
 - converts setpoint messages and swaps them into the controller's latest-setpoint buffer
@@ -45,7 +45,7 @@ from hexaglide_kinematics import load_robot
 from hexaglide_kinematics import rotations as rot
 from hexaglide_kinematics.configio import ConfigError, load_yaml
 
-from . import setpoint_msgs as spm
+from .. import setpoint_msgs as spm
 from .controller import (ESTOP, FAULT, MOVING_STATES, PARKED, Controller, ControllerConfig, PoseDifferentiator)
 from .markers import robot_markers
 from .supervisor import Setpoint

@@ -7,10 +7,10 @@ omega-dot. Motion is a displacement ``d(t)`` (Euler coordinates) about ``base_po
 
     pose = base_pose + e(t) * d(t)   (translations; plus an optional rigid lever arm, see below)
 
-with a cosine ramp-in / ramp-out envelope ``e(t)`` (:func:`hexaglide_hil.waves.cosine_ramp`), so motion starts and
+with a cosine ramp-in / ramp-out envelope ``e(t)`` (:func:`hexaglide_hil.sea.waves.cosine_ramp`), so motion starts and
 ends at rest at the base pose. Sources:
 
-* :class:`MotionLawSource` — the thesis' sinusoidal laws (:mod:`hexaglide_hil.motion_laws`).
+* :class:`MotionLawSource` — the thesis' sinusoidal laws (:mod:`hexaglide_hil.sea.motion_laws`).
 * :class:`WaveMotionSource` — regular waves or irregular JONSWAP sea states at FULL scale, turned into 6-DoF floater
   motion through an :class:`RAOTable` (amplitude + phase per DoF versus frequency, linear interpolation), then Froude
   scaled to model scale 1:``scale`` (translations / n, angles unchanged, time / sqrt(n)). RAOs refer to a floater

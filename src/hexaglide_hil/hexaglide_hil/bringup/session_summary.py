@@ -1,6 +1,6 @@
 """Statistics of a HIL session from the controller's topics (no ROS types needed: plain numbers in, text out).
 
-Fed by the bring-up (:mod:`hexaglide_hil.bringup`) from ``/hexaglide/tracking_error`` (TwistStamped, measured -
+Fed by the bring-up (:mod:`hexaglide_hil.bringup.hil_session`) from ``/hexaglide/tracking_error`` (TwistStamped, measured -
 commanded TCP pose; header.frame_id = controller state), ``/hexaglide/sliders/state`` (JointState effort = slider
 force [N]) and the ``hexaglide/controller*`` statuses on ``/diagnostics``.
 """

@@ -6,7 +6,7 @@ can become the controller's target, every cycle's target and command are checked
 hexaglide_kinematics.limits) and the per-slider velocity/acceleration/jerk limits, and a braking-distance
 check stops the sliders before they could run past the stroke ends.
 
-Pure numpy, no ROS. The controller (:mod:`hexaglide_hil.controller`) decides *what* to do with a verdict (hold
+Pure numpy, no ROS. The controller (:mod:`hexaglide_hil.control.controller`) decides *what* to do with a verdict (hold
 the last valid target, jerk-limited stop); this module decides *whether* something is acceptable and says why.
 """
 from __future__ import annotations

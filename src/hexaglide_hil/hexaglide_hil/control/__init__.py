@@ -1,0 +1,1 @@
+"""Real-time control: controller cycle, supervisor, trajectory, adapter node."""

@@ -1,0 +1,1 @@
+"""Recorder, bag I/O, reindex, replay and report."""

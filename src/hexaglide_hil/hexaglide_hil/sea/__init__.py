@@ -1,0 +1,1 @@
+"""Setpoint sources, waves and the HIL sea model."""
