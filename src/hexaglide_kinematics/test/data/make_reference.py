@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Regenerate the reference results the physics-core tests compare against (public API only).
 
-``reference_core.npz`` and ``reference_study.npz`` were written by this script with the numpy implementation of the
+``reference_core.npz`` (200 poses) and ``reference_study.npz`` (a 3x3 study per case, the default study's maxima)
+were written by this script with the numpy implementation of the
 physics core (commit a59ed9d, before the compiled kernels); the tests check that the current core reproduces them
 (test_core_reference.py). Rerun it only when a model change is intended to change the results:
 
@@ -18,6 +19,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 from hexaglide_kinematics import load_robot  # noqa: E402
+from hexaglide_kinematics.study_aggregate import law_maxima, overall_table, status_counts  # noqa: E402
 from hexaglide_kinematics.study_engine import ABS_QUANTITIES, run_study  # noqa: E402
 from hexaglide_kinematics.study_laws import LAWS, StudySpec  # noqa: E402
 
@@ -89,6 +91,16 @@ def study_reference(robot) -> dict[str, np.ndarray]:
         out[p + "dist_min"], out[p + "status"] = r.dist_min, r.status.astype(np.int8)
         for k in r.worst_margin:
             out[p + "worst_margin." + k] = r.worst_margin[k]
+    # the default Table 4-1 study (17x17 grid, 64 samples): every per-law maximum, Table 4-6 and the case counts
+    res = run_study(robot, StudySpec(z_home=float(robot.home_pose[2])), LAWS)
+    per_law = {lr.law.number: law_maxima(lr, False) for lr in res.laws}
+    for num, tab in per_law.items():
+        for key, rows in tab.items():
+            out[f"default.law{num}.{key}"] = np.array([e["value"] for e in rows])
+    for key, rows in overall_table(res, per_law).items():
+        out[f"default.table_4_6.{key}"] = np.array([e["value"] for e in rows])
+    for lr in res.laws:
+        out[f"default.law{lr.law.number}.counts"] = np.array(list(status_counts(lr).values()))
     return out
 
 
