@@ -40,6 +40,9 @@ PRIMITIVES = {
     'int64', 'uint64', 'string', 'wstring', 'time', 'duration',
 }
 INFINITE = QosTime(9223372036, 854775807)
+#: MCAP Metadata record holding the bag's custom_data (campaign metadata), written when a file opens and on every
+#: change, so a torn file keeps it (the rosbag2 record is written only when a file is finished)
+CUSTOM_DATA_RECORD = 'hexaglide_campaign'
 DEFAULT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, INFINITE,
                   INFINITE, QosLiveliness.AUTOMATIC, INFINITE, False)
 
@@ -242,9 +245,12 @@ class BagWriter:
         self.path = Path(path)
         self.options = options or BagWriterOptions()
         self._ctype = _compression(self.options.compression)
-        if self.path.exists() and any(self.path.iterdir()):
-            raise BagError(f'bag directory {self.path} exists and is not empty; not overwriting')
-        self.path.mkdir(parents=True, exist_ok=True)
+        try:
+            if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+                raise BagError(f'bag directory {self.path} exists and is not an empty directory; not overwriting')
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BagError(f'bag directory {self.path}: cannot create it ({exc.strerror or exc})') from None
         self.topics: dict[str, Topic] = {}
         self.files: list[_FileInfo] = []
         self._lock = threading.RLock()
@@ -268,6 +274,8 @@ class BagWriter:
         self._schemas = {}
         for topic in self.topics.values():
             self._register(topic)
+        if self.options.custom_data:
+            self._writer.add_metadata(CUSTOM_DATA_RECORD, dict(self.options.custom_data))
         self._flush_locked()
 
     def _register(self, topic: Topic) -> None:
@@ -349,6 +357,17 @@ class BagWriter:
             self._dirty = True
             if time.monotonic() - self._last_flush >= self.options.flush_period:
                 self._flush_locked()
+
+    def update_custom_data(self, values: dict[str, str]) -> None:
+        """Merge string key/values into custom_data (metadata.yaml, rosbag2 record) and write the current set as
+        a campaign Metadata record into the open file now."""
+        with self._lock:
+            if self._closed:
+                raise BagError(f'bag {self.path} is closed')
+            self.options.custom_data.update({str(k): str(v) for k, v in values.items()})
+            assert self._writer is not None
+            self._writer.add_metadata(CUSTOM_DATA_RECORD, dict(self.options.custom_data))
+            self._dirty = True
 
     def flush(self, if_older_than: float = 0.0) -> bool:
         """Write the open chunk to the file if it is older than `if_older_than` seconds; True if flushed."""

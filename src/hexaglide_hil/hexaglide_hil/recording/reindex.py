@@ -24,7 +24,8 @@ from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, IndexType, Writer as McapWriter
 
-from .bagio import BagError, ROS_DISTRO, build_metadata, qos_from_yaml, write_metadata_yaml
+from .bagio import (BagError, CUSTOM_DATA_RECORD, ROS_DISTRO, build_metadata, qos_from_yaml,
+                    write_metadata_yaml)
 
 
 @dataclass
@@ -39,6 +40,7 @@ class FileReport:
     start: int = 0
     end: int = 0
     topics: dict[str, dict[str, Any]] = field(default_factory=dict)   # name -> {type, qos, hash, count}
+    custom_data: dict[str, str] = field(default_factory=dict)          # last campaign record of the file
 
 
 def has_valid_summary(path: Path) -> bool:
@@ -64,6 +66,10 @@ def _summary_report(path: Path) -> FileReport:
     for cid, ch in summary.channels.items():
         schema = summary.schemas.get(ch.schema_id)
         _add_topic(rep, ch, schema.name if schema else '', st.channel_message_counts.get(cid, 0))
+    with open(path, 'rb') as f:
+        for md in make_reader(f).iter_metadata():
+            if md.name == CUSTOM_DATA_RECORD:
+                rep.custom_data = dict(md.metadata)
     return rep
 
 
@@ -121,6 +127,8 @@ def rebuild_file(src: Path, dst: Path, compression: CompressionType = Compressio
                     rep.messages += 1
                 elif isinstance(rec, Metadata) and rec.name != 'rosbag2':
                     others.append(rec)
+                    if rec.name == CUSTOM_DATA_RECORD:
+                        rep.custom_data = dict(rec.metadata)
                 good_offset = fin.tell()
         except Exception as exc:  # noqa: BLE001 - torn tail: EndOfFile, struct.error, zstd errors ...
             rep.error = f'{type(exc).__name__}: {exc}'.strip()
@@ -135,7 +143,8 @@ def rebuild_file(src: Path, dst: Path, compression: CompressionType = Compressio
             writer.add_metadata(md.name, dict(md.metadata))
         if profile == 'ros2':
             info = build_metadata([(dst.name, rep.start, rep.end, rep.messages)],
-                                  [(n, t['type'], t['qos'], t['hash'], t['count']) for n, t in rep.topics.items()])
+                                  [(n, t['type'], t['qos'], t['hash'], t['count']) for n, t in rep.topics.items()],
+                                  rep.custom_data or None)
             writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
                 info['rosbag2_bagfile_information'], sort_keys=False), 'ROS_DISTRO': ROS_DISTRO})
         writer.finish()
@@ -152,7 +161,11 @@ def _split_index(p: Path) -> tuple[int, str]:
 def reindex(bag: str | os.PathLike, force: bool = False, keep_original: bool = False) -> list[FileReport]:
     """Repair every MCAP file of bag directory `bag` (or one .mcap file) and rewrite metadata.yaml."""
     bag = Path(bag)
+    if bag.name == 'metadata.yaml' and bag.parent.is_dir():
+        bag = bag.parent
     if bag.is_file():
+        if bag.suffix != '.mcap':
+            raise BagError(f'{bag}: not an MCAP file or bag directory')
         files, bag_dir = [bag], None
     elif bag.is_dir():
         files, bag_dir = sorted(bag.glob('*.mcap'), key=_split_index), bag
@@ -186,6 +199,9 @@ def reindex(bag: str | os.PathLike, force: bool = False, keep_original: bool = F
                     'custom_data')
             except yaml.YAMLError:
                 custom = None
+        if not custom:      # metadata.yaml lost with the recorder: the campaign records of the files
+            for rep in reports:
+                custom = {**(custom or {}), **rep.custom_data} if rep.custom_data else custom
         meta = build_metadata([(r.path, r.start, r.end, r.messages) for r in reports],
                               [(n, t['type'], t['qos'], t['hash'], t['count']) for n, t in topics.items()],
                               custom)
@@ -204,12 +220,16 @@ def main(argv: Optional[list[str]] = None) -> int:
     except BagError as exc:
         print(f'reindex: {exc}', file=sys.stderr)
         return 1
+    except OSError as exc:         # unreadable / unwritable bag directory
+        print(f'reindex: {args.bag}: {exc.strerror or exc}', file=sys.stderr)
+        return 1
     for r in reports:
         state = 'rebuilt' if r.rebuilt else 'ok'
         tail = f', dropped torn tail of {r.dropped_tail_bytes} B ({r.error})' if r.dropped_tail_bytes else ''
         print(f'{r.path}: {state}, {r.messages} messages, {len(r.topics)} topics{tail}')
-    if Path(args.bag).is_dir():
-        print(f'wrote {Path(args.bag) / "metadata.yaml"}')
+    bag_dir = Path(args.bag).parent if Path(args.bag).name == 'metadata.yaml' else Path(args.bag)
+    if bag_dir.is_dir():
+        print(f'wrote {bag_dir / "metadata.yaml"}')
     return 0
 
 

@@ -176,7 +176,7 @@ def _deserializer(reader: Any) -> Any:
 def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
     """Read the report topics of a bag (directory or .mcap) into numpy series."""
     from tqdm import tqdm
-    from .replay import open_bag
+    from .bagread import open_bag
     reader = open_bag(bag)
     try:
         conns = {c.topic: c for c in reader.connections}

@@ -1,0 +1,101 @@
+"""Re-drive: play a recorded session's setpoint stream into a live controller (``replay --redrive``).
+
+What `replay` guarantees before and while it re-drives (the controller's soft start, limits and safety
+supervisor stay in charge of the motion; arm it first):
+
+- only the setpoint topics (:data:`SETPOINT_PATTERN`) are played;
+- rate 1, no loop, no ``--clock``: the trajectory's velocities, accelerations and preview times are in the
+  recorded sea's time, a live rig runs on the wall clock, and a loop would jump from the last setpoint to the first;
+- the bag was recorded with the robot config the rig runs now (``robot_config_hash`` of the bag's campaign
+  metadata equals the local one; a bag without a hash is refused unless explicitly allowed);
+- every setpoint is in the frame the controller expects (``header.frame_id``; checked on the first message of each
+  topic before anything is published, and on every message while playing);
+- header stamps are moved by one constant shift per playback anchor (scheduled publish time - log time), so the
+  stream is fresh and keeps its recorded spacing even when a message goes out late.
+"""
+from __future__ import annotations
+
+import re
+from typing import Any, Callable, Iterable, Mapping, Optional
+
+from .bagio import BagError
+from .campaign import robot_config_hash
+
+SETPOINT_PATTERN = r'^/hexaglide/setpoint/'
+BASE_FRAME = 'hexaglide_base'
+
+
+class RedriveRefused(BagError):
+    """The bag or the options are not safe to re-drive; the message says why."""
+
+
+def check_options(rate: float, clock: bool, loop: bool, include: Iterable[str]) -> None:
+    bad = [p for p in include if not p.startswith('^/hexaglide/setpoint')]
+    if bad:
+        raise RedriveRefused(f'--redrive plays only the setpoint topics ({SETPOINT_PATTERN}); --include {bad} '
+                             'not allowed')
+    if rate != 1.0:
+        raise RedriveRefused(f'--redrive needs --rate 1 (got {rate:g}): the recorded velocities, accelerations '
+                             'and preview times are in the sea\'s own time')
+    if clock:
+        raise RedriveRefused('--redrive with --clock: a live controller runs on the wall clock, not the bag\'s')
+    if loop:
+        raise RedriveRefused('--redrive with --loop: the setpoint would jump from the last to the first pose')
+
+
+def check_config(custom_data: Mapping[str, str], robot_config: Optional[str] = None,
+                 allow_unknown: bool = False) -> str:
+    """Compare the bag's robot_config_hash with the local robot config; returns a line for the log."""
+    path, local = robot_config_hash(robot_config or None)
+    recorded = str(custom_data.get('robot_config_hash', ''))
+    if not recorded.startswith('sha256:'):
+        if allow_unknown:
+            return (f'robot config of the bag unknown ({recorded or "no campaign metadata"}); re-driving on '
+                    f'{path} ({local[:19]}...) because --allow-unknown-config was given')
+        raise RedriveRefused(f'the bag records no robot config hash ({recorded or "no campaign metadata"}): '
+                             'cannot prove it was recorded on this robot config; pass --allow-unknown-config to '
+                             're-drive anyway')
+    if recorded != local:
+        raise RedriveRefused(f"the bag was recorded with another robot config ({custom_data.get('robot_config', '?')}"
+                             f' {recorded[:19]}...) than this rig runs ({path} {local[:19]}...)')
+    return f'robot config matches the bag ({path} {local[:19]}...)'
+
+
+def frame_of(msg: Any) -> Optional[str]:
+    header = getattr(msg, 'header', None)
+    return None if header is None else str(header.frame_id)
+
+
+def check_frames(first_messages: Mapping[str, Any], frame: str = BASE_FRAME) -> None:
+    """`first_messages`: topic -> first deserialized message; every header.frame_id must be `frame`."""
+    for topic, msg in first_messages.items():
+        got = frame_of(msg)
+        if got is not None and got != frame:
+            raise RedriveRefused(f'{topic}: setpoints are in frame {got!r}, the controller expects {frame!r}')
+
+
+class Restamper:
+    """Deserializes a setpoint, checks its frame and moves header.stamp by ``shift_ns``."""
+
+    def __init__(self, classes: Mapping[str, Any], frame: Optional[str] = BASE_FRAME):
+        from rclpy.serialization import deserialize_message, serialize_message
+        self.classes = classes
+        self.frame = frame
+        self._deser: Callable[[bytes, Any], Any] = deserialize_message
+        self._ser: Callable[[Any], bytes] = serialize_message
+
+    def __call__(self, topic: str, raw: bytes, shift_ns: int) -> bytes:
+        msg = self._deser(raw, self.classes[topic])
+        header = getattr(msg, 'header', None)
+        if header is None:
+            return raw
+        if self.frame is not None and header.frame_id != self.frame:
+            raise RedriveRefused(f'{topic}: a setpoint in frame {header.frame_id!r} (expected {self.frame!r}); '
+                                 're-drive stopped')
+        ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec + shift_ns
+        header.stamp.sec, header.stamp.nanosec = divmod(max(0, ns), 1_000_000_000)
+        return self._ser(msg)
+
+
+def is_setpoint(topic: str) -> bool:
+    return re.search(SETPOINT_PATTERN, topic) is not None
