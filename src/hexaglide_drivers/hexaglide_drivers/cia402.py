@@ -48,6 +48,10 @@ QUICK_STOP_ACTIVE = "QUICK STOP ACTIVE"
 FAULT_REACTION = "FAULT REACTION ACTIVE"
 FAULT = "FAULT"
 UNKNOWN = "UNKNOWN"
+#: every state name in a fixed order: its index is the state's code in shared-memory records
+STATES = (UNKNOWN, NOT_READY, SWITCH_ON_DISABLED, READY, SWITCHED_ON, OPERATION_ENABLED, QUICK_STOP_ACTIVE,
+          FAULT_REACTION, FAULT)
+STATE_CODE = {name: i for i, name in enumerate(STATES)}
 
 _STATE_TABLE = (
     (0x4F, 0x00, NOT_READY),

@@ -15,6 +15,9 @@ from .units import AxisScaling
 N_AXES = 6
 SLIDER_NAMES = [f"slider_{i + 1}" for i in range(N_AXES)]
 EDS_NAME = "hexaglide_drive.eds"
+BUS_INTERFACES = ("socketcan", "udp_multicast", "remote", "virtual")
+#: default ``bus.port``: the hub's TCP port (remote) or the UDP port of the multicast group (udp_multicast)
+DEFAULT_PORTS = {"remote": 54701, "udp_multicast": 43113}
 
 # name -> (index, subindex, bits, struct format char, direction 'rx' master->drive / 'tx' drive->master)
 PDO_OBJECTS: dict[str, tuple[int, int, int, str, str]] = {
@@ -47,13 +50,18 @@ class BusConfig:
         """Keyword arguments for ``can.Bus`` / ``canopen.Network.connect``."""
         if self.interface == "remote":
             return {"interface": "remote", "channel": f"ws://{self.host}:{self.port}/"}
+        if self.interface == "udp_multicast":
+            return {"interface": "udp_multicast", "channel": self.channel, "port": self.port, "fd": False}
         if self.interface == "virtual":
             return {"interface": "virtual", "channel": self.channel, "bitrate": self.bitrate}
         return {"interface": "socketcan", "channel": self.channel, "bitrate": self.bitrate}
 
     def describe(self) -> str:
+        """One line for logs: interface, channel and bit rate."""
         if self.interface == "remote":
             return f"remote hub ws://{self.host}:{self.port}/ ({self.channel}, {self.bitrate} bit/s)"
+        if self.interface == "udp_multicast":
+            return f"udp_multicast {self.channel}:{self.port} in a private network namespace ({self.bitrate} bit/s)"
         return f"{self.interface} {self.channel} ({self.bitrate} bit/s)"
 
 
@@ -193,12 +201,12 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
     root = Section(data, where)
 
     b = root.section("bus")
-    interface = b.string("interface", choices=["socketcan", "remote", "virtual"])
+    interface = b.string("interface", choices=list(BUS_INTERFACES))
     host = b.string("host", "127.0.0.1")
     if interface == "remote" and host not in ("127.0.0.1", "localhost", "::1"):
         raise b.fail("host", "a loopback address (127.0.0.1): the CAN hub never leaves this machine", host)
     bus = BusConfig(interface=interface, channel=b.string("channel"), host=host,
-                    port=b.integer("port", 54701, min=1, max=65535),
+                    port=b.integer("port", DEFAULT_PORTS.get(interface, 54701), min=1, max=65535),
                     bitrate=b.integer("bitrate", 1000000, min=10000, max=1000000),
                     max_load=b.number("max_load", 0.6, min=0.01, max=1.0))
 

@@ -30,6 +30,7 @@ from canopen.sdo import SdoAbortedError
 from . import cia402 as ds
 from .config import DriveConfig, eds_path
 from .plant import PlantError, PlantParams, SliderPlant
+from .transport import open_bus
 
 log = logging.getLogger("hexaglide_drivers.mock")
 
@@ -43,6 +44,7 @@ _LIVE = {(0x6040, 0), (0x6041, 0), (0x6061, 0), (0x6064, 0), (0x606C, 0), (0x607
          (0x60B2, 0), (0x60C1, 1), (0x60F4, 0), (0x603F, 0), (0x1001, 0), (0x6060, 0)}
 
 FAULT_KINDS = ("emcy", "overcurrent", "glitch", "silent", "stop_heartbeat", "clear")
+TIMER_TICK = 0.005              # [s] watchdogs and free-running plant
 
 
 class MockDrive:
@@ -90,8 +92,10 @@ class MockDriveSet:
     def __init__(self, cfg: DriveConfig, robot=None, aero: Optional[Callable] = None,
                  bus: can.BusABC | None = None, rt_priority: int = 0):
         self.cfg = cfg
-        self.rt_priority = rt_priority      # >0: SCHED_FIFO for the bus thread that serves the SYNCs
-        self._rt_done = False
+        self.rt_priority = rt_priority      # >0: SCHED_FIFO for the thread that serves the bus
+        self.sync_hook: Optional[Callable[[], None]] = None   # called after every SYNC (firmware thread)
+        self.tick_hook: Optional[Callable[[], None]] = None   # called every TIMER_TICK (firmware thread)
+        self.bus_error = ""
         self.n = cfg.n
         self.params = PlantParams.from_config(cfg)
         if robot is None:
@@ -137,10 +141,10 @@ class MockDriveSet:
         self._v_off = np.zeros(n)
         self._f_off = np.zeros(n)
         self._stop = threading.Event()
-        self._timer: Optional[threading.Thread] = None
+        self._thread: Optional[threading.Thread] = None
         self._connected = False
-        self._kwargs = cfg.bus.can_kwargs()
         self._bus = bus
+        self._own_bus = False
 
     # ------------------------------------------------------------------ unit helpers (motor side, metres)
     def _inc(self, k: int, x: float) -> int:
@@ -164,11 +168,15 @@ class MockDriveSet:
         return v
 
     # ------------------------------------------------------------------ lifecycle
-    def start(self) -> None:
+    def start(self, thread: bool = True) -> None:
+        """Open the bus, announce the drives (boot-up) and, with ``thread``, serve the bus from a thread.
+
+        Without ``thread`` the caller serves the bus itself with :meth:`serve` (the mock's own process).
+        """
         if self._bus is None:
-            self.network.connect(**self._kwargs)
-        else:
-            self.network.notifier = can.Notifier(self._bus, self.network.listeners, self.network.NOTIFIER_CYCLE)
+            self._bus = open_bus(self.cfg.bus)
+            self._own_bus = True
+        self.network.bus = self._bus
         self._connected = True
         self.network.subscribe(0x080, self._on_sync)
         self.network.subscribe(0x000, self._on_nmt)
@@ -178,23 +186,60 @@ class MockDriveSet:
         self.plant_wall = time.monotonic()
         for d in self.drives:
             self._bootup(d)
-        self._timer = threading.Thread(target=self._timer_loop, name="mock-drives-timer", daemon=True)
-        self._timer.start()
-        self._hb_thread = threading.Thread(target=self._heartbeat_loop, name="mock-drives-heartbeat", daemon=True)
-        self._hb_thread.start()
+        if thread:
+            self._thread = threading.Thread(target=self.serve, name="mock-drives", daemon=True)
+            self._thread.start()
         log.info("mock drives up: nodes %s on %s", self.cfg.node_ids, self.cfg.bus.describe())
+
+    def serve(self) -> None:
+        """The drives' firmware loop until :meth:`stop`: one thread receives every frame, answers SYNC, SDO and
+        NMT, sends the heartbeats and runs the watchdogs. Nothing else in the process touches the bus."""
+        if self.rt_priority > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+                log.info("mock drives thread runs SCHED_FIFO priority %d", self.rt_priority)
+            except (OSError, AttributeError) as e:
+                log.warning("SCHED_FIFO not available (%s)", e)
+        bus, notify = self._bus, self.network.notify
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            wait = min(next_tick, self._next_heartbeat()) - time.monotonic()
+            try:
+                msg = bus.recv(max(0.0, wait))
+                while msg is not None:
+                    if not (msg.is_error_frame or msg.is_remote_frame):
+                        try:
+                            notify(msg.arbitration_id, msg.data, msg.timestamp)
+                        except Exception as e:  # noqa: BLE001 - a bad frame must not stop the drives
+                            log.error("frame 0x%X: %s", msg.arbitration_id, e)
+                    msg = bus.recv(0.0)
+            except (can.CanError, OSError) as e:
+                if self._stop.is_set():
+                    break
+                self.bus_error = str(e)
+                time.sleep(0.01)
+            now = time.monotonic()
+            self._heartbeats(now)
+            if now >= next_tick:
+                self._timer_tick(now)
+                if self.tick_hook is not None:
+                    self.tick_hook()
+                next_tick = max(next_tick + TIMER_TICK, now)
+
+    def request_stop(self) -> None:
+        """Make :meth:`serve` return (from any thread or a signal handler)."""
+        self._stop.set()
 
     def stop(self) -> None:
         self._stop.set()
-        if self._timer is not None:
-            self._timer.join(2.0)
-            self._hb_thread.join(2.0)
-        if self._connected:
+        if self._thread is not None:
+            self._thread.join(2.0)
+        if self._connected and self._own_bus:
             try:
-                self.network.disconnect()
+                self._bus.shutdown()
             except Exception:  # noqa: BLE001
                 pass
-            self._connected = False
+        self._connected = False
 
     def _send(self, d: MockDrive, cob: int, data: bytes) -> None:
         if d.silent:
@@ -584,14 +629,6 @@ class MockDriveSet:
 
     # ------------------------------------------------------------------ SYNC
     def _on_sync(self, can_id, data, timestamp):
-        if not self._rt_done:
-            self._rt_done = True
-            if self.rt_priority > 0:
-                try:
-                    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
-                    log.info("SYNC thread runs SCHED_FIFO priority %d", self.rt_priority)
-                except (OSError, AttributeError) as e:
-                    log.warning("SCHED_FIFO not available (%s)", e)
         now = time.monotonic()
         with self.lock:
             self.sync_count += 1
@@ -649,6 +686,8 @@ class MockDriveSet:
             self._integrate(ahead)
             self.plant_wall += ahead
             self._check_following_error(T)
+        if self.sync_hook is not None:
+            self.sync_hook()
 
     def _new_segment(self) -> None:
         period = self._ip_period()
@@ -707,50 +746,50 @@ class MockDriveSet:
                 d.fe_time = 0.0
 
     # ------------------------------------------------------------------ timer: heartbeats, watchdogs, free run
-    def _heartbeat_loop(self) -> None:
-        """Heartbeat producers (0x1017), lock-free so a busy plant never delays them."""
-        while not self._stop.wait(0.002):
-            now = time.monotonic()
-            for d in self.drives:
-                hb_ms = d.pcache.get((0x1017, 0))
-                if hb_ms is None:
-                    hb_ms = self._param(d, 0x1017)
-                if hb_ms > 0 and now >= d.next_hb:
-                    if not d.no_heartbeat:
-                        self._send(d, 0x700 + d.node.id, bytes([d.nmt]))
-                    d.next_hb = max(d.next_hb + hb_ms / 1000.0, now) if d.next_hb else now + hb_ms / 1000.0
+    def _next_heartbeat(self) -> float:
+        due = [d.next_hb for d in self.drives
+               if d.next_hb and not d.no_heartbeat and not d.silent and d.pcache.get((0x1017, 0), 0) > 0]
+        return min(due) if due else time.monotonic() + TIMER_TICK
 
-    def _timer_loop(self) -> None:
-        """Watchdogs (master heartbeat 0x1016, SYNC) and free-running plant when no SYNC arrives."""
-        tick = 0.005
-        while not self._stop.wait(tick):
-            now = time.monotonic()
-            with self.lock:
-                for d in self.drives:
-                    if d.silent:
-                        continue
-                    consumer = self._param(d, 0x1016, 1)
-                    c_id, c_ms = (consumer >> 16) & 0x7F, consumer & 0xFFFF
-                    if (c_ms > 0 and c_id == self.cfg.master_node_id and d.master_hb_time is not None
-                            and now - d.master_hb_time > c_ms / 1000.0):
-                        self._quick_stop_self(d, 0x8130, f"master heartbeat lost ({now - d.master_hb_time:.3f} s)")
-                        d.master_hb_time = None        # report once; re-armed by the next master heartbeat
-                    if (d.state == ds.OPERATION_ENABLED and d.sync_armed and self.last_sync is not None
-                            and now - self.last_sync > self.params.sync_timeout):
-                        d.sync_armed = False
-                        self._quick_stop_self(d, 0x8700, f"SYNC lost ({now - self.last_sync:.3f} s)")
-                # free run: no SYNC -> keep the plant moving in wall-clock time; at most two periods per tick so the
-                # lock is never held for long (an overloaded mock drops simulated time instead, counted)
-                lag = now - self.plant_wall
-                if lag > 2.0 * self._ref_T and (self.last_sync is None or now - self.last_sync > 2.0 * self._ref_T):
-                    self._new_segment_hold()
-                    todo = min(lag, 2.0 * self._ref_T)
-                    self.time_dropped += lag - todo
-                    while todo > 1e-6:
-                        step = min(todo, self._ref_T)
-                        self._integrate(step)
-                        todo -= step
-                    self.plant_wall = now
+    def _heartbeats(self, now: float) -> None:
+        """Heartbeat producers (0x1017) of the drives that are due."""
+        for d in self.drives:
+            hb_ms = d.pcache.get((0x1017, 0))
+            if hb_ms is None:
+                hb_ms = self._param(d, 0x1017)
+            if hb_ms > 0 and now >= d.next_hb:
+                if not d.no_heartbeat:
+                    self._send(d, 0x700 + d.node.id, bytes([d.nmt]))
+                d.next_hb = max(d.next_hb + hb_ms / 1000.0, now) if d.next_hb else now + hb_ms / 1000.0
+
+    def _timer_tick(self, now: float) -> None:
+        """Watchdogs (master heartbeat 0x1016, SYNC) and the free-running plant when no SYNC arrives."""
+        with self.lock:
+            for d in self.drives:
+                if d.silent:
+                    continue
+                consumer = self._param(d, 0x1016, 1)
+                c_id, c_ms = (consumer >> 16) & 0x7F, consumer & 0xFFFF
+                if (c_ms > 0 and c_id == self.cfg.master_node_id and d.master_hb_time is not None
+                        and now - d.master_hb_time > c_ms / 1000.0):
+                    self._quick_stop_self(d, 0x8130, f"master heartbeat lost ({now - d.master_hb_time:.3f} s)")
+                    d.master_hb_time = None        # report once; re-armed by the next master heartbeat
+                if (d.state == ds.OPERATION_ENABLED and d.sync_armed and self.last_sync is not None
+                        and now - self.last_sync > self.params.sync_timeout):
+                    d.sync_armed = False
+                    self._quick_stop_self(d, 0x8700, f"SYNC lost ({now - self.last_sync:.3f} s)")
+            # free run: no SYNC -> keep the plant moving in wall-clock time; at most two periods per tick (an
+            # overloaded mock drops simulated time instead, counted)
+            lag = now - self.plant_wall
+            if lag > 2.0 * self._ref_T and (self.last_sync is None or now - self.last_sync > 2.0 * self._ref_T):
+                self._new_segment_hold()
+                todo = min(lag, 2.0 * self._ref_T)
+                self.time_dropped += lag - todo
+                while todo > 1e-6:
+                    step = min(todo, self._ref_T)
+                    self._integrate(step)
+                    todo -= step
+                self.plant_wall = now
 
     def _new_segment_hold(self) -> None:
         xa = self._ref_at(np.array([self.plant.t]))[0][0]

@@ -1,26 +1,56 @@
-"""`mock_drives` node: six mock CiA 402 drives + the coupled slider plant, in their own process on the CAN bus.
+"""`mock_drives` node: six mock CiA 402 drives + the coupled slider plant, for tests and the simulated session.
 
-Publishes the 6-axis balance wrench (geometry_msgs/WrenchStamped, /hexaglide/balance/wrench, frame hexaglide_base:
-force/moment the payload exerts on the platform, about the TCP), the true carriage state
-(sensor_msgs/JointState, /hexaglide/mock/joint_states: lambda [m], lambda-dot [m/s], rail force tau [N]) and
-/diagnostics. Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
-emcy [code], overcurrent, glitch [m], silent, stop_heartbeat, clear [slider]).
+The drives' firmware and plant run in a child process without rclpy (:mod:`hexaglide_drivers.mock_core`), so the
+thread that answers the SYNCs never shares an interpreter with this node's executor. This node reads the plant
+snapshot from shared memory and publishes the 6-axis balance wrench (geometry_msgs/WrenchStamped,
+``balance/wrench``: force/moment the payload exerts on the platform, about the TCP, in ``wrench_frame``), the true
+carriage state (sensor_msgs/JointState, ``mock/joint_states``: lambda [m], lambda-dot [m/s], rail force tau [N]) and
+``/diagnostics``. Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
+emcy [code], overcurrent, glitch [m], silent, stop_heartbeat, clear [slider]). If the firmware process dies the
+node reports it and exits with an error code.
 """
 from __future__ import annotations
 
 import json
-import logging
+import math
+import sys
 
-import rclpy
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from .config import SLIDER_NAMES, load_drive_config, parse_overrides as _overrides
-from .mock_drives import FAULT_KINDS, MockDriveSet
+from hexaglide_kinematics import load_robot
+from hexaglide_kinematics.configio import ConfigError
+from hexaglide_kinematics.ros_node import (DEFAULT_NAMESPACE, Param, declare_params, reject_unless, run_node,
+                                          yaml_defaults)
+
+from .config import SLIDER_NAMES, load_drive_config, parse_overrides
+from .mock_core import COMMAND_WIDTH, SNAPSHOT_SIZE, mock_layout, unpack_snapshot
+from .mock_drives import FAULT_KINDS
+from .plant import PlantParams
+from .rt_process import RtChild
+
+NODE = "mock_drives"
+PARAMS = (
+    Param("config", "", "drive configuration file (default: the installed config/drives.yaml)"),
+    Param("interface", "", "CAN interface override: socketcan | udp_multicast | remote | virtual ('' = drives.yaml)"),
+    Param("channel", "", "CAN channel override ('' = drives.yaml)"),
+    Param("port", 0, "hub TCP port (remote) or multicast UDP port (udp_multicast); 0 = drives.yaml", (0, 65535)),
+    Param("overrides", "", "YAML mapping deep-merged over drives.yaml, e.g. '{cycle: {period: 0.01}}'"),
+    Param("mechanism", "", "plant model override: full | rigid ('' = drives.yaml mock.mechanism)"),
+    Param("aero_model", "none", "rotor load on the payload", choices=("none", "rotor_thrust")),
+    Param("aero_params", "{}", "JSON parameters of the aero model"),
+    Param("wrench_rate", 100.0, "balance wrench publish rate [Hz]", (0.1, 1000.0)),
+    Param("wrench_frame", "hexaglide_base", "frame of the balance wrench",
+          choices=("hexaglide_base", "hexaglide_platform")),
+    Param("joint_state_rate", 50.0, "true carriage state publish rate [Hz]", (0.1, 1000.0)),
+    Param("diagnostics_rate", 1.0, "diagnostics publish rate [Hz]", (0.01, 100.0)),
+    Param("inject_fault", "", "fault injection '<kind> <slider 1..6> [value]'", read_only=False),
+    Param("realtime_priority", 0, "SCHED_FIFO priority of the firmware thread (0 = normal scheduling)", (0, 99)),
+)
 
 
 def parse_fault(text: str) -> tuple[str, int | None, float | None]:
@@ -42,101 +72,98 @@ def parse_fault(text: str) -> tuple[str, int | None, float | None]:
 
 
 class MockDrivesNode(Node):
+    """ROS side of the mock drives: starts the firmware process, publishes what its plant does."""
+
     def __init__(self) -> None:
-        super().__init__("mock_drives")
-        p = self.declare_parameter
-        p("config", "")
-        p("interface", "")
-        p("channel", "")
-        p("port", 0)
-        p("overrides", "")          # YAML mapping deep-merged over drives.yaml, e.g. "{cycle: {period: 0.01}}"
-        p("mechanism", "")
-        p("aero_model", "none")
-        p("aero_params", "{}")
-        p("wrench_rate", 100.0)
-        p("wrench_frame", "hexaglide_base")
-        p("joint_state_rate", 50.0)
-        p("diagnostics_rate", 1.0)
-        p("inject_fault", "")
-        p("realtime_priority", 0)   # >0: SCHED_FIFO for the thread that answers the SYNCs
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        over: dict = _overrides(g("overrides"))
-        over.setdefault("bus", {})
-        over.setdefault("mock", {})
-        if g("interface"):
-            over["bus"]["interface"] = g("interface")
-        if g("channel"):
-            over["bus"]["channel"] = g("channel")
-        if g("port"):
-            over["bus"]["port"] = int(g("port"))
-        if g("mechanism"):
-            over["mock"]["mechanism"] = g("mechanism")
-        self.cfg = load_drive_config(g("config") or None, overrides=over)
-        aero = None
-        model = g("aero_model")
-        if model == "rotor_thrust":
-            try:
-                from .aero_model import RotorThrustModel
-            except ImportError as e:
-                raise RuntimeError(f"aero_model 'rotor_thrust' requested but hexaglide_drivers.aero_model is not "
-                                   f"available ({e}); use aero_model:=none") from e
-            params = json.loads(g("aero_params") or "{}")
-            aero = RotorThrustModel.from_params(params).wrench
-        elif model != "none":
-            raise ValueError(f"parameter aero_model: expected 'none' or 'rotor_thrust', got {model!r}")
-        self.frame = g("wrench_frame")
-        if self.frame not in ("hexaglide_base", "hexaglide_platform"):
-            raise ValueError(f"parameter wrench_frame: expected hexaglide_base or hexaglide_platform, got {self.frame!r}")
-        self.drives = MockDriveSet(self.cfg, aero=aero, rt_priority=int(g("realtime_priority")))
-        self.drives.start()
-        self.pub_w = self.create_publisher(WrenchStamped, "/hexaglide/balance/wrench", 10)
-        self.pub_js = self.create_publisher(JointState, "/hexaglide/mock/joint_states", 10)
+        super().__init__(NODE, namespace=DEFAULT_NAMESPACE)
+        self.p = declare_params(self, PARAMS, yaml_defaults("drives.yaml", NODE))
+        over: dict = parse_overrides(self.p["overrides"])
+        bus = over.setdefault("bus", {})
+        for key in ("interface", "channel", "port"):
+            if self.p[key]:
+                bus[key] = self.p[key]
+        if self.p["mechanism"]:
+            over.setdefault("mock", {})["mechanism"] = self.p["mechanism"]
+        self.cfg = load_drive_config(self.p["config"] or None, overrides=over)
+        json.loads(self.p["aero_params"] or "{}")                       # a bad JSON is a config error here
+        self.aero = self.p["aero_model"] != "none"
+        self.robot = load_robot(PlantParams.from_config(self.cfg).robot_config)
+        self.frame = "base" if self.p["wrench_frame"] == "hexaglide_base" else "platform"
+        self.exit_code = 0
+        self._cmd_id = 0
+        self._snap = np.zeros(SNAPSHOT_SIZE)
+        self._seq = 0
+        self.snapshot: dict | None = None
+        self.child = RtChild("hexaglide_drivers.mock_core", [
+            "--config", self.p["config"], "--overrides", json.dumps(over), "--aero-model", self.p["aero_model"],
+            "--aero-params", self.p["aero_params"], "--rt-priority", str(self.p["realtime_priority"])],
+            mock_layout(), "mock_core", die_with_parent=True)
+        if not self.child.wait_attached(30.0):
+            code = self.child.stop()
+            raise ConfigError(f"mock drives firmware process did not start (exit {code}); see the log above")
+        self.pub_w = self.create_publisher(WrenchStamped, "balance/wrench", 10)
+        self.pub_js = self.create_publisher(JointState, "mock/joint_states", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0 / max(1e-3, g("wrench_rate")), self._publish_wrench)
-        self.create_timer(1.0 / max(1e-3, g("joint_state_rate")), self._publish_js)
-        self.create_timer(1.0 / max(1e-3, g("diagnostics_rate")), self._publish_diag)
-        self.add_on_set_parameters_callback(self._on_params)
-        if g("inject_fault"):
-            self._inject(g("inject_fault"))
+        self.create_timer(1.0 / self.p["wrench_rate"], self._publish_wrench)
+        self.create_timer(1.0 / self.p["joint_state_rate"], self._publish_js)
+        self.create_timer(1.0 / self.p["diagnostics_rate"], self._publish_diag)
+        self.create_timer(0.05, self._watch)
+        reject_unless(self, {"inject_fault": self._on_inject})
+        if self.p["inject_fault"]:
+            self._on_inject(self.p["inject_fault"])
         self.get_logger().info(f"mock drives up: nodes {self.cfg.node_ids} on {self.cfg.bus.describe()}, "
-                               f"mechanism {self.drives.params.mechanism}, aero {model}")
+                               f"firmware pid {self.child.pid}, aero {self.p['aero_model']}")
 
-    def _inject(self, text: str) -> str:
-        kind, axis, value = parse_fault(text)
-        return self.drives.inject(kind, axis, value)
+    # -------------------------------------------------------------------- firmware process
+    def _watch(self) -> None:
+        self.child.region["parent_beat"].tick()
+        self.child.forward_logs(self.get_logger())
+        if not self.child.alive() and self.exit_code == 0:
+            self.exit_code = 3
+            self.get_logger().error(f"mock drives firmware process exited with {self.child.returncode}")
+            self._publish_diag()
+            raise SystemExit(self.exit_code)
 
-    def _on_params(self, params) -> SetParametersResult:
-        for prm in params:
-            if prm.name == "inject_fault" and prm.value:
-                try:
-                    msg = self._inject(str(prm.value))
-                    self.get_logger().warning(msg)
-                except ValueError as e:
-                    return SetParametersResult(successful=False, reason=str(e))
-            elif prm.name in ("config", "interface", "channel", "port", "mechanism", "aero_model", "aero_params"):
-                return SetParametersResult(successful=False, reason=f"{prm.name} is read at start only")
-        return SetParametersResult(successful=True)
+    def _read(self) -> dict | None:
+        n, seq = self.child.region["snapshot"].read(self._snap)
+        if n == SNAPSHOT_SIZE and seq != self._seq:
+            self._seq = seq
+            self.snapshot = unpack_snapshot(self._snap)
+        return self.snapshot
 
+    def _on_inject(self, text: str) -> str:
+        if not text:
+            return ""
+        try:
+            kind, axis, value = parse_fault(str(text))
+        except ValueError as e:
+            return str(e)
+        self._cmd_id += 1
+        row = np.array([self._cmd_id, FAULT_KINDS.index(kind), -1 if axis is None else axis,
+                        math.nan if value is None else value], dtype=float)[:COMMAND_WIDTH]
+        if not self.child.region["commands"].push(row):
+            return "fault injection queue full"
+        self.get_logger().warning(f"fault injection queued: {text}")
+        return ""
+
+    # -------------------------------------------------------------------- publishing
     def _publish_wrench(self) -> None:
-        with self.drives.lock:
-            plant = self.drives.plant
-            if plant._dyn is None:
-                return
-            w = self.robot_wrench(plant)
+        s = self._read()
+        if s is None:
+            return
+        w = self.robot.balance_wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"] if self.aero else None,
+                                      frame=self.frame)
         msg = WrenchStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.frame
+        msg.header.frame_id = self.p["wrench_frame"]
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(x) for x in w[0:3])
         msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(x) for x in w[3:6])
         self.pub_w.publish(msg)
 
-    def robot_wrench(self, plant):
-        frame = "base" if self.frame == "hexaglide_base" else "platform"
-        return plant.robot.balance_wrench(plant.pose, plant.twist, plant.accel,
-                                          plant.wrench if plant.aero is not None else None, frame=frame)
-
     def _publish_js(self) -> None:
-        s = self.drives.snapshot()
+        s = self._read()
+        if s is None:
+            return
         msg = JointState()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = "hexaglide_base"
@@ -147,51 +174,47 @@ class MockDrivesNode(Node):
         self.pub_js.publish(msg)
 
     def _publish_diag(self) -> None:
-        s = self.drives.snapshot()
+        s = self._read()
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        for k, d in enumerate(self.drives.drives):
-            st = DiagnosticStatus()
-            st.name = f"mock_drives: {d.name}"
-            st.hardware_id = f"mock canopen node {d.node.id}"
-            st.level = DiagnosticStatus.ERROR if d.error_code else DiagnosticStatus.OK
-            st.message = d.state + (f" (error 0x{d.error_code:04X} {d.fault_reason})" if d.error_code else "")
-            st.values = [KeyValue(key="nmt", value=str(d.nmt)), KeyValue(key="lambda_m", value=f"{s['lam'][k]:.6f}"),
-                         KeyValue(key="rail_force_N", value=f"{s['tau'][k]:.1f}"),
-                         KeyValue(key="silent", value=str(d.silent)), KeyValue(key="heartbeat_off", value=str(d.no_heartbeat))]
+        alive = self.child.alive()
+        for k, nid in enumerate(self.cfg.node_ids):
+            st = DiagnosticStatus(name=f"{NODE}: {SLIDER_NAMES[k]}", hardware_id=f"mock canopen node {nid}")
+            if s is None or not alive:
+                st.level, st.message = DiagnosticStatus.ERROR, "firmware process not running"
+            else:
+                code = int(s["error_code"][k])
+                st.level = DiagnosticStatus.ERROR if code else DiagnosticStatus.OK
+                st.message = s["states"][k] + (f" (error 0x{code:04X})" if code else "")
+                st.values = [KeyValue(key="nmt", value=s["nmt_names"][k]),
+                             KeyValue(key="lambda_m", value=f"{s['lam'][k]:.6f}"),
+                             KeyValue(key="rail_force_N", value=f"{s['tau'][k]:.1f}"),
+                             KeyValue(key="silent", value=str(bool(s["silent"][k]))),
+                             KeyValue(key="heartbeat_off", value=str(bool(s["no_heartbeat"][k])))]
             arr.status.append(st)
-        st = DiagnosticStatus()
-        st.name = "mock_drives: plant"
-        st.hardware_id = "mock plant"
-        st.level = DiagnosticStatus.ERROR if s["plant_error"] else DiagnosticStatus.OK
-        st.message = s["plant_error"] or "ok"
-        st.values = [KeyValue(key="sync_count", value=str(s["sync_count"])),
-                     KeyValue(key="sim_time_s", value=f"{s['t']:.3f}"),
-                     KeyValue(key="end_stop_hits", value=str(self.drives.plant.end_stop_hits))]
+        st = DiagnosticStatus(name=f"{NODE}: plant", hardware_id="mock plant")
+        if s is None or not alive:
+            st.level, st.message = DiagnosticStatus.ERROR, "firmware process not running"
+        else:
+            st.level = DiagnosticStatus.ERROR if s["plant_error"] else DiagnosticStatus.OK
+            st.message = "mechanism fault (see log)" if s["plant_error"] else "ok"
+            st.values = [KeyValue(key="sync_count", value=str(int(s["sync_count"]))),
+                         KeyValue(key="sim_time_s", value=f"{s['t']:.3f}"),
+                         KeyValue(key="end_stop_hits", value=str(int(s["end_stop_hits"]))),
+                         KeyValue(key="overruns", value=str(int(s["overruns"]))),
+                         KeyValue(key="firmware_pid", value=str(self.child.pid))]
         arr.status.append(st)
         self.pub_diag.publish(arr)
 
-    def destroy_node(self) -> None:
-        self.drives.stop()
-        super().destroy_node()
+    def shutdown(self) -> None:
+        """Stop the firmware process (the drives vanish from the bus)."""
+        self.child.stop(3.0)
+        self.child.forward_logs(self.get_logger())
 
 
-def main(args: list[str] | None = None) -> None:
-    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    logging.getLogger("canopen").setLevel(logging.WARNING)
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MockDrivesNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+def main(args: list[str] | None = None) -> int:
+    return run_node(MockDrivesNode, args, NODE)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

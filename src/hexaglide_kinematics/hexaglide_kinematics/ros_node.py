@@ -1,0 +1,168 @@
+"""The one node helper of the suite: parameters with descriptors from YAML defaults, and ``main()``.
+
+Every node of the three packages declares its parameters as :class:`Param` specs (default, description, range,
+read-only), takes its defaults from its ``<node>: ros__parameters:`` section in config/ (so the installed YAML is
+the single source of truth) and lets ROS overrides (``-p``, ``--params-file``) win, as rclpy does. Parameters that
+cannot change at runtime are read-only: rclpy refuses a change with a reason. :func:`run_node` is every node's
+``main``: init -> spin -> shutdown, with SIGINT/SIGTERM handled and the node's exit code returned.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from .configio import ConfigError, load_yaml
+
+#: every node's namespace unless ``__ns:=`` remaps it; topic names are relative to it (two rigs, one domain)
+DEFAULT_NAMESPACE = "hexaglide"
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter: name (dotted for nested keys), default, description, optional range and choices."""
+
+    name: str
+    default: Any
+    description: str
+    range: tuple[float, float] | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = True            # False: the node applies changes at runtime (its callback validates them)
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=self.description + (f" (one of {', '.join(self.choices)})"
+                                                                  if self.choices else ""),
+                                read_only=self.read_only)
+        if self.range is not None:
+            lo, hi = self.range
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        if isinstance(self.default, (list, tuple)) and not self.default:
+            d.dynamic_typing = True          # an empty list in YAML has no element type
+        return d
+
+
+def flatten(d: dict, prefix: str = "") -> dict:
+    """{'a': {'b': 1}} -> {'a.b': 1} (ROS parameter names of nested YAML keys)."""
+    out: dict = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def unflatten(flat: dict) -> dict:
+    """The inverse of :func:`flatten`."""
+    out: dict = {}
+    for k, v in flat.items():
+        cur = out
+        parts = k.split(".")
+        for p in parts[:-1]:
+            cur = cur.setdefault(p, {})
+        cur[parts[-1]] = v
+    return out
+
+
+def yaml_defaults(config: str, node_name: str) -> dict:
+    """Flattened ``<node_name>: ros__parameters:`` of ``config`` ({} when the file has no such section)."""
+    data, _ = load_yaml(config)
+    section = (data or {}).get(node_name, {}) or {}
+    return flatten(dict(section.get("ros__parameters", {}) or {}))
+
+
+def _typed(value: Any, default: Any) -> Any:
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(default, (list, tuple)):
+        return list(value) if value is not None else []
+    return value
+
+
+def declare_params(node: Node, params: Iterable[Param], yaml: dict | None = None) -> dict[str, Any]:
+    """Declare every spec (YAML value as default when given) and return the effective values by name."""
+    values: dict[str, Any] = {}
+    yaml = yaml or {}
+    for p in params:
+        default = _typed(yaml.get(p.name, p.default), p.default)
+        if isinstance(default, (list, tuple)) and not default:
+            node.declare_parameter(p.name, Parameter.Type.DOUBLE_ARRAY, p.descriptor())
+            prm = node.get_parameter_or(p.name, Parameter(p.name, value=[]))
+            values[p.name] = [] if prm.type_ == Parameter.Type.NOT_SET else list(prm.value)
+            continue
+        if isinstance(default, (list, tuple)):
+            default = [float(x) for x in default] if all(isinstance(x, (int, float)) for x in default) else default
+        value = node.declare_parameter(p.name, default, p.descriptor()).value
+        if p.choices and value not in p.choices:
+            raise ConfigError(f"parameter {p.name}: expected one of {list(p.choices)}, got {value!r}")
+        if p.range is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
+            lo, hi = p.range
+            if not lo <= value <= hi:
+                raise ConfigError(f"parameter {p.name}: expected a value in [{lo}, {hi}], got {value!r}")
+        values[p.name] = list(value) if isinstance(value, (tuple, list)) or type(value).__name__ == "array" \
+            else value
+    return values
+
+
+def reject_unless(node: Node, handlers: dict[str, Callable[[Any], str]]) -> None:
+    """Runtime parameter changes: ``handlers[name](value)`` applies a change and returns '' or a refusal reason;
+    a writable parameter without a handler is refused (a change that cannot take effect is never accepted)."""
+
+    def on_set(params: Sequence[Parameter]) -> SetParametersResult:
+        for prm in params:
+            fn = handlers.get(prm.name)
+            if fn is None:
+                return SetParametersResult(successful=False, reason=f"{prm.name} is read at start only")
+            reason = fn(prm.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: str = "",
+             executor_factory: Callable[[], Any] = SingleThreadedExecutor) -> int:
+    """init -> construct -> spin -> shutdown. SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs
+    before the node is destroyed. Returns ``node.exit_code`` (when set) or 0; a ConfigError exits 2 with its
+    message and no traceback."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = factory()
+        except ConfigError as exc:
+            print(f"{name or 'node'}: configuration error: {exc}", file=sys.stderr)
+            return 2
+        executor = executor_factory()
+        executor.add_node(node)
+        signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            shutdown = getattr(node, "shutdown", None)
+            if callable(shutdown):
+                shutdown()
+            executor.shutdown(timeout_sec=1.0)
+        code = int(getattr(node, "exit_code", 0) or 0)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
