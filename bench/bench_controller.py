@@ -31,6 +31,7 @@ REPO = Path(__file__).resolve().parents[1]
 for sub in ("src/hexaglide_kinematics", "src/hexaglide_drivers", "src/hexaglide_hil", "tests"):
     sys.path.insert(0, str(REPO / sub))
 
+from hexaglide_drivers.cycle import CycleFeedback  # noqa: E402
 from hexaglide_hil.control.controller import Controller, ControllerConfig  # noqa: E402
 from hexaglide_hil.control.supervisor import Setpoint  # noqa: E402
 from hexaglide_kinematics import load_robot  # noqa: E402
@@ -62,8 +63,7 @@ def part_a(cycles: int) -> None:
         ctl = Controller(robot, ControllerConfig(feedforward=ff), DT, clock=lambda: clock.t)
         t0 = clock.t
         lam = np.zeros(6)
-        fb = lambda: SimpleNamespace(position=lam.copy(), velocity=np.zeros(6), force=np.zeros(6),  # noqa: E731
-                                     homed=True, all_enabled=True, faults=[])
+        fb = lambda: CycleFeedback.simulated(lam)  # noqa: E731
         ctl.cycle(fb())
         ctl.arm()
         soft, track, submit = [], [], []

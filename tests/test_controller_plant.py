@@ -12,6 +12,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from hexaglide_drivers.cycle import CycleFeedback
+
 from hexaglide_hil.control.controller import Controller, ControllerConfig
 from hexaglide_hil.control.supervisor import Setpoint
 from hexaglide_kinematics import load_robot
@@ -40,8 +42,7 @@ def run_law1(ff: str, seconds: float = 6.5, amp: float = 0.5, belt: bool = True,
         return p, tw, ac
 
     def fb():
-        return SimpleNamespace(position=plant.lam.copy(), velocity=plant.lamd.copy(), force=plant.force.copy(),
-                               homed=True, all_enabled=True, faults=[])
+        return CycleFeedback.simulated(plant.lam, plant.lamd, plant.force)
 
     nsub = 8
     s = (np.arange(1, nsub + 1) / nsub)[:, None]

@@ -96,6 +96,8 @@ class DriveConfig:
     spin_margin: float
     max_missed_tpdo: int
     realtime_priority: int
+    cpu_affinity: tuple[int, ...]
+    lock_memory: bool
     gil_switch_interval: float
     initial_lead: float
     max_lead: float
@@ -179,6 +181,14 @@ def _pdo_maps(sec: Section, key: str, direction: str, max_maps: int = 4) -> list
     if dup:
         raise ConfigError(f"{sec.where}: {sec.key(key)}: expected each object mapped once, got {sorted(dup)} twice")
     return maps
+
+
+def _cpu_list(sec: Section) -> tuple[int, ...]:
+    raw = sec.raw("cpu_affinity", []) or []
+    n = os.cpu_count() or 1
+    if not isinstance(raw, list) or any(isinstance(x, bool) or not isinstance(x, int) or not 0 <= x < n for x in raw):
+        raise sec.fail("cpu_affinity", f"a list of CPU numbers in 0..{n - 1} ([] = any CPU)", raw)
+    return tuple(raw)
 
 
 def parse_overrides(text: str) -> dict:
@@ -283,6 +293,8 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
         spin_margin=c.number("spin_margin", 0.0004, min=0.0, max=0.01),
         max_missed_tpdo=c.integer("max_missed_tpdo", 3, min=1, max=1000),
         realtime_priority=c.integer("realtime_priority", 0, min=0, max=99),
+        cpu_affinity=_cpu_list(c),
+        lock_memory=c.boolean("lock_memory", False),
         gil_switch_interval=c.number("gil_switch_interval", 0.0005, min=0.0, max=0.1),
         initial_lead=c.number("initial_lead", 0.25, min=0.0, max=0.9),
         max_lead=c.number("max_lead", 0.5, min=0.0, max=0.9),

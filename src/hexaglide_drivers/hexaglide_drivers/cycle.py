@@ -6,7 +6,7 @@ CANopen: the HIL side imports them without importing the ``canopen`` library.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -34,6 +34,19 @@ class CycleFeedback:
     homed: bool
     halted: bool = False           # the synchronized halt is latched (recover() clears it)
     following_error: Optional[np.ndarray] = None   # [m] drive-side 0x60F4 (demand - actual) when mapped in a TPDO
+
+    @classmethod
+    def simulated(cls, position: np.ndarray, velocity: np.ndarray | None = None, force: np.ndarray | None = None,
+                  homed: bool = True, enabled: bool = True, faults: Sequence[str] = (), t: float = 0.0,
+                  cycle: int = 0) -> "CycleFeedback":
+        """Feedback of drives simulated in-process (no bus): all fresh, all enabled unless told otherwise."""
+        n = len(position)
+        state = "OPERATION ENABLED" if enabled else "SWITCH ON DISABLED"
+        return cls(t=t, cycle=cycle, position=np.array(position, dtype=float),
+                   velocity=np.zeros(n) if velocity is None else np.array(velocity, dtype=float),
+                   force=np.zeros(n) if force is None else np.array(force, dtype=float),
+                   statusword=np.full(n, 0x0237 if enabled else 0x0250, dtype=np.int64), state=[state] * n,
+                   fresh=np.ones(n, dtype=bool), faults=list(faults), all_enabled=enabled, homed=homed)
 
 
 @dataclass

@@ -476,6 +476,11 @@ class DriveMaster:
     def running(self) -> bool:
         return self._running
 
+    @property
+    def cycle(self) -> int:
+        """Cycles completed by the running (or the last) run()."""
+        return self._cycle
+
     # ------------------------------------------------------------------ the cycle
     def run(self, cycle_fn: Callable[[CycleFeedback], Optional[CycleCommand]] | None,
             stop_event: threading.Event, post_sync: PostSync | None = None) -> dict:

@@ -123,8 +123,6 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: drives.request_stop())
     signal.signal(signal.SIGINT, lambda *_: drives.request_stop())
     drives.start(thread=False)
-    log.info("mock drives up: nodes %s on %s, mechanism %s, aero %s", cfg.node_ids, cfg.bus.describe(),
-             drives.params.mechanism, args.aero_model)
     try:
         drives.serve()
     finally:

@@ -78,9 +78,16 @@ class RtChild:
     def forward_logs(self, logger) -> None:
         """Log every line the child queued through ``logger`` (an rclpy or logging logger)."""
         for level, text in pop_texts(self.region["log"]):
-            fn = (logger.error if level >= 40 else logger.warning if level >= 30 else
-                  logger.info if level >= 20 else logger.debug)
-            fn(f"[{self.name}] {text}")
+            line = f"[{self.name}] {text}"
+            # one call site per severity: rclpy's logger ties a call site to one severity
+            if level >= 40:
+                logger.error(line)
+            elif level >= 30:
+                logger.warning(line)
+            elif level >= 20:
+                logger.info(line)
+            else:
+                logger.debug(line)
 
     def stop(self, timeout: float = 5.0) -> int | None:
         """SIGTERM, then SIGKILL after ``timeout``; returns the exit code."""
@@ -136,7 +143,8 @@ def attach_child(path: str, layout: Layout, log_level: int = logging.INFO) -> Sh
         raise SystemExit(2)
     root = logging.getLogger()
     root.addHandler(RingLogHandler(region["log"], log_level))
-    root.setLevel(min(root.level or log_level, log_level))
+    root.setLevel(log_level)
+    logging.getLogger("canopen").setLevel(logging.WARNING)    # its INFO lines describe every SDO transfer
     region["child_beat"].tick()
     return region
 

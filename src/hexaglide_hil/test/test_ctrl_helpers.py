@@ -1,9 +1,10 @@
 """Shared helpers (no tests) of the controller unit tests: simulated clock, drive feedback, motion-law setpoints."""
 from __future__ import annotations
 
-from types import SimpleNamespace
 
 import numpy as np
+
+from hexaglide_drivers.cycle import CycleFeedback
 
 from hexaglide_hil.control.supervisor import BASE_FRAME, Setpoint
 
@@ -21,8 +22,7 @@ class Clock:
 
 def feedback(lam, homed=True, enabled=True, faults=()):
     lam = np.asarray(lam, dtype=float)
-    return SimpleNamespace(t=0.0, cycle=0, position=lam.copy(), velocity=np.zeros(6), force=np.zeros(6),
-                           homed=homed, all_enabled=enabled, faults=list(faults), halted=False)
+    return CycleFeedback.simulated(lam, homed=homed, enabled=enabled, faults=faults)
 
 
 def law1(robot, t, amp=0.5):

@@ -48,8 +48,6 @@ class Param:
                 d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
             elif isinstance(self.default, float):
                 d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
-        if isinstance(self.default, (list, tuple)) and not self.default:
-            d.dynamic_typing = True          # an empty list in YAML has no element type
         return d
 
 

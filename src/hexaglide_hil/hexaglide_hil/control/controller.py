@@ -1,8 +1,9 @@
 """The HIL motion controller: one ``cycle(feedback) -> command`` per SYNC period (ARCHITECTURE.md, "The one loop").
 
-Pure numpy + ruckig, no ROS: the node (:mod:`hexaglide_hil.control.controller_node`) only swaps the latest-setpoint
-buffer (:meth:`Controller.submit`, called from the ROS thread) and drains the decimated record queue
-(:attr:`Controller.records`). Nothing in :meth:`Controller.cycle` waits on DDS or on a lock.
+Pure numpy + ruckig, no ROS. It runs in the real-time core process (:mod:`hexaglide_hil.control.core`), where
+:meth:`Controller.accept` takes setpoints that the ROS adapter validated and prepared
+(:class:`hexaglide_hil.control.setpoints.SetpointValidator`) and :attr:`Controller.record` is each cycle's record
+for the adapter. Nothing in :meth:`Controller.cycle` waits on DDS or on a lock.
 
 One cycle, in order:
 
@@ -45,26 +46,19 @@ import numpy as np
 from hexaglide_kinematics import rotations as rot
 from hexaglide_kinematics.configio import ConfigError, Section, load_yaml
 
+from hexaglide_drivers.cycle import CycleCommand, CycleFeedback
+
+from .setpoints import FEEDFORWARD_MODES, SetpointValidator, feedforward_forces
 from .slider_trajectory import SliderLimits, SliderTrajectory
 from .supervisor import Setpoint, Supervisor, SupervisorConfig, Verdict
 
-try:  # the drive master's command type (docs/CONTRACTS.md)
-    from hexaglide_drivers.master import CycleCommand  # type: ignore
-except Exception:  # pragma: no cover - only while hexaglide_drivers.master is not importable
-    @dataclass
-    class CycleCommand:  # type: ignore[no-redef]
-        """Same fields as hexaglide_drivers.master.CycleCommand."""
-
-        position: np.ndarray
-        velocity: np.ndarray
-        force: np.ndarray
-
-FEEDFORWARD_MODES = ("none", "merlet", "full")
 N = 6
 
 DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, ESTOP, FAULT = (
     "disarmed", "waiting", "soft_start", "tracking", "stopping", "holding", "parking", "parked", "estop", "fault")
 MOVING_STATES = (SOFT_START, TRACKING, STOPPING, PARKING)
+STATES = (DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, ESTOP, FAULT)
+STATE_CODE = {name: i for i, name in enumerate(STATES)}
 
 
 # ----------------------------------------------------------------------------------------------- config
@@ -86,7 +80,6 @@ class ControllerConfig:
     velocity_limit: tuple = ()          # optional per-slider overrides (6 values) [m/s, m/s^2, m/s^3]
     acceleration_limit: tuple = ()
     jerk_limit: tuple = ()
-    record_decimation: int = 5          # one record for the publishers every N cycles
     belt_stiffness: float = 0.0         # [N/m] belt compliance compensation (0 = off)
     feedforward_midpoint: bool = True   # velocity/force offsets at the middle of the interpolated SYNC period
     transition_dynamics_every: int = 1  # off the setpoint: FK + inverse dynamics every N cycles (held between)
@@ -121,7 +114,6 @@ class ControllerConfig:
             velocity_limit=vec("velocity_limit"),
             acceleration_limit=vec("acceleration_limit"),
             jerk_limit=vec("jerk_limit"),
-            record_decimation=sec.integer("record_decimation", 5, min=1, max=10000),
             belt_stiffness=sec.number("belt_stiffness", 0.0, min=0.0),
             feedforward_midpoint=sec.boolean("feedforward_midpoint", True),
             transition_dynamics_every=sec.integer("transition_dynamics_every", 1, min=1, max=100),
@@ -182,41 +174,8 @@ class CycleRecord:
     pose_ref_meas: np.ndarray | None    # commanded pose the measurement should match (delay-aligned)
     compute_s: float
     reason: str
-
-
-class CycleTiming:
-    """Compute-time and period statistics of the cycle (ring buffers, no allocation per cycle)."""
-
-    def __init__(self, dt: float, size: int = 4096):
-        self.dt = dt
-        self.compute = np.zeros(size)
-        self.period = np.zeros(size)
-        self.n = 0
-        self.missed = 0
-        self._last_start: float | None = None
-
-    def add(self, start: float, compute: float) -> None:
-        i = self.n % self.compute.shape[0]
-        self.compute[i] = compute
-        if self._last_start is not None:
-            p = start - self._last_start
-            self.period[i] = p
-            if p > 1.5 * self.dt:
-                self.missed += int(round(p / self.dt)) - 1
-        self._last_start = start
-        self.n += 1
-
-    def summary(self) -> dict[str, float]:
-        m = min(self.n, self.compute.shape[0])
-        if m == 0:
-            return {"cycles": 0, "missed_deadlines": 0, "compute_p50_us": 0.0, "compute_p99_us": 0.0,
-                    "compute_max_us": 0.0, "period_jitter_p99_us": 0.0}
-        c = self.compute[:m] * 1e6
-        per = self.period[:m][self.period[:m] > 0.0]
-        jit = np.abs(per - self.dt) * 1e6 if per.size else np.zeros(1)
-        return {"cycles": self.n, "missed_deadlines": self.missed,
-                "compute_p50_us": float(np.percentile(c, 50)), "compute_p99_us": float(np.percentile(c, 99)),
-                "compute_max_us": float(c.max()), "period_jitter_p99_us": float(np.percentile(jit, 99))}
+    setpoint_stamp: float = math.nan    # source stamp of the setpoint in use (wall clock) [s]
+    setpoint_received: float = math.nan  # ... and when the adapter received it [s]
 
 
 # ----------------------------------------------------------------------------------------------- pose setpoints
@@ -279,7 +238,8 @@ class Controller:
         self.reason = "not armed"
         self.homed = False
         self.enabled = False
-        self._latest: Setpoint | None = None        # swapped by submit() (ROS thread), read once per cycle
+        self._latest: Setpoint | None = None        # swapped by accept(), read once per cycle
+        self.validator = SetpointValidator(robot, self.supervisor, cfg, clock)
         self._initialised = False
         self._pose_cmd = np.asarray(robot.home_pose, dtype=float).copy()
         self._twist_cmd = np.zeros(N)
@@ -288,71 +248,61 @@ class Controller:
         self._prev_lamdd: np.ndarray | None = None
         self._hold_since = 0.0
         self._requests: collections.deque = collections.deque()
+        self._disarm_after_stop = False
         self._cycle = 0
         self._slow = 0
         self._belt_k = float(cfg.belt_stiffness)
         self._prev_tau: np.ndarray | None = None
         lag = int(round((cfg.command_lead + cfg.feedback_delay) / self.dt))
         self._pose_hist: collections.deque = collections.deque(maxlen=max(lag, 0) + 1)
-        self.records: collections.deque = collections.deque(maxlen=2048)
-        self.timing = CycleTiming(self.dt)
+        self.record: CycleRecord | None = None     # what the last cycle did
         self.events: collections.deque = collections.deque(maxlen=256)   # (t, text) state changes, rejections
         self.violations = 0          # command backstop hits (must stay 0)
-        self.last_feedback = None
+        self.last_feedback: CycleFeedback | None = None
+        self._static_lam: np.ndarray | None = None  # the standstill whose FK + dynamics are cached
+        self._static_tau = np.zeros(N)
 
-    # -------------------------------------------------------------------- ROS-thread side
-    def submit(self, sp: Setpoint) -> Verdict:
-        """Validate a setpoint message and, if valid, make it the latest target (atomic reference swap).
+    # -------------------------------------------------------------------- setpoints
+    def accept(self, sp: Setpoint, feedforward: str | None = None) -> bool:
+        """Make a validated, prepared setpoint the latest target (a reference swap, read once per cycle).
 
-        Evaluated here, outside the cycle and vectorized over the message's points: IK position, velocity,
-        acceleration (supervisor) and the inverse dynamics of the setpoint for the feedforward fast path.
+        A setpoint prepared for another feedforward mode than the current one is refused (its forces belong to
+        the old mode): the adapter prepares the next one with the new mode.
         """
-        now = self.clock()
-        latest = self._latest
-        if (sp.source == "pose" and latest is not None and latest.source == "trajectory"
-                and now - latest.received <= self.cfg.supervisor.stall_timeout):
-            # a source publishing both: the trajectory (exact twist/accel, preview points) takes precedence
-            self.supervisor._count("pose_ignored")
-            return Verdict(True, "ignored: trajectory setpoints take precedence")
-        mi = self.cfg.supervisor.min_message_interval
-        if (mi > 0.0 and latest is not None and sp.source == latest.source and 0.0 <= now - latest.received < mi
-                and latest.t_end > now + self.cfg.command_lead + mi):
-            # the latest setpoint still covers the next cycles: skip the validation work (it shares the GIL
-            # with the cycle thread); the stream's newer points arrive with the next message
-            self.supervisor._count("skipped_rate")
-            return Verdict(True, "skipped: latest setpoint still covers the next cycles")
-        verdict = self.supervisor.validate_setpoint(sp, latest, now)
-        if not verdict.ok:
-            self.events.append((now, f"setpoint rejected: {verdict.reason}"))
-            return verdict
-        good = verdict.setpoint
-        tau = self._dynamics(good.poses, good.twists, good.accels)
-        if not np.all(np.isfinite(tau)):
-            v = Verdict(False, "inverse dynamics of the setpoint not finite")
-            self.events.append((now, f"setpoint rejected: {v.reason}"))
+        if feedforward is not None and feedforward != self.feedforward:
+            return False
+        self._latest = sp
+        return True
+
+    def submit(self, sp: Setpoint) -> Verdict:
+        """Validate, prepare and accept a setpoint in this process (library use and tests; the HIL session
+        validates in the adapter process and hands the result to :meth:`accept` through shared memory)."""
+        v = self.validator.validate(sp)
+        if not v.ok:
+            if v.reason.startswith(("ignored", "skipped")):
+                return Verdict(True, v.reason)
+            self.events.append((self.clock(), f"setpoint rejected: {v.reason}"))
             return v
-        good = replace(good, tau=tau)
-        if good.t.shape[0] > 1:
-            good = replace(good, coef=self._quintic(good),
-                           lin=np.concatenate([tau, good.poses, good.twists, good.accels], axis=1))
-        self._latest = good
-        return verdict
+        self.accept(v.setpoint)
+        return v
 
     def set_feedforward(self, mode: str) -> None:
         if mode not in FEEDFORWARD_MODES:
             raise ValueError(f"feedforward: expected one of {FEEDFORWARD_MODES}, got {mode!r}")
         self.feedforward = mode
+        self.validator.set_feedforward(mode)
         self._latest = None          # the fast path's precomputed forces belong to the old mode
         self.events.append((self.clock(), f"feedforward -> {mode}"))
 
-    def arm(self) -> tuple[bool, str]:
-        """Allow motion (from the next cycle) if the drives are homed and enabled."""
-        fb = self.last_feedback
+    def arm(self, fb: CycleFeedback | None = None) -> tuple[bool, str]:
+        """Allow motion (from the next cycle) if the drives are homed and enabled (``fb``: the latest feedback,
+        default the one of the last cycle)."""
+        fb = fb if fb is not None else self.last_feedback
         if fb is None:
             return False, "no drive feedback yet"
-        if not getattr(fb, "homed", False):
+        if not fb.homed:
             return False, "not homed: call home first"
-        if not getattr(fb, "all_enabled", False):
+        if not fb.all_enabled:
             return False, "drives not in Operation Enabled"
         if self.state in (ESTOP, FAULT):
             return False, f"in {self.state}: recover first"
@@ -374,29 +324,13 @@ class Controller:
 
     # -------------------------------------------------------------------- helpers
     def _dynamics(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> np.ndarray:
-        if self.feedforward == "none":
-            return np.zeros(np.shape(pose)[:-1] + (N,))
-        with np.errstate(all="ignore"):
-            return np.asarray(self.robot.inverse_dynamics(pose, twist, accel, model=self.feedforward), dtype=float)
+        return feedforward_forces(self.robot, self.feedforward, pose, twist, accel)
 
     def _set_state(self, state: str, reason: str, now: float) -> None:
         if state != self.state:
             self.events.append((now, f"{self.state} -> {state}: {reason}"))
         self.state = state
         self.reason = reason
-
-    @staticmethod
-    def _quintic(sp: Setpoint) -> np.ndarray:
-        """Quintic Hermite coefficients (K-1, 6, 6) of the slider IK between points: C2, consistent pos/vel/acc."""
-        h = np.diff(sp.t)[:, None]
-        p0, p1 = sp.lam[:-1], sp.lam[1:]
-        v0, v1 = sp.lamd[:-1] * h, sp.lamd[1:] * h
-        a0, a1 = sp.lamdd[:-1] * h * h, sp.lamdd[1:] * h * h
-        dp = p1 - p0
-        c3 = 10 * dp - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
-        c4 = -15 * dp + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
-        c5 = 6 * dp - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
-        return np.stack([p0, v0, 0.5 * a0, c3, c4, c5], axis=1)
 
     def _sample(self, sp: Setpoint, t: float):
         """Setpoint at time t: (lam, lamd, lamdd, tau, pose, twist, accel) or None when stale.
@@ -438,16 +372,16 @@ class Controller:
     def _hold_command(self, lam: np.ndarray) -> CycleCommand:
         return CycleCommand(position=np.asarray(lam, dtype=float).copy(), velocity=np.zeros(N), force=np.zeros(N))
 
-    def _follow_measured(self, fb: Any) -> None:
+    def _follow_measured(self, fb: CycleFeedback) -> None:
         """Keep the generator on the measured sliders (drives not under our control)."""
         pos = np.asarray(fb.position, dtype=float)
         if self._belt_k > 0.0:          # the carriage, not the motor side, is the generator's state
-            pos = pos - np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float) / self._belt_k
+            pos = pos - fb.force / self._belt_k
         if np.all(np.isfinite(pos)):
             self.gen.reset(pos)
             self._initialised = True
 
-    def _handle_requests(self, fb: Any, now: float) -> None:
+    def _handle_requests(self, fb: CycleFeedback, now: float) -> None:
         while self._requests:
             req = self._requests.popleft()
             if req == "estop":
@@ -468,22 +402,20 @@ class Controller:
                 if self.state in (WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKED):
                     self._set_state(PARKING, "park requested", now)
 
-    _disarm_after_stop = False
-
     # -------------------------------------------------------------------- the cycle
-    def cycle(self, fb: Any) -> CycleCommand:
+    def cycle(self, fb: CycleFeedback) -> CycleCommand:
         """One control cycle (see module docstring). Never raises for bad data; never blocks."""
         t_start = time.perf_counter()
         now = self.clock()
         self._cycle += 1
         self.last_feedback = fb
-        self.homed = bool(getattr(fb, "homed", False))
-        self.enabled = bool(getattr(fb, "all_enabled", False))
+        self.homed = bool(fb.homed)
+        self.enabled = bool(fb.all_enabled)
         lam_meas = np.asarray(fb.position, dtype=float)
         self._handle_requests(fb, now)
 
         # 1. drive health: a fault or a drive leaving Operation Enabled ends the motion
-        faults = list(getattr(fb, "faults", []) or [])
+        faults = fb.faults
         if self.state not in (DISARMED, ESTOP, FAULT) and (faults or not self.enabled):
             self._set_state(FAULT, "drive fault: " + ("; ".join(faults) if faults else "drive not enabled"), now)
         if self.state in (DISARMED, ESTOP, FAULT) and not self.enabled:
@@ -583,7 +515,7 @@ class Controller:
         """FK of the commanded sliders (warm start), twist, acceleration and inverse dynamics."""
         moving = bool(np.any(s.velocity != 0.0) or np.any(s.acceleration != 0.0))
         if not moving and not np.any(self._twist_cmd) and not np.any(self._accel_cmd) \
-                and np.array_equal(getattr(self, "_static_lam", None), s.position):
+                and self._static_lam is not None and np.array_equal(self._static_lam, s.position):
             return self._pose_cmd, self._twist_cmd, self._accel_cmd, self._static_tau
         self._slow += 1
         if moving and self._slow % self.cfg.transition_dynamics_every:
@@ -609,7 +541,7 @@ class Controller:
             self._static_lam, self._static_tau = s.position.copy(), tau
         return pose, twist, accel, tau
 
-    def _finish(self, fb: Any, t_start: float, now: float, out, tau: np.ndarray) -> CycleCommand:
+    def _finish(self, fb: CycleFeedback, t_start: float, now: float, out, tau: np.ndarray) -> CycleCommand:
         s = self.gen.state
         under_control = self.enabled and self.state not in (ESTOP, FAULT)
         if out is not None:
@@ -650,18 +582,14 @@ class Controller:
         self._prev_lamdd = s.acceleration.copy() if under_control else None
         self._force = force
         self._pose_hist.append(self._pose_cmd)
-        compute = time.perf_counter() - t_start
-        self.timing.add(t_start, compute)
-        if self._cycle % self.cfg.record_decimation == 0:
-            ref = self._pose_hist[0] if len(self._pose_hist) == self._pose_hist.maxlen else None
-            lam_m = np.asarray(fb.position, dtype=float)
-            f_m = np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float)
-            if self._belt_k > 0.0:
-                lam_m = lam_m - f_m / self._belt_k      # carriage = motor side - belt stretch (motor force / k)
-            self.records.append(CycleRecord(
-                now, self._cycle, self.state, lam_m,
-                np.asarray(getattr(fb, "velocity", np.zeros(N)), dtype=float),
-                np.asarray(getattr(fb, "force", np.zeros(N)), dtype=float),
-                cmd.position, s.velocity, s.acceleration, cmd.force, self._pose_cmd, self._twist_cmd,
-                self._accel_cmd, ref, compute, self.reason))
+        ref = self._pose_hist[0] if len(self._pose_hist) == self._pose_hist.maxlen else None
+        lam_m = fb.position
+        if self._belt_k > 0.0:
+            lam_m = lam_m - fb.force / self._belt_k      # carriage = motor side - belt stretch (motor force / k)
+        sp = self._latest
+        self.record = CycleRecord(now, self._cycle, self.state, lam_m, fb.velocity, fb.force, cmd.position,
+                                  s.velocity, s.acceleration, cmd.force, self._pose_cmd, self._twist_cmd,
+                                  self._accel_cmd, ref, time.perf_counter() - t_start, self.reason,
+                                  sp.stamp if sp is not None else math.nan,
+                                  sp.received if sp is not None else math.nan)
         return cmd
