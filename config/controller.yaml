@@ -23,9 +23,9 @@ controller:
     belt_stiffness: 1.0e+6           # [N/m] belt compliance compensation: the motor side leads the carriage by
                                      # F_ff / k (drives.yaml mock.belt.stiffness; identify on the rig; 0 = off)
     feedforward_midpoint: true       # velocity/force offsets taken at the middle of the interpolated SYNC period
-    record_decimation: 5             # cycles per record handed to the publishers (250 Hz / 5 = 50 Hz)
     transition_dynamics_every: 1     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
-    publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command
+    publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command,
+                                     # joint_states (the core's records arrive every cycle; these are decimated)
     marker_rate: 10.0                # [Hz] /hexaglide/markers
     diagnostics_rate: 2.0            # [Hz] /diagnostics
     auto_home: false                 # home and arm at start-up without service calls (demo / bring-up)
@@ -40,7 +40,7 @@ controller:
       max_step: 0.01                 # [m] largest slider jump between consecutive valid setpoints
       follow_factor: 1.25            # setpoint slider v/a above factor x limit: rejected (below: clamped)
       workspace_check_every: 5       # robot.check of commanded poses off the setpoint every N cycles
-      workspace_check_points: 4      # robot.check on this many points of each message (first, last, between; 0 = all)
+      workspace_check_points: 0      # robot.check on this many points of each message (first, last, between; 0 = all)
       limit_tolerance: 1.0e-6        # relative tolerance of the final command limit check
-      min_message_interval: 0.03     # [s] a message this soon after the last one is skipped while the last one's
-                                     # preview still covers the next cycles (validation shares the GIL with the cycle)
+      min_message_interval: 0.0      # [s] skip a message this soon after the last one while the last one's preview
+                                     # still covers the next cycles (0 = validate every message)

@@ -7,10 +7,12 @@
 #                 real axis / motor / drive documents when commissioning the rig.
 
 bus:
-  interface: remote          # socketcan (real rig, e.g. can0) | remote (python-can-remote hub, see can_hub) | virtual
-  channel: hexaglide         # socketcan: netdev name; remote: hub channel label; virtual: in-process channel name
+  interface: socketcan       # socketcan (the rig, can0) | udp_multicast (simulation, only inside a private network
+                             # namespace: hil_session and the tests make one) | remote (python-can-remote hub, the
+                             # fallback without namespaces, see can_hub) | virtual (in-process, unit tests)
+  channel: can0              # socketcan: netdev; udp_multicast: group (239.x.x.x); remote: hub channel label
   host: 127.0.0.1            # remote only: the hub always listens on loopback
-  port: 54701                # remote only: hub TCP port (python-can-remote default)
+  port: 43113                # udp_multicast: UDP port of the group; remote: hub TCP port
   bitrate: 1000000           # [bit/s] classic CAN; socketcan: must match `ip link set can0 type can bitrate ...`
   max_load: 0.60             # refuse to start when the worst-case cyclic load exceeds this fraction of the bitrate
 
@@ -22,10 +24,10 @@ cycle:
   initial_lead: 0.25         # feedback + cycle_fn + RPDOs start this fraction of a period before the SYNC deadline;
   max_lead: 0.5              # the lead then adapts to the p99 of that work + 0.1 ms, at most max_lead x period
   max_missed_tpdo: 5         # consecutive cycles without a TPDO from a drive -> fault (synchronized halt)
-  realtime_priority: 0       # >0: SCHED_FIFO with this priority for the cycle + bus receive threads (needs
-                             # CAP_SYS_NICE; falls back with a warning). Set 20 on the rig: measured here under load
-                             # 11, virtual bus, 250 Hz: 21 % missed deadlines with 0, 0-0.1 % with 20. Off by default
-                             # because several engineers' test loops share this 2-core machine.
+  realtime_priority: 20      # >0: SCHED_FIFO with this priority for the cycle thread (the only thread that touches
+                             # the bus while the cycle runs; needs CAP_SYS_NICE, else a warning and normal scheduling)
+  cpu_affinity: []           # CPUs the real-time core may run on ([] = any)
+  lock_memory: true          # mlockall: no page faults in the cycle (needs CAP_IPC_LOCK or a large RLIMIT_MEMLOCK)
   gil_switch_interval: 0.0005  # [s] sys.setswitchinterval while run() is active (another thread holds the GIL at most
                              # this long when the cycle thread wakes; Python's default is 5 ms)
 

@@ -94,6 +94,10 @@ def declare_params(node: Node, params: Iterable[Param], yaml: dict | None = None
     """Declare every spec (YAML value as default when given) and return the effective values by name."""
     values: dict[str, Any] = {}
     yaml = yaml or {}
+    params = list(params)
+    unknown = sorted(set(yaml) - {p.name for p in params})
+    if unknown:
+        raise ConfigError(f"{node.get_name()}: unknown parameter(s) in its YAML section: {', '.join(unknown)}")
     for p in params:
         default = _typed(yaml.get(p.name, p.default), p.default)
         if isinstance(default, (list, tuple)) and not default:

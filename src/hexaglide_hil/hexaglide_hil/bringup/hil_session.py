@@ -1,17 +1,21 @@
-"""``hil_session``: bring-up of a whole simulated HIL session, then a summary of how well it tracked.
+"""``hil_session``: bring-up of a whole HIL session, then a summary of how well it tracked.
 
-Starts, each as its installed executable in its own process group (ROS launch is not installable here):
-the CAN hub (``can_hub``, 127.0.0.1, a free port), the mock drives (``mock_drives``), the controller
-(``controller``), the recorder (``recorder``, when installed), and the setpoint source: ``sea_state`` (default
-JONSWAP sea state, ``--mode prescribed``) or ``sea_model`` (``--mode closed_loop``: the floating-body model driven
-by the mock balance wrench, the mock drives applying the rotor thrust model). DDS stays on loopback
-(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) in a domain of its own. It homes and arms through the controller's
-services, runs ``--duration`` seconds of motion, prints RMS and max TCP tracking error per DoF, peak slider forces
-against the drive limits and the cycle timing, then stops every process it started (SIGINT -> soft park, then
-SIGTERM/SIGKILL by pid), also on Ctrl-C and on errors.
+Simulated (default): the session first moves itself into a private network namespace (only ``lo``, multicast on
+it), so the CAN bus is python-can's ``udp_multicast`` mediated by the kernel (no hub process) and the session's
+DDS traffic stays inside; it prints the ``nsenter`` line that joins it (RViz, ``ros2 topic``, ...). Where
+namespaces are not permitted it falls back to the CAN hub on 127.0.0.1 and says so. It starts, each as its
+installed executable in its own process group: the mock drives (``mock_drives``: firmware and plant in a child
+process without rclpy), the controller (``controller``: the ROS adapter, which starts the real-time core), the
+recorder and the setpoint source: ``sea_state`` (``--mode prescribed``) or ``sea_model`` (``--mode closed_loop``).
+It homes and arms through the controller's services, runs ``--duration`` seconds, prints the TCP tracking error
+per DoF, the peak slider forces against the drive limits and the cycle timing, then stops every process it started
+(SIGINT -> soft park, then SIGTERM/SIGKILL by pid), also on Ctrl-C and on errors.
 
-    hil_session                       # 60 s of the embedded JONSWAP sea state
-    hil_session --duration 20 --mode closed_loop
+``--rig``: the real rig on SocketCAN (``can0``): no namespace, no mock, no hub.
+
+    hil_session                       # 60 s of the embedded JONSWAP sea state, simulated
+    hil_session --duration 20 --mode closed_loop --note "controller B, blade pitch 2 deg"
+    hil_session --rig --can-channel can0
 """
 from __future__ import annotations
 
@@ -20,126 +24,42 @@ import os
 import random
 import shutil
 import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from hexaglide_kinematics.configio import ConfigError, Section, load_yaml
 
+from .processes import Proc, find_executable, free_port, port_open, ros_params
 from .session_summary import SessionStats
 
 EXIT_OK, EXIT_START_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+MULTICAST_GROUP = "239.74.163.2"      # inside the session's own namespace: no other session can hear it
+CTL = "/hexaglide/controller"
 
 
-# ----------------------------------------------------------------------------------------------- processes
-def find_executable(pkg: str, exe: str) -> str | None:
-    """``<prefix>/lib/<pkg>/<exe>`` from AMENT_PREFIX_PATH (where ``ros2 run`` looks)."""
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix:
-            cand = Path(prefix) / "lib" / pkg / exe
-            if cand.is_file() and os.access(cand, os.X_OK):
-                return str(cand)
-    here = Path(__file__).resolve()
-    for parent in here.parents:   # running from a source checkout: the colcon install next to it
-        cand = parent / "ros2_ws" / "install" / pkg / "lib" / pkg / exe
-        if cand.is_file():
-            return str(cand)
-    return None
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def port_open(port: int) -> bool:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.settimeout(0.2)
-        return s.connect_ex(("127.0.0.1", port)) == 0
-
-
-def ros_params(values: dict[str, Any]) -> list[str]:
-    out: list[str] = []
-    for k, v in values.items():
-        if isinstance(v, bool):
-            txt = "true" if v else "false"
-        elif isinstance(v, (list, tuple)):
-            txt = "[" + ",".join(str(x) for x in v) + "]"
-        elif isinstance(v, str) and (not v or any(ch in v for ch in " {}:,[]")):
-            txt = '"' + v.replace('"', '\\"') + '"'     # a YAML string for rcl's parameter parser
-        else:
-            txt = str(v)
-        out += ["-p", f"{k}:={txt}"]
-    return ["--ros-args", *out] if out else []
-
-
-class Proc:
-    """A child process in its own process group, stopped by its pid/pgid only."""
-
-    def __init__(self, name: str, cmd: Sequence[str], env: dict, log_dir: Path):
-        self.name = name
-        self.log_path = log_dir / f"{name}.log"
-        self._log = open(self.log_path, "wb")
-        self.popen = subprocess.Popen(list(cmd), env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                      stdin=subprocess.DEVNULL, start_new_session=True)
-        self.pid = self.popen.pid
-
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def tail(self, n: int = 15) -> str:
-        try:
-            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-n:])
-        except OSError:
-            return ""
-
-    def _signal(self, sig: int) -> None:
-        try:
-            os.killpg(self.pid, sig)         # the group whose leader is our child (start_new_session)
-        except (ProcessLookupError, PermissionError):
-            try:
-                os.kill(self.pid, sig)
-            except ProcessLookupError:
-                pass
-
-    def stop(self, grace: float = 10.0) -> int | None:
-        if self.alive():
-            self._signal(signal.SIGINT)
-            try:
-                self.popen.wait(timeout=grace)
-            except subprocess.TimeoutExpired:
-                self._signal(signal.SIGTERM)
-                try:
-                    self.popen.wait(timeout=3.0)
-                except subprocess.TimeoutExpired:
-                    self._signal(signal.SIGKILL)
-                    self.popen.wait(timeout=3.0)
-        self._signal(signal.SIGKILL)          # stragglers left in the group
-        self._log.close()
-        return self.popen.returncode
-
-
-# ----------------------------------------------------------------------------------------------- session
 class Session:
-    def __init__(self, args: argparse.Namespace, cfg: dict):
+    """The processes of one session, started in order and stopped in reverse."""
+
+    def __init__(self, args: argparse.Namespace, cfg: dict, transport: str):
         self.args = args
         self.cfg = cfg
+        self.transport = transport                  # udp_multicast | remote | socketcan
         self.procs: list[Proc] = []
         self.log_dir = Path(tempfile.mkdtemp(prefix="hil_session_"))
         self.domain = args.domain_id if args.domain_id is not None else random.randint(120, 230)
         self.env = dict(os.environ)
-        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        if not args.rig:
+            self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+            self.env.pop("ROS_STATIC_PEERS", None)
         self.env["ROS_DOMAIN_ID"] = str(self.domain)
-        self.env.pop("ROS_STATIC_PEERS", None)
         self.env["PYTHONUNBUFFERED"] = "1"
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        os.environ["ROS_DOMAIN_ID"] = str(self.domain)
+        os.environ.update({k: self.env[k] for k in ("ROS_DOMAIN_ID",)})
+        if not args.rig:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.stats = SessionStats()
 
     def say(self, text: str) -> None:
@@ -167,11 +87,18 @@ class Session:
             if not p.alive():
                 raise RuntimeError(f"{p.name} exited with {p.popen.returncode}:\n{p.tail()}")
 
-    def run(self) -> int:
-        a, c = self.args, self.cfg
-        channel = f"hexaglide_{os.getpid()}"
-        port = free_port()
-        self.say(f"ROS_DOMAIN_ID={self.domain} (localhost only), CAN hub 127.0.0.1:{port}, logs in {self.log_dir}")
+    # -------------------------------------------------------------------- bring-up
+    def _bus(self) -> tuple[dict, dict]:
+        """(controller bus parameters, mock bus parameters) of the session's transport."""
+        a = self.args
+        if self.transport == "socketcan":
+            return {"bus_interface": "socketcan", "bus_channel": a.can_channel}, {}
+        if self.transport == "udp_multicast":
+            port = free_port()
+            self.say(f"CAN bus: udp_multicast {MULTICAST_GROUP}:{port} in the private namespace (kernel, no hub)")
+            return ({"bus_interface": "udp_multicast", "bus_channel": MULTICAST_GROUP, "bus_port": port},
+                    {"interface": "udp_multicast", "channel": MULTICAST_GROUP, "port": port})
+        channel, port = "hexaglide", free_port()
         self.start("hexaglide_drivers", "can_hub", ["--port", str(port), "--channel", channel])
         t_end = time.monotonic() + 10.0
         while not port_open(port):
@@ -179,58 +106,57 @@ class Session:
             if time.monotonic() > t_end:
                 raise RuntimeError("CAN hub did not open its port")
             time.sleep(0.05)
-        bus = {"bus_interface": "remote", "bus_channel": channel, "bus_port": port}
-        mock = {"interface": "remote", "channel": channel, "port": port}
-        if a.mode == "closed_loop":
-            mock["aero_model"] = "rotor_thrust"
-        over = a.drive_overrides if a.drive_overrides is not None else c.get("drive_overrides", "")
-        if over:
-            mock["overrides"] = over
-        mock.update(c.get("mock_params") or {})
-        self.start("hexaglide_drivers", "mock_drives", ros_params(mock))
-        ctl = dict(bus)
+        self.say(f"CAN bus: hub ws://127.0.0.1:{port}/ (fallback: no private network namespace)")
+        return ({"bus_interface": "remote", "bus_channel": channel, "bus_port": port},
+                {"interface": "remote", "channel": channel, "port": port})
+
+    def run(self) -> int:
+        a, c = self.args, self.cfg
+        self.say(f"ROS_DOMAIN_ID={self.domain}, logs in {self.log_dir}")
+        if self.transport == "udp_multicast":
+            self.say(f"network: private namespace; join it with: nsenter --net=/proc/{os.getpid()}/ns/net bash")
+        ctl_bus, mock_bus = self._bus()
+        over = a.drive_overrides if a.drive_overrides is not None else c["drive_overrides"]
+        if not a.rig:
+            mock = dict(mock_bus)
+            if a.mode == "closed_loop":
+                mock["aero_model"] = "rotor_thrust"
+            if over:
+                mock["overrides"] = over
+            mock.update(c["mock_params"])
+            self.start("hexaglide_drivers", "mock_drives", ros_params(mock))
+        ctl = dict(ctl_bus)
         if over:
             ctl["drive_overrides"] = over
         if a.feedforward:
             ctl["feedforward"] = a.feedforward
-        ctl.update(c.get("controller_params") or {})
+        ctl.update(c["controller_params"])
         self.start("hexaglide_hil", "controller", ros_params(ctl))
-        if c.get("record", True) and not a.no_record:
-            if find_executable("hexaglide_hil", "recorder") is not None and _module_exists("hexaglide_hil.recording.recorder_node"):
-                rec = {"bag_dir": str(Path(c.get("bags_dir", "bags")).resolve()),
-                       "session": time.strftime("hil_%Y%m%d_%H%M%S", time.gmtime())}
-                self.start("hexaglide_hil", "recorder", ros_params(rec))
-            else:
-                self.say("recorder not installed: session not recorded")
-
+        if c["record"] and not a.no_record:
+            rec = {"bag_dir": str(Path(c["bags_dir"]).resolve()),
+                   "session": time.strftime("hil_%Y%m%d_%H%M%S", time.gmtime())}
+            if a.note:
+                rec["note"] = a.note
+            self.start("hexaglide_hil", "recorder", ros_params(rec))
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         rclpy.init()
         node = rclpy.create_node("hil_session")
         try:
-            return self._drive(node, port)
+            return self._drive(node)
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
 
-    def _drive(self, node, port: int) -> int:
+    def _drive(self, node) -> int:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import TwistStamped
-        from sensor_msgs.msg import JointState
         from std_srvs.srv import Trigger
 
-        a, c = self.args, self.cfg
-        st = self.stats
-        node.create_subscription(TwistStamped, "/hexaglide/tracking_error", lambda m: st.add_error(
-            [m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
-             m.twist.angular.x, m.twist.angular.y, m.twist.angular.z], m.header.frame_id), 50)
-        node.create_subscription(JointState, "/hexaglide/sliders/state",
-                                 lambda m: st.add_force(list(m.effort)) if len(m.effort) == 6 else None, 50)
+        a, c, st = self.args, self.cfg, self.stats
 
         def on_diag(msg):
             for s in msg.status:
-                if s.name.startswith("hexaglide/controller"):
+                if s.name.startswith("controller: "):
                     st.add_diagnostic(s.name, {kv.key: kv.value for kv in s.values})
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
 
@@ -240,24 +166,24 @@ class Session:
                 rclpy.spin_once(node, timeout_sec=min(0.05, max(t_end - time.monotonic(), 0.0)))
 
         def call(name: str, timeout: float) -> tuple[bool, str]:
-            cli = node.create_client(Trigger, f"/hexaglide/controller/{name}")
+            cli = node.create_client(Trigger, f"{CTL}/{name}")
             try:
                 t_end = time.monotonic() + timeout
                 while not cli.wait_for_service(timeout_sec=0.2):
                     self.check_alive()
                     if time.monotonic() > t_end:
-                        return False, f"service /hexaglide/controller/{name} not available"
+                        return False, f"service {CTL}/{name} not available"
                 fut = cli.call_async(Trigger.Request())
                 while not fut.done():
                     rclpy.spin_once(node, timeout_sec=0.05)
-                    if time.monotonic() > t_end + 10.0:
+                    if time.monotonic() > t_end + 40.0:
                         return False, f"{name}: no answer"
                 r = fut.result()
                 return bool(r.success), r.message
             finally:
                 node.destroy_client(cli)
 
-        startup = float(c.get("startup_timeout", 60.0))
+        startup = c["startup_timeout"]
         t_end = time.monotonic() + startup
         for step in ("home", "arm"):
             while True:
@@ -270,19 +196,20 @@ class Session:
                     raise RuntimeError(f"{step} failed within {startup} s: {msg}")
                 spin_for(0.5)
 
-        settle = float(c.get("settle_time", 3.0))
+        settle = c["settle_time"]
         if a.mode == "closed_loop":
-            src = dict(c.get("sea_state_params") or {})
-            self.start("hexaglide_hil", "sea_model", ros_params(src))
+            self.start("hexaglide_hil", "sea_model", ros_params(dict(c["sea_state_params"])))
         else:
             src = {"duration": a.duration + settle + 2.0}
-            if c.get("sea_state_config"):
+            if c["sea_state_config"]:
                 src["preset"] = c["sea_state_config"]
-            src.update(c.get("sea_state_params") or {})
+            src.update(c["sea_state_params"])
             self.start("hexaglide_hil", "sea_state", ros_params(src))
-        self.say(f"soft start, then {a.duration:.0f} s of {'closed-loop sea model' if a.mode == 'closed_loop' else 'sea state'}")
+        self.say(f"soft start, then {a.duration:.0f} s of "
+                 f"{'closed-loop sea model' if a.mode == 'closed_loop' else 'sea state'}")
         spin_for(settle)
         self.check_alive()
+        call("reset_statistics", 10.0)
         st.collecting = True
         t_run = time.monotonic() + a.duration
         next_note = time.monotonic() + 10.0
@@ -296,20 +223,13 @@ class Session:
                          f"RMS x {rms[0] * 1e3:.3f} mm, z {rms[2] * 1e3:.3f} mm, "
                          f"missed deadlines {st.timing.get('missed_deadlines', '?')}")
         st.collecting = False
-        spin_for(1.0)      # the last timing diagnostics
-        print(st.report(f"HIL session: {a.duration:.0f} s, mode {a.mode}"), flush=True)
+        spin_for(1.5)      # the last diagnostics
+        print(st.report(f"HIL session: {a.duration:.0f} s, mode {a.mode}, {a.feedforward or 'configured'} "
+                        f"feedforward, transport {self.transport}"), flush=True)
         if st.n_err == 0:
             self.say("WARNING: no tracking-error samples while tracking (did the controller track?)")
             return EXIT_START_FAILED
         return EXIT_OK
-
-
-def _module_exists(name: str) -> bool:
-    import importlib.util
-    try:
-        return importlib.util.find_spec(name) is not None
-    except (ImportError, ValueError):
-        return False
 
 
 def load_session_config(path: str = "session.yaml") -> dict:
@@ -330,6 +250,22 @@ def load_session_config(path: str = "session.yaml") -> dict:
     }
 
 
+def choose_transport(args: argparse.Namespace, say) -> str:
+    """socketcan on the rig; else a private namespace with udp_multicast, or the hub where that is refused."""
+    if args.rig:
+        return "socketcan"
+    if args.net == "hub":
+        return "remote"
+    from hexaglide_drivers.netns import enter_private_network
+    why = enter_private_network()
+    if not why:
+        return "udp_multicast"
+    if args.net == "private":
+        raise RuntimeError(f"--net private: {why}")
+    say(f"no private network namespace ({why}): falling back to the CAN hub on 127.0.0.1")
+    return "remote"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil_session", description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", default="session.yaml", help="session config (config/session.yaml)")
@@ -339,6 +275,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--feedforward", choices=("none", "merlet", "full"), default=None)
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: random 120..230)")
     ap.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    ap.add_argument("--note", default="", help="operator's note, recorded in the bag's campaign metadata")
+    ap.add_argument("--net", choices=("auto", "private", "hub"), default="auto",
+                    help="simulated CAN/DDS isolation: private namespace (auto falls back to the hub)")
+    ap.add_argument("--rig", action="store_true", help="the real rig on SocketCAN: no namespace, no mock drives")
+    ap.add_argument("--can-channel", default="can0", help="SocketCAN interface of the rig (--rig)")
     ap.add_argument("--drive-overrides", default=None,
                     help="YAML mapping merged over drives.yaml (default: session.drive_overrides)")
     args = ap.parse_args(argv)
@@ -352,7 +293,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.duration <= 0:
         print("hil_session: --duration: expected a number > 0", file=sys.stderr)
         return EXIT_CONFIG
-    session = Session(args, cfg)
+    say = lambda text: print(f"[hil_session] {text}", flush=True)  # noqa: E731
+    try:
+        transport = choose_transport(args, say)
+    except RuntimeError as exc:
+        print(f"hil_session: {exc}", file=sys.stderr)
+        return EXIT_START_FAILED
+    session = Session(args, cfg, transport)
     interrupted = threading.Event()
 
     def on_term(signum, frame):
