@@ -1,11 +1,11 @@
-"""Fixtures for multi-process tests (see rosproc.py): ros_env, proc_manager, can_hub.
+"""Fixtures for multi-process tests (see rosproc.py): ros_env, proc_manager, can_bus, can_hub.
 
 Unit tests under src/<pkg>/test get the same fixtures with
 ``from rosproc import ros_env_fixture, proc_manager_fixture, can_hub_fixture  # noqa: F401``.
 """
 import pytest
 
-from rosproc import can_hub_fixture, proc_manager_fixture, ros_env_fixture  # noqa: F401  (fixtures)
+from rosproc import can_bus_fixture, can_hub_fixture, proc_manager_fixture, ros_env_fixture  # noqa: F401
 
 
 @pytest.hookimpl(hookwrapper=True)

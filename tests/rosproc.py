@@ -640,6 +640,50 @@ def can_hub_fixture(proc_manager):
     return proc_manager.start_can_hub()
 
 
+class BusSpec:
+    """The CAN bus of one test: ``udp_multicast`` on a port of its own inside the run's private namespace, else a
+    hub started for the test. ``controller_params()`` / ``mock_params()`` / ``drive_overrides()`` configure nodes and
+    in-test masters for it."""
+
+    GROUP = "239.74.163.2"
+
+    def __init__(self, interface: str, channel: str, port: int):
+        self.interface, self.channel, self.port = interface, channel, port
+
+    def controller_params(self) -> dict:
+        return {"bus_interface": self.interface, "bus_channel": self.channel, "bus_port": self.port}
+
+    def mock_params(self) -> dict:
+        return {"interface": self.interface, "channel": self.channel, "port": self.port}
+
+    def drive_overrides(self) -> dict:
+        return {"bus": {"interface": self.interface, "channel": self.channel, "port": self.port}}
+
+    def __repr__(self) -> str:
+        return f"BusSpec({self.interface} {self.channel}:{self.port})"
+
+
+def private_network() -> bool:
+    """True when this test run lives in its private network namespace (conftest.py at the repository root)."""
+    return os.environ.get("HEXAGLIDE_TEST_NET") == "private"
+
+
+def udp_port() -> int:
+    """A free UDP port (for a test's own multicast bus)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(name="can_bus")
+def can_bus_fixture(proc_manager):
+    """The test's CAN bus (:class:`BusSpec`): kernel-mediated multicast in the private namespace, else a hub."""
+    if private_network():
+        return BusSpec("udp_multicast", BusSpec.GROUP, udp_port())
+    hub = proc_manager.start_can_hub()
+    return BusSpec("remote", hub.channel, hub.port)
+
+
 # ----------------------------------------------------------------------------------------------------------------
 # in-test rclpy node
 # ----------------------------------------------------------------------------------------------------------------

@@ -1,10 +1,14 @@
-"""Multi-process tests of the HIL controller: CAN hub, mock drives, controller, each its installed executable.
+"""Multi-process tests of the HIL controller at the rig's 4 ms cycle: mock drives, controller (adapter + real-time
+core), each its installed executable, on the test's CAN bus (udp_multicast in the run's private namespace).
 
 The test process publishes the setpoints itself (motion law 1 of thesis Table 2-3, x = A sin(2 pi 0.7 t)) so it
-can stop the stream (stall), fuzz it, and switch the feedforward at runtime in the same run.
+can stop the stream (stall), fuzz it, and switch the feedforward at runtime in the same run. Tracking figures come
+from the adapter's ``controller: tracking`` status, which sees every cycle's record of the core.
 """
 from __future__ import annotations
 
+import os
+import signal
 import threading
 import time
 
@@ -48,7 +52,7 @@ class SetpointStream:
         self.th.start()
 
     def _loop(self):
-        offs = np.arange(11) * 0.01          # 100 ms preview: tolerant of late messages on a loaded machine
+        offs = np.arange(31) * 0.01          # 300 ms preview: tolerant of late messages on a loaded machine
         while self.alive:
             if self.on.is_set():
                 now = time.time()
@@ -76,28 +80,29 @@ def _diag(rt, name):
 
 
 def _state(rt):
-    return _diag(rt, "hexaglide/controller").get("state")
+    return _diag(rt, "controller: state").get("state")
 
 
-def _trigger(rt, name, timeout=60.0, tries=1):
-    """Call a controller service; ``tries`` > 1 retries a refusal (drive state changes are slow under load)."""
+def _trigger(rt, name, timeout=60.0):
+    """Call a controller service (it answers when the real-time core reports the outcome)."""
     from std_srvs.srv import Trigger
-    for i in range(tries):
-        r = rt.call_service(Trigger, f"/hexaglide/controller/{name}", Trigger.Request(), timeout=timeout)
-        if r.success or i == tries - 1:
-            return r
-        time.sleep(1.0)
+    return rt.call_service(Trigger, f"/hexaglide/controller/{name}", Trigger.Request(), timeout=timeout)
 
 
 def _rms_while(rt, seconds):
-    from geometry_msgs.msg import TwistStamped
-    msgs = rt.subscribe_collect("/hexaglide/tracking_error", TwistStamped)
-    n0 = len(msgs)
-    time.sleep(seconds)
-    e = np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for m in list(msgs)[n0:]
-                  if m.header.frame_id == "tracking"])
-    assert e.shape[0] > 0.5 * seconds * 10, f"only {e.shape[0]} tracking-error samples while tracking"
-    return np.sqrt(np.mean(e ** 2, axis=0)), np.max(np.abs(e), axis=0)
+    """RMS and max TCP position error [m] (x, y, z) over ``seconds`` of tracking, from the adapter's statistics."""
+    assert _trigger(rt, "reset_statistics").success
+    t_end = time.time() + seconds
+    while time.time() < t_end:
+        assert _state(rt) in ("tracking", None), f"left tracking: {_diag(rt, 'controller: state').get('reason')}"
+        time.sleep(0.2)
+    n0 = len(rt.messages("/diagnostics"))
+    wait_for(lambda: len(rt.messages("/diagnostics")) > n0 + 2, 10)
+    tr = _diag(rt, "controller: tracking")
+    assert int(tr["samples"]) > 0.5 * seconds * 50, f"only {tr['samples']} tracking-error samples while tracking"
+    rms = np.array([float(tr[f"rms_{d}"]) for d in "xyz"])
+    mx = np.array([float(tr[f"max_{d}"]) for d in "xyz"])
+    return rms, mx
 
 
 def _set_param(rt, name, value):
@@ -106,71 +111,58 @@ def _set_param(rt, name, value):
     req = SetParameters.Request()
     req.parameters = [Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                                                 string_value=value))]
-    res = rt.call_service(SetParameters, "/controller/set_parameters", req, timeout=20)
+    res = rt.call_service(SetParameters, "/hexaglide/controller/set_parameters", req, timeout=20)
     assert res.results[0].successful, res.results[0].reason
 
 
-# The python-can-remote hub on this shared 2-core machine does not sustain 250 Hz SYNC reliably (FIELD_NOTES:
-# 0.2 % misses unloaded; much worse under the team's load): the multi-process tests run the drives at 100 Hz with
-# tolerant timeouts, like tests/test_drivers_multiprocess.py. The controller logic is the same at any period.
-# At 100 Hz the drive-side following error includes the command lead (one period): v x 10 ms = 13 mm at the
-# 1.3 m/s of motion law 1 with 0.3 m amplitude, so the mock's window is widened from 15 to 50 mm.
-DRIVE_OVERRIDES = ('"{cycle: {period: 0.01, max_missed_tpdo: 50}, drives: {heartbeat_period: 0.2, '
-                   'master_heartbeat_timeout: 2.0, following_error_window: 0.05}, master: {sdo_timeout: 2.0, '
-                   'state_timeout: 20.0, boot_timeout: 20.0}, mock: {sync_timeout: 1.5}}"')
-
-
-def _start_rig(proc_manager, can_hub):
-    mock = proc_manager.start("hexaglide_drivers", "mock_drives", ros_args=params(
-        interface="remote", channel=can_hub.channel, port=can_hub.port) + ["-p", f"overrides:={DRIVE_OVERRIDES}"])
+def _start_rig(proc_manager, can_bus):
+    """mock_drives + controller with the rig's drive configuration (4 ms SYNC, its heartbeat and TPDO timeouts)."""
+    mock = proc_manager.start("hexaglide_drivers", "mock_drives", ros_args=params(**can_bus.mock_params(),
+                                                                                  realtime_priority=30))
     mock.wait_for_log(r"mock drives up", timeout=60)
+    # the test process publishes the setpoints beside its own rclpy node: a stream that arrives late on a loaded
+    # machine is covered by its 300 ms preview (the setpoint supervision, not the cycle, is what it relaxes)
     ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(
-        bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port, command_lead=0.01,
-        feedback_delay=0.01, soft_start_scale=0.1,
-        **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1}) + ["-p", f"drive_overrides:={DRIVE_OVERRIDES}"])
+        **can_bus.controller_params(), **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1}))
     return mock, ctl
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "open defect (issue 4): over the CAN hub at a 10 ms SYNC the controller's cycle thread shares the GIL with its "
-    "ROS thread; period jitter p99 ~17 ms makes the law-1 TCP RMS 5-16 mm (3 runs 2026-12-13: full feedforward "
-    "5.3/5.7/15.8 mm vs none 12.0/14.7/13.1 mm) against the stated 3 mm bound. The same cycle closed over the "
-    "mock plant without CAN (tests/test_controller_plant.py) tracks to 0.1 mm."))
-def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_hub):
+def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_bus):
     from hexaglide_kinematics import load_robot
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool
 
     robot = load_robot()
-    mock, ctl = _start_rig(proc_manager, can_hub)
+    mock, ctl = _start_rig(proc_manager, can_bus)
     with RosTestNode() as rt:
         rt.subscribe_collect("/diagnostics", __import__("diagnostic_msgs.msg", fromlist=["DiagnosticArray"]).DiagnosticArray)
         cmds = rt.subscribe_collect("/hexaglide/sliders/command", JointState)
-        wait_for(lambda: _diag(rt, "hexaglide/controller").get("homed") == "True", 90,
+        wait_for(lambda: _diag(rt, "controller: state").get("homed") == "True", 90,
                  message="controller did not boot and home the mock drives")
-        stream = SetpointStream(rt, robot, amp=0.1)
+        # 0.05 m amplitude: with feedforward none (a pure position command) the drives' CSP servo lags v / Kv,
+        # which must stay inside the following-error window (drives.yaml) at the peak velocity
+        stream = SetpointStream(rt, robot, amp=0.05)
         try:
             # no motion unless armed: setpoints streamed while disarmed are ignored
             stream.on.set()
             time.sleep(1.0)
             assert _state(rt) == "disarmed"
-            r = _trigger(rt, "arm", tries=3)
+            r = _trigger(rt, "arm")
             assert r.success, r.message
             wait_for(lambda: _state(rt) == "tracking", 30, message="no soft start -> tracking")
-            time.sleep(2.0)
+            time.sleep(1.0)
 
-            # motion law 1 (0.1 m amplitude: scheduling stalls of a loaded machine cost v x stall of following
-            # error) with the full-model feedforward, then without (pure position command), in the same run
+            # motion law 1 with the full-model feedforward, then without (pure position command), in the same run
             rms_full, max_full = _rms_while(rt, 8.0)
             _set_param(rt, "feedforward", "none")
-            wait_for(lambda: _diag(rt, "hexaglide/controller").get("feedforward") == "none", 10)
+            wait_for(lambda: _diag(rt, "controller: state").get("feedforward") == "none", 10)
             wait_for(lambda: _state(rt) == "tracking", 30)
             time.sleep(1.5)
             rms_none, _ = _rms_while(rt, 8.0)
             _set_param(rt, "feedforward", "full")
             print(f"law 1 TCP x RMS: full feedforward {rms_full[0] * 1e3:.3f} mm (max {max_full[0] * 1e3:.3f}), "
                   f"none {rms_none[0] * 1e3:.3f} mm")
-            assert rms_full[0] < 3.0e-3                       # stated bound: 3 mm RMS at 100 Hz on a shared machine
+            assert rms_full[0] < 1.0e-3                       # the test's bound; the tight figure is the benchmark's
             assert rms_full[0] < 0.5 * rms_none[0]            # the feedforward cuts the RMS error substantially
 
             # stall -> jerk-limited stop and hold -> smooth resume
@@ -186,7 +178,7 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_hub):
 
             def fuzz(now):
                 offs = np.arange(3) * 0.01
-                p, tw, ac = _law1(robot, now - stream.t0 + offs, 0.1)
+                p, tw, ac = _law1(robot, now - stream.t0 + offs, 0.05)
                 k = rng.integers(0, 5)
                 if k == 0:
                     p[1, 0] = np.nan
@@ -208,23 +200,23 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_hub):
                 pos, vel = np.array(m.position), np.array(m.velocity)
                 assert np.all(np.isfinite(pos)) and np.all(pos >= robot.lam_min) and np.all(pos <= robot.lam_max)
                 assert np.all(np.abs(vel) <= lim_v)
-            assert int(_diag(rt, "hexaglide/controller").get("setpoints_rejected", "0")) > 100
-            assert _diag(rt, "hexaglide/controller").get("command_backstop_hits") == "0"
+            assert int(_diag(rt, "controller: setpoints").get("setpoints_rejected", "0")) > 100
+            assert _diag(rt, "controller: state").get("command_backstop_hits") == "0"
 
             # e-stop topic -> quick stop of all drives; no arming until recovered
             wait_for(lambda: _state(rt) in ("tracking", "soft_start", "holding"), 30)
             rt.publisher("/hexaglide/estop", Bool).publish(Bool(data=True))
             wait_for(lambda: _state(rt) == "estop", 10, message="e-stop topic ignored")
             assert not _trigger(rt, "arm").success
-            r = _trigger(rt, "recover", tries=3)
+            r = _trigger(rt, "recover")
             assert r.success, r.message
-            r = _trigger(rt, "arm", tries=3)
+            r = _trigger(rt, "arm")
             assert r.success, r.message
             wait_for(lambda: _state(rt) == "tracking", 30)
             r = _trigger(rt, "disarm")
             assert r.success
             wait_for(lambda: _state(rt) == "disarmed", 20)
-            timing = _diag(rt, "hexaglide/controller/timing")
+            timing = _diag(rt, "controller: timing")
             print("timing:", timing)
             assert int(timing["cycles"]) > 1000
         finally:
@@ -249,48 +241,98 @@ def _set_mock_fault(rt, text):
     req = SetParameters.Request()
     req.parameters = [Parameter(name="inject_fault", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                                                           string_value=text))]
-    res = rt.call_service(SetParameters, "/mock_drives/set_parameters", req, timeout=20)
+    res = rt.call_service(SetParameters, "/hexaglide/mock_drives/set_parameters", req, timeout=20)
     assert res.results[0].successful, res.results[0].reason
 
 
-def test_drive_fault_synchronized_stop_then_controller_killed_mock_quick_stops(proc_manager, can_hub):
-    """EMCY on slider 3 -> the controller leaves tracking and the master halts all six; after recover + arm,
-    SIGKILL of the controller -> the mock drives quick-stop on the lost master heartbeat / SYNC."""
-    import signal
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _armed_and_tracking(proc_manager, can_bus, rt, robot):
+    mock, ctl = _start_rig(proc_manager, can_bus)
+    wait_for(lambda: _diag(rt, "controller: state").get("homed") == "True", 90,
+             message="controller did not boot and home the mock drives")
+    stream = SetpointStream(rt, robot, amp=0.05)
+    stream.on.set()
+    r = _trigger(rt, "arm")
+    assert r.success, r.message
+    wait_for(lambda: _state(rt) == "tracking", 30)
+    wait_for(lambda: set(_mock_states(rt).values()) == {"OPERATION ENABLED"}, 10)
+    return mock, ctl, stream
+
+
+def test_drive_fault_synchronized_stop_recover_then_adapter_killed_core_parks(proc_manager, can_bus):
+    """EMCY on slider 3 -> the controller leaves tracking and the master halts all six; recover + arm; then SIGKILL
+    of the controller adapter: the real-time core notices, soft-parks inside the limits, disables the drives and
+    exits."""
     from hexaglide_kinematics import load_robot
     from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
 
     robot = load_robot()
-    mock, ctl = _start_rig(proc_manager, can_hub)
     with RosTestNode() as rt:
         rt.subscribe_collect("/diagnostics", DiagnosticArray)
-        wait_for(lambda: _diag(rt, "hexaglide/controller").get("homed") == "True", 90,
-                 message="controller did not boot and home the mock drives")
-        stream = SetpointStream(rt, robot, amp=0.05)
+        true_js = rt.subscribe_collect("/hexaglide/mock/joint_states", JointState)
+        mock, ctl, stream = _armed_and_tracking(proc_manager, can_bus, rt, robot)
         try:
-            stream.on.set()
-            r = _trigger(rt, "arm", tries=3)
-            assert r.success, r.message
-            wait_for(lambda: _state(rt) == "tracking", 30)
-            wait_for(lambda: set(_mock_states(rt).values()) == {"OPERATION ENABLED"}, 10)
             _set_mock_fault(rt, "emcy 3")
             wait_for(lambda: _state(rt) == "fault", 10, message="drive fault not seen by the controller")
-            assert "slider_3" in _diag(rt, "hexaglide/controller").get("reason", "")
+            assert "slider_3" in _diag(rt, "controller: state").get("reason", "")
             # synchronized halt: no drive stays in OPERATION ENABLED
             wait_for(lambda: len(_mock_states(rt)) == 6 and "OPERATION ENABLED" not in _mock_states(rt).values(),
                      10, message=f"not all six halted: {_mock_states(rt)}")
             _set_mock_fault(rt, "clear 3")
-            r = _trigger(rt, "recover", tries=3)
+            r = _trigger(rt, "recover")
             assert r.success, r.message
-            r = _trigger(rt, "arm", tries=3)
+            r = _trigger(rt, "arm")
             assert r.success, r.message
             wait_for(lambda: _state(rt) == "tracking", 30)
             wait_for(lambda: set(_mock_states(rt).values()) == {"OPERATION ENABLED"}, 10)
+            core_pid = int(_diag(rt, "controller: state")["core_pid"])
+            n0 = len(true_js)
             ctl.popen.send_signal(signal.SIGKILL)
             ctl.wait(10)
+            # the core parks (jerk-limited, soft limits) and disables: power off, brakes hold
+            wait_for(lambda: set(_mock_states(rt).values()) == {"READY TO SWITCH ON"}, 40,
+                     message=f"the drives were not parked and disabled: {_mock_states(rt)}")
+            wait_for(lambda: not _pid_alive(core_pid), 20, message="the core did not exit after its adapter died")
+            lam = np.array([m.position for m in list(true_js)[n0:]])
+            assert lam.shape[0] > 10
+            assert np.all(lam >= robot.lam_min) and np.all(lam <= robot.lam_max)
+            assert np.abs(lam[-1] - robot.ik(robot.home_pose)).max() < 2e-3     # at the park (home) pose
+        finally:
+            stream.stop()
+    assert mock.alive()
+
+
+def test_core_killed_drives_quick_stop_and_adapter_reports_it(proc_manager, can_bus):
+    """SIGKILL of the real-time core while tracking: the drives quick-stop on SYNC / master heartbeat loss, the
+    adapter says so on /diagnostics and exits with an error code."""
+    from hexaglide_kinematics import load_robot
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    robot = load_robot()
+    with RosTestNode() as rt:
+        rt.subscribe_collect("/diagnostics", DiagnosticArray)
+        mock, ctl, stream = _armed_and_tracking(proc_manager, can_bus, rt, robot)
+        try:
+            core_pid = int(_diag(rt, "controller: state")["core_pid"])
+            with open(f"/proc/{core_pid}/stat") as f:        # the adapter's child, not a recycled pid
+                assert int(f.read().rsplit(")", 1)[1].split()[1]) == ctl.pid
+            os.kill(core_pid, signal.SIGKILL)
             wait_for(lambda: "OPERATION ENABLED" not in _mock_states(rt).values(), 10,
-                     message=f"mock drives did not quick-stop after the controller died: {_mock_states(rt)}")
-            assert "QUICK STOP ACTIVE" in set(_mock_states(rt).values()) or "FAULT" in set(_mock_states(rt).values())
+                     message=f"mock drives did not stop after the core died: {_mock_states(rt)}")
+            assert set(_mock_states(rt).values()) <= {"QUICK STOP ACTIVE", "FAULT"}, _mock_states(rt)
+            wait_for(lambda: _diag(rt, "controller: state").get("core_alive") == "False", 10,
+                     message="the adapter did not report the dead core")
+            status = [s for m in rt.messages("/diagnostics") for s in m.status if s.name == "controller: state"][-1]
+            assert status.level == b"\x02" and "core exited" in status.message, status
+            assert ctl.wait(20) == 3
         finally:
             stream.stop()
     assert mock.alive()

@@ -1,9 +1,11 @@
-"""Drivers through the real interface: the can_hub process, the mock_drives process and the master (in this test
-process, or the canopen_driver process), all real, talking CANopen over the python-can-remote hub on 127.0.0.1.
+"""Drivers through the real interface: the mock_drives process and the master (in this test process, or the
+canopen_driver process), all real, talking CANopen over the test's bus (``can_bus``: kernel-mediated udp_multicast in
+the run's private network namespace, else the python-can-remote hub on 127.0.0.1).
 
-The machine is shared and loaded: the tests run the cycle at 100 Hz with tolerant TPDO/SYNC watchdogs and assert
-behaviour (states, same-SYNC halts, bounded errors, detection within the configured number of heartbeat periods as
-measured by the master itself), never wall-clock performance. bench/bench_can_cycle.py prints the timing figures.
+The master runs in the test process beside an rclpy test node, so the tests run the cycle at 100 Hz with tolerant
+TPDO/SYNC watchdogs and assert behaviour (states, same-SYNC halts, bounded errors, detection within the configured
+number of heartbeat periods as measured by the master itself), never wall-clock performance.
+bench/bench_can_cycle.py prints the timing figures.
 """
 from __future__ import annotations
 
@@ -15,11 +17,11 @@ import time
 import numpy as np
 import pytest
 
-from rosproc import RosTestNode, missing_entry_reason, params, port_open, wait_for
+from rosproc import RosTestNode, missing_entry_reason, params, wait_for
 
 pytestmark = pytest.mark.ros
 
-for _exe in ("can_hub", "mock_drives", "canopen_driver"):
+for _exe in ("mock_drives", "canopen_driver"):
     _why = missing_entry_reason("hexaglide_drivers", _exe)
     if _why:
         pytest.skip(_why, allow_module_level=True)
@@ -29,9 +31,9 @@ HB = 0.4          # heartbeat gaps of ~0.5 s were measured on this loaded machin
 MOCK_OVERRIDES = '"{mock: {sync_timeout: 1.0}}"'
 
 
-def _master_cfg(port: int, **extra):
+def _master_cfg(spec, **extra):
     from hexaglide_drivers.config import load_drive_config
-    over = {"bus": {"interface": "remote", "port": port},
+    over = {**spec.drive_overrides(),
             "cycle": {"period": PERIOD, "max_missed_tpdo": 60},
             "drives": {"heartbeat_period": HB, "master_heartbeat_timeout": 1.5},
             "master": {"sdo_timeout": 2.0, "state_timeout": 20.0, "boot_timeout": 20.0}}
@@ -41,17 +43,20 @@ def _master_cfg(port: int, **extra):
 
 
 @pytest.fixture
-def bus(proc_manager):
-    """can_hub + mock_drives processes; yields (port, hub process, mock process)."""
-    from rosproc import free_port
-    port = free_port()
-    hub = proc_manager.start("hexaglide_drivers", "can_hub", args=["--port", port, "--channel", "hexaglide_test"])
-    wait_for(lambda: port_open(port) or (not hub.alive() and "exited"), 20, message="can_hub did not listen")
-    assert hub.alive(), hub.log_tail()
+def bus(proc_manager, can_bus):
+    """The test's CAN bus + the mock_drives process; yields (bus spec, mock process)."""
     mock = proc_manager.start("hexaglide_drivers", "mock_drives",
-                              ros_args=params(port=port) + ["-p", f"overrides:={MOCK_OVERRIDES}"])
+                              ros_args=params(**can_bus.mock_params()) + ["-p", f"overrides:={MOCK_OVERRIDES}"])
     mock.wait_for_log(r"mock drives up", timeout=60)
-    return port, hub, mock
+    return can_bus, mock
+
+
+def _sniffer(spec):
+    """A passive python-can bus on the test's CAN bus."""
+    import can
+    if spec.interface == "udp_multicast":
+        return can.Bus(interface="udp_multicast", channel=spec.channel, port=spec.port, fd=False)
+    return can.Bus(interface="remote", channel=f"ws://127.0.0.1:{spec.port}/")
 
 
 def _run_cycles(master, fn, n_cycles):
@@ -74,16 +79,16 @@ def _set_mock_param(rt: RosTestNode, name: str, value: str):
     req = SetParameters.Request()
     req.parameters = [Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                                                   string_value=value))]
-    resp = rt.call_service(SetParameters, "/mock_drives/set_parameters", req, timeout=30)
+    resp = rt.call_service(SetParameters, "/hexaglide/mock_drives/set_parameters", req, timeout=30)
     assert resp.results[0].successful, resp.results[0].reason
 
 
 def test_boot_enable_csp_sinusoid_and_balance_wrench(bus):
     from geometry_msgs.msg import WrenchStamped
     from hexaglide_drivers.master import CycleCommand, DriveMaster
-    port, hub, mock = bus
+    spec, mock = bus
     # a second TPDO carries the drive's own following error 0x60F4 (fits the budget at 100 Hz)
-    cfg = _master_cfg(port, pdo={"tpdo": [["position_actual", "statusword", "torque_actual"], ["following_error_actual"]]})
+    cfg = _master_cfg(spec, pdo={"tpdo": [["position_actual", "statusword", "torque_actual"], ["following_error_actual"]]})
     master = DriveMaster(cfg)
     try:
         master.configure()
@@ -142,8 +147,8 @@ def test_boot_enable_csp_sinusoid_and_balance_wrench(bus):
 def test_emcy_halts_all_six_in_the_same_cycle_then_recover(bus):
     from hexaglide_drivers import cia402 as ds
     from hexaglide_drivers.master import DriveMaster
-    port, hub, mock = bus
-    master = DriveMaster(_master_cfg(port))
+    spec, mock = bus
+    master = DriveMaster(_master_cfg(spec))
     try:
         master.configure()
         master.home()
@@ -182,8 +187,8 @@ def test_emcy_halts_all_six_in_the_same_cycle_then_recover(bus):
 
 def test_mock_killed_loss_detected_within_three_heartbeat_periods(bus):
     from hexaglide_drivers.master import DriveMaster
-    port, hub, mock = bus
-    cfg = _master_cfg(port, cycle={"max_missed_tpdo": 1000})   # only the heartbeat consumer may detect it here
+    spec, mock = bus
+    cfg = _master_cfg(spec, cycle={"max_missed_tpdo": 1000})   # only the heartbeat consumer may detect it here
     master = DriveMaster(cfg)
     try:
         master.configure()
@@ -212,13 +217,13 @@ def test_master_gone_mock_drives_quick_stop(bus, proc_manager):
     import canopen
     from hexaglide_drivers import cia402 as ds
     from hexaglide_drivers.config import eds_path
-    port, hub, mock = bus
+    spec, mock = bus
     over = ('"{cycle: {period: 0.01, max_missed_tpdo: 60}, drives: {heartbeat_period: 0.4, master_heartbeat_timeout: 1.5},'
             ' master: {sdo_timeout: 2.0, state_timeout: 20.0, boot_timeout: 20.0}}"')
     drv = proc_manager.start("hexaglide_drivers", "canopen_driver",
-                             ros_args=params(port=port, autostart=True) + ["-p", f"overrides:={over}"])
+                             ros_args=params(**spec.mock_params(), autostart=True) + ["-p", f"overrides:={over}"])
     drv.wait_for_log(r"SYNC cycle running", timeout=90)
-    sniff = can.Bus(interface="remote", channel=f"ws://127.0.0.1:{port}/")
+    sniff = _sniffer(spec)
     try:
         # wait for the drives to report OPERATION ENABLED in their TPDOs (statusword at bytes 4..5)
         seen = {}
@@ -244,8 +249,8 @@ def test_master_gone_mock_drives_quick_stop(bus, proc_manager):
     finally:
         sniff.shutdown()
     # ask the drives over SDO: all in QUICK STOP ACTIVE
-    net = canopen.Network()
-    net.connect(interface="remote", channel=f"ws://127.0.0.1:{port}/")
+    net = canopen.Network(_sniffer(spec))
+    net.connect()
     try:
         states = []
         for nid in range(1, 7):
@@ -259,9 +264,10 @@ def test_master_gone_mock_drives_quick_stop(bus, proc_manager):
 
 
 def test_driver_node_refuses_over_budget_config(bus, proc_manager):
-    port, hub, mock = bus
+    spec, mock = bus
     drv = proc_manager.start("hexaglide_drivers", "canopen_driver",
-                             ros_args=params(port=port, autostart=True) + ["-p", 'overrides:="{cycle: {period: 0.002}}"'])
+                             ros_args=params(**spec.mock_params(), autostart=True)
+                             + ["-p", 'overrides:="{cycle: {period: 0.002}}"'])
     m = drv.wait_for_log(r"configure failed: bus load over budget[\s\S]*REFUSED", timeout=60)
     assert "RPDO2" in drv.log_text() and "kbit/s" in drv.log_text()
     assert m
@@ -271,11 +277,12 @@ def test_driver_node_joint_states_jog_services_diagnostics(bus, proc_manager):
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
-    port, hub, mock = bus
+    spec, mock = bus
     over = ('"{cycle: {period: 0.01, max_missed_tpdo: 60}, drives: {heartbeat_period: 0.4, master_heartbeat_timeout: 1.5},'
             ' master: {sdo_timeout: 2.0, state_timeout: 20.0, boot_timeout: 20.0}}"')
     drv = proc_manager.start("hexaglide_drivers", "canopen_driver",
-                             ros_args=params(port=port, autostart=True, jog_velocity=0.05) + ["-p", f"overrides:={over}"])
+                             ros_args=params(**spec.mock_params(), autostart=True, jog_velocity=0.05)
+                             + ["-p", f"overrides:={over}"])
     drv.wait_for_log(r"SYNC cycle running", timeout=90)
     with RosTestNode() as rt:
         rt.subscribe_collect("/hexaglide/drivers/joint_states", JointState)
@@ -296,22 +303,22 @@ def test_driver_node_joint_states_jog_services_diagnostics(bus, proc_manager):
         r = rt.call_service(Trigger, "/hexaglide/drivers/halt", timeout=30)
         assert r.success, r.message
         rt.wait_for_messages("/diagnostics", 1, timeout=30, predicate=lambda a: any(
-            s.name == "hexaglide_drivers: bus" and s.message.startswith("halted") for s in a.status))
+            s.name == "canopen_driver: bus" and s.message.startswith("halted") for s in a.status))
         r = rt.call_service(Trigger, "/hexaglide/drivers/recover", timeout=60)
         assert r.success, r.message
         n_before = len(rt.messages("/diagnostics"))
 
         def bus_msgs():
             return [(s.message, [kv.value for kv in s.values if kv.key == "halt_reason"])
-                    for a in rt.messages("/diagnostics")[n_before:] for s in a.status if s.name == "hexaglide_drivers: bus"]
+                    for a in rt.messages("/diagnostics")[n_before:] for s in a.status if s.name == "canopen_driver: bus"]
         def recovered():
             for a in rt.messages("/diagnostics")[n_before:]:
-                if any(s.name == "hexaglide_drivers: bus" and s.message == "ok" for s in a.status):
+                if any(s.name == "canopen_driver: bus" and s.message == "ok" for s in a.status):
                     return a
             return None
         diag = wait_for(recovered, 30, 0.05, raise_on_timeout=False)
         assert diag is not None, f"bus diagnostics after recover: {bus_msgs()[-3:]}"
-        drives = [s for s in diag.status if s.name.startswith("hexaglide_drivers: slider_")]
+        drives = [s for s in diag.status if s.name.startswith("canopen_driver: slider_")]
         assert len(drives) == 6
         assert all(s.message == "OPERATION ENABLED" for s in drives), [s.message for s in drives]
         keys = {kv.key for kv in drives[0].values}

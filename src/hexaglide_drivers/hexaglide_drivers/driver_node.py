@@ -242,13 +242,14 @@ class CanopenDriverNode(LifecycleNode):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         if self.master is None:
-            st = DiagnosticStatus(name="hexaglide_drivers: bus", hardware_id="canopen",
+            st = DiagnosticStatus(name=f"{self.get_name()}: bus", hardware_id="canopen",
                                   level=DiagnosticStatus.WARN if not self._last_error else DiagnosticStatus.ERROR,
                                   message=self._last_error or "not configured")
             arr.status.append(st)
         else:
             for d in self.master.diagnostics():
-                st = DiagnosticStatus(name=d["name"], hardware_id=d["hardware_id"], level=bytes([d["level"]]),
+                st = DiagnosticStatus(name=f"{self.get_name()}: {d['name']}", hardware_id=d["hardware_id"],
+                                      level=bytes([d["level"]]),
                                       message=d["message"][:500])
                 st.values = [KeyValue(key=k, value=str(v)) for k, v in d["values"].items()]
                 arr.status.append(st)

@@ -547,8 +547,11 @@ class Controller:
         if out is not None:
             _, pose_c, twist_c, accel_c = out
             self._pose_cmd, self._twist_cmd, self._accel_cmd = pose_c, twist_c, accel_c
-        ok, why = self.supervisor.command_within_limits(s.position, s.velocity, s.acceleration, self._prev_lamdd)
-        if not ok:   # backstop: never send a command outside the limits
+        # backstop: never send a command outside the limits (not under control, the command holds the measured
+        # position and the generator only follows it)
+        ok, why = (self.supervisor.command_within_limits(s.position, s.velocity, s.acceleration, self._prev_lamdd)
+                   if under_control else (True, ""))
+        if not ok:
             self.violations += 1
             self.events.append((now, f"command backstop: {why}"))
             lam = np.minimum(np.maximum(self.gen.state.position, self.supervisor.hard_lo), self.supervisor.hard_hi)
