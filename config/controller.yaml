@@ -12,8 +12,9 @@ controller:
                                      # (4 ms) minus the servo's residual lag (0.5 ms on the mock drives' plant,
                                      # tests/test_controller_plant.py); calibrate on the rig (bench_controller)
     feedback_delay: 0.004            # [s] age of the slider feedback (TPDO sampled at the previous SYNC)
-    soft_start_scale: 0.3            # soft start / resume use this fraction of the v/a/j limits
-    park_scale: 0.3                  # soft park on shutdown
+    soft_start_scale: 0.1            # soft start / resume: this fraction of the a/j limits (3 m/s^2, 150 m/s^3)
+    soft_start_velocity_scale: 0.3   # ... and this fraction of the velocity limit (the offset rides on the setpoint)
+    park_scale: 0.1                  # soft park on shutdown
     park_pose: []                    # [x, y, z, roll, pitch, yaw]; [] = home pose of hexaglide.yaml
     synchronization: time            # ruckig synchronization: time | phase | none
     limit_scale: 1.0                 # commanded v/a/j limits = limit_scale x the robot limits (<= 1)

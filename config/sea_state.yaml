@@ -9,7 +9,8 @@ sea_state:
     preset: ""                 # optional config/sea_states/<name>.yaml: its keys replace the defaults below;
                                # parameters given with non-default values still win over the preset
     rate_hz: 100.0             # publish rate of /hexaglide/setpoint/trajectory and /pose [Hz]
-    preview_horizon_s: 0.05    # future points in each trajectory message, up to this far ahead [s] (0: none)
+    preview_horizon_s: 0.2     # future points in each trajectory message, up to this far ahead [s] (0: none):
+                               # the controller rides out a late message on them
     preview_step_s: 0.01       # spacing of the future points [s]
     frame_id: hexaglide_base
     publish_pose: true         # also publish geometry_msgs/PoseStamped on /hexaglide/setpoint/pose

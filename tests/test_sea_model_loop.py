@@ -1,6 +1,6 @@
 """The complete HIL loop in CI, every part its installed executable:
 
-    sea_model -> /hexaglide/setpoint/trajectory -> controller -> CAN (hub) -> mock_drives (plant + rotor thrust
+    sea_model -> /hexaglide/setpoint/trajectory -> controller (adapter -> real-time core) -> CAN -> mock_drives (plant + rotor thrust
     model + mock balance) -> /hexaglide/balance/wrench -> sea_model (inertial compensation with the controller's
     /hexaglide/platform/command) -> ...
 
@@ -8,9 +8,8 @@ Asserts the loop runs stably: the controller tracks, the sea model never safe-st
 rotor thrust (payload weight and inertia removed), the thrust moves the floater downwind and pitches it. Prints the
 measured loop delay (setpoint -> measured platform pose) and the wrench age.
 
-CI setting: the shared 2-core machine runs several engineers' loops at once, so this test runs the drive cycle at
-100 Hz with relaxed drive timeouts (``RIG_OVERRIDES``, applied to the controller and the mock drives alike); the
-product default (config/drives.yaml) stays 250 Hz.
+The drives run the rig's configuration (config/drives.yaml: 4 ms SYNC, its heartbeat and TPDO timeouts) on the
+test's CAN bus (udp_multicast in the run's private network namespace); the loop runs 60 s and must not fault.
 """
 from __future__ import annotations
 
@@ -24,9 +23,7 @@ from rosproc import RosTestNode, params, wait_for
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-# single-quoted so that the ROS argument parser passes the YAML mapping on as a string parameter
-RIG_OVERRIDES = ("'{cycle: {period: 0.01, max_missed_tpdo: 15}, drives: {heartbeat_period: 0.5, "
-                 "master_heartbeat_timeout: 1.5}, master: {state_timeout: 5.0}}'")
+LOOP_DURATION = 60.0      # [s] closed loop with no fault
 
 
 def _status(rt, name):
@@ -45,35 +42,22 @@ def _trigger(rt, name, timeout=30.0):
     return rt.call_service(Trigger, f"/hexaglide/controller/{name}", Trigger.Request(), timeout=timeout)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "open defect (issues 4/7): in the full loop the controller's drive master stalls for > 1.5 s (mock drives "
-    "report SYNC lost, EMCY 0x8700, then no TPDO) before or during tracking; every run on 2026-12-13 faulted. "
-    "The sea model itself is verified closed-loop against an ideal-robot stand-in (tests/test_sea_model_node.py)."))
-def test_full_hil_loop_sea_model_controller_can_mock_drives(proc_manager, can_hub):
+def test_full_hil_loop_sea_model_controller_can_mock_drives(proc_manager, can_bus):
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import JointState
     from hexaglide_drivers.aero_model import RotorThrustModel
     from hexaglide_hil.setpoint_msgs import pose_stamped_to_pose
 
-    proc_manager.start("hexaglide_drivers", "mock_drives", ros_args=params(
-        interface="remote", channel=can_hub.channel, port=can_hub.port, aero_model="rotor_thrust",
-        overrides=RIG_OVERRIDES))
-    ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(
-        bus_interface="remote", bus_channel=can_hub.channel, bus_port=can_hub.port, drive_overrides=RIG_OVERRIDES))
+    mock = proc_manager.start("hexaglide_drivers", "mock_drives", ros_args=params(
+        **can_bus.mock_params(), aero_model="rotor_thrust", realtime_priority=30))
+    ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(**can_bus.controller_params()))
     with RosTestNode() as rt:
         rt.subscribe_collect("/diagnostics", DiagnosticArray)
-        wait_for(lambda: _status(rt, "hexaglide/controller")[2].get("homed") == "True", 120,
+        wait_for(lambda: _status(rt, "controller: state")[2].get("homed") == "True", 120,
                  message="controller did not boot and home the mock drives")
-        # arm (retry with recover: on the shared CI machine a heartbeat can be late during enable)
-        t_arm = time.time() + 90.0
-        while True:
-            r = _trigger(rt, "arm")
-            if r.success:
-                break
-            assert time.time() < t_arm, f"arm failed: {r.message}"
-            _trigger(rt, "recover")
-            time.sleep(1.0)
+        r = _trigger(rt, "arm")
+        assert r.success, r.message
         sea = proc_manager.start("hexaglide_hil", "sea_model", ros_args=params(**{
             "waves.kind": "jonswap", "waves.hs": 3.0, "waves.tp": 10.0, "waves.ramp_time": 30.0,
             "aero.ramp_time": 3.0, "diagnostics_period": 0.5}))
@@ -81,18 +65,24 @@ def test_full_hil_loop_sea_model_controller_can_mock_drives(proc_manager, can_hu
         comp = rt.subscribe_collect("/hexaglide/sea_model/aero_wrench", WrenchStamped)
         states = rt.subscribe_collect("/hexaglide/sea_model/floater_state", JointState)
         poses = rt.subscribe_collect("/hexaglide/platform/pose", PoseStamped)
-        errs = rt.subscribe_collect("/hexaglide/tracking_error", TwistStamped)
-        wait_for(lambda: _status(rt, "hexaglide/controller")[2].get("state") == "tracking", 60,
+        wait_for(lambda: _status(rt, "controller: state")[2].get("state") == "tracking", 60,
                  message="controller did not soft-start onto the sea model's setpoints")
-        t_end = time.time() + 20.0
+        assert _trigger(rt, "reset_statistics").success
+        t_end = time.time() + LOOP_DURATION
+        ctl_states = set()
         modes = set()
         while time.time() < t_end:
             time.sleep(0.5)
             lvl, msg, kv = _status(rt, "hexaglide/sea_model")
             modes.add(kv.get("mode"))
-            assert ctl.alive and sea.alive
+            ctl_states.add(_status(rt, "controller: state")[2].get("state"))
+            assert ctl.alive() and sea.alive() and mock.alive()
         lvl, msg, kv = _status(rt, "hexaglide/sea_model")
-        ctl_state = _status(rt, "hexaglide/controller")[2].get("state")
+        ctl_state = _status(rt, "controller: state")[2].get("state")
+        timing = _status(rt, "controller: timing")[2]
+        print("controller timing:", {k: timing.get(k) for k in ("cycles", "missed_deadlines", "period_jitter_p99_ms",
+                                                                 "compute_p99_ms", "setpoint_to_rpdo_p99_ms")})
+        assert ctl_states == {"tracking"}, f"the controller left tracking: {ctl_states}"
         print("sea_model diagnostics:", {k: kv.get(k) for k in (
             "mode", "model_time", "delay_compensation", "measured_lag_s", "wrench_age_s", "wrench_samples",
             "inertial_compensation_source", "aero_clipped", "overruns", "tick_compute_mean_us", "inertial_loop_gain")})
@@ -116,11 +106,10 @@ def test_full_hil_loop_sea_model_controller_can_mock_drives(proc_manager, can_hu
         print(f"floater surge {js.position[0]:.2f} m, heave {js.position[2]:.2f} m, pitch "
               f"{math.degrees(js.position[4]):.2f} deg (full scale)")
         assert js.position[0] > 1.0 and js.position[4] > math.radians(0.5)
-        # the rig tracks the sea model's setpoints
-        e = np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z, m.twist.angular.x, m.twist.angular.y,
-                       m.twist.angular.z] for m in list(errs)[-200:] if m.header.frame_id == "tracking"])
-        assert e.shape[0] > 20
-        rms = np.sqrt(np.mean(e ** 2, axis=0))
+        # the rig tracks the sea model's setpoints (every cycle's record, seen by the adapter)
+        tr = _status(rt, "controller: tracking")[2]
+        assert int(tr["samples"]) > 0.5 * LOOP_DURATION * 50
+        rms = np.array([float(tr[f"rms_{d}"]) for d in ("x", "y", "z", "roll", "pitch", "yaw")])
         print(f"TCP tracking RMS: x {rms[0] * 1e3:.3f} mm, z {rms[2] * 1e3:.3f} mm, pitch "
               f"{math.degrees(rms[4]):.4f} deg")
         assert rms[0] < 5e-3 and rms[2] < 5e-3

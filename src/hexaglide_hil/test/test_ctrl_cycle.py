@@ -20,6 +20,11 @@ def robot():
     return load_robot()
 
 
+# Motion law 1 at 0.5 m / 0.7 Hz starts at full speed (2.2 m/s, no ramp): the default soft start (gentle, for sea
+# states that ramp in) would take seconds to catch it, so these tests soft-start with 0.3 of the a/j limits.
+FAST_SOFT_START = {"soft_start_scale": 0.3, "soft_start_velocity_scale": 0.3}
+
+
 class Rig:
     """Controller + ideal drives: the measured position is the command of the previous cycle."""
 
@@ -27,7 +32,7 @@ class Rig:
         self.robot = robot
         self.clock = Clock()
         self.t0 = self.clock.t
-        self.ctl = Controller(robot, cfg or ControllerConfig(), DT, clock=self.clock)
+        self.ctl = Controller(robot, cfg or ControllerConfig(**FAST_SOFT_START), DT, clock=self.clock)
         self.lam = np.zeros(6)
         self.cmds = []
         self.homed = True
@@ -183,7 +188,7 @@ def test_fuzzed_setpoints_never_produce_a_command_outside_the_limits(robot):
     rng = np.random.default_rng(42)
     # feedforward off: the forces do not affect the motion limits and the fuzz stays within the time budget
     # (and FK/dynamics off the setpoint every 4th cycle: they do not move the sliders)
-    rig = Rig(robot, ControllerConfig(feedforward="none", transition_dynamics_every=4,
+    rig = Rig(robot, ControllerConfig(feedforward="none", transition_dynamics_every=4, **FAST_SOFT_START,
                                       supervisor=SupervisorConfig(min_message_interval=0.0)))
     rig.step(2, stream=False)
     rig.ctl.arm()

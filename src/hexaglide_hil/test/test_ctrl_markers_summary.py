@@ -30,19 +30,21 @@ def test_markers_cover_rails_sliders_legs_platform_payload():
 
 def test_session_stats_rms_max_and_report():
     st = SessionStats()
-    st.add_error([1.0] * 6, "tracking")          # not collecting yet: ignored
+    tracking = {"samples": "2", "rms_x": "0.002", "max_x": "0.003", "rms_roll": "0.01", "max_roll": "0.01"}
+    tracking.update({f"peak_force_slider_{i + 1}": "450.0" if i == 5 else "100.0" for i in range(6)})
+    tracking.update({f"max_force_slider_{i + 1}": "450.0" for i in range(6)})
+    st.add_diagnostic("controller: tracking", tracking)
+    st.add_diagnostic("controller: timing", {"cycles": "100", "missed_deadlines": "0", "missed_fraction": "0",
+                                             "period_ms": "4", "transport": "udp_multicast", "realtime": "True"})
+    st.add_diagnostic("controller: state", {"state": "tracking", "feedforward": "full"})
     st.collecting = True
-    for e in ([0.001, 0, 0, 0, 0, 0], [-0.003, 0, 0, 0.01, 0, 0]):
-        st.add_error(e, "tracking")
-    st.add_error([0.5] * 6, "soft_start")        # only tracking counts
-    st.add_force([100, -200, 0, 0, 0, 450])
-    st.add_diagnostic("hexaglide/controller", {f"max_force_slider_{i + 1}": "450.0" for i in range(6)})
-    st.add_diagnostic("hexaglide/controller/timing", {"cycles": "100", "missed_deadlines": "0"})
+    st.add_diagnostic("controller: state", {"state": "holding", "reason": "setpoint stall"})
     assert st.n_err == 2
-    np.testing.assert_allclose(st.rms[0], np.sqrt((0.001 ** 2 + 0.003 ** 2) / 2))
-    assert st.err_max[0] == 0.003 and st.peak_force[1] == 200
+    assert st.rms[0] == 0.002 and st.err_max[0] == 0.003 and st.peak_force[5] == 450.0
     text = st.report()
-    assert "slider_6:   450.0 N of   450.0 N (100.0 %)" in text and "missed deadlines 0" in text
+    assert "slider_6:   450.0 N of   450.0 N (100.0 %)" in text
+    assert "missed deadlines 0 (0.000 %), SYNC period 4 ms over udp_multicast (SCHED_FIFO)" in text
+    assert "left tracking during the run: holding: setpoint stall" in text
 
 
 def test_bringup_helpers():

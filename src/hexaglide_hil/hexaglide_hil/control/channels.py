@@ -48,7 +48,7 @@ def core_layout() -> Layout:
 
 # ----------------------------------------------------------------------------------------------- records
 SCALAR_FIELDS = ("cycle", "t", "state", "compute_s", "io_s", "sync_late_s", "sync_mono_s", "skipped",
-                 "fresh_mask", "all_enabled", "halted", "setpoint_stamp", "setpoint_received", "rpdo_wall_s",
+                 "fresh_mask", "all_enabled", "halted", "setpoint_published", "setpoint_received", "rpdo_wall_s",
                  "reserved_0", "reserved_1")
 VECTOR_FIELDS = ("lam_meas", "lamd_meas", "force_meas", "lam_cmd", "lamd_cmd", "lamdd_cmd", "force_ff", "pose_cmd",
                  "twist_cmd", "accel_cmd", "pose_ref_meas", "statusword", "drive_state")
@@ -74,7 +74,7 @@ def pack_record(rec: CycleRecord, fb: Any, row: np.ndarray) -> None:
     row[_S["fresh_mask"]] = float(sum(1 << k for k in range(N) if fb.fresh[k]))
     row[_S["all_enabled"]] = 1.0 if fb.all_enabled else 0.0
     row[_S["halted"]] = 1.0 if fb.halted else 0.0
-    row[_S["setpoint_stamp"]] = rec.setpoint_stamp
+    row[_S["setpoint_published"]] = rec.setpoint_published
     row[_S["setpoint_received"]] = rec.setpoint_received
     for name in ("lam_meas", "lamd_meas", "force_meas", "lam_cmd", "lamd_cmd", "lamdd_cmd", "force_ff", "pose_cmd",
                  "twist_cmd", "accel_cmd"):

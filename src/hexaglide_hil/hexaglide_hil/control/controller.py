@@ -72,8 +72,10 @@ class ControllerConfig:
     velocity_feedforward: bool = True
     command_lead: float = 0.0035        # setpoint sampled this far ahead: the known command loop delay [s]
     feedback_delay: float = 0.004       # age of the slider feedback relative to the cycle start [s]
-    soft_start_scale: float = 0.3       # fraction of the v/a/j limits used by soft start and resume
-    park_scale: float = 0.3
+    soft_start_scale: float = 0.1       # fraction of the a/j limits used by soft start and resume
+    soft_start_velocity_scale: float = 0.3  # fraction of the velocity limit for the soft start's offset (it rides on
+                                        # the moving setpoint: their sum must stay within the full limits)
+    park_scale: float = 0.1
     park_pose: tuple = ()               # () = robot home pose
     synchronization: str = "time"
     limit_scale: float = 1.0            # commanded v/a/j limits = limit_scale x hexaglide.yaml limits
@@ -88,6 +90,7 @@ class ControllerConfig:
     @classmethod
     def from_dict(cls, data: dict, where: str = "controller.yaml") -> "ControllerConfig":
         sec = Section(data, where, "controller.ros__parameters")
+        d = cls()                                   # the defaults: the dataclass is their one source
 
         def vec(key: str) -> tuple:
             if not sec.has(key) or sec.raw(key) in (None, [], ()):
@@ -100,23 +103,26 @@ class ControllerConfig:
         park = () if not sec.has("park_pose") or sec.raw("park_pose") in (None, [], ()) else tuple(
             sec.vector("park_pose", N))
         return cls(
-            robot_config=sec.string("robot_config", "hexaglide.yaml"),
-            include_payload=sec.boolean("include_payload", True),
-            feedforward=sec.string("feedforward", "full", choices=FEEDFORWARD_MODES),
-            velocity_feedforward=sec.boolean("velocity_feedforward", True),
-            command_lead=sec.number("command_lead", 0.0035, min=0.0, max=0.5),
-            feedback_delay=sec.number("feedback_delay", 0.004, min=0.0, max=0.5),
-            soft_start_scale=sec.number("soft_start_scale", 0.3, min=0.01, max=1.0),
-            park_scale=sec.number("park_scale", 0.3, min=0.01, max=1.0),
+            robot_config=sec.string("robot_config", d.robot_config),
+            include_payload=sec.boolean("include_payload", d.include_payload),
+            feedforward=sec.string("feedforward", d.feedforward, choices=FEEDFORWARD_MODES),
+            velocity_feedforward=sec.boolean("velocity_feedforward", d.velocity_feedforward),
+            command_lead=sec.number("command_lead", d.command_lead, min=0.0, max=0.5),
+            feedback_delay=sec.number("feedback_delay", d.feedback_delay, min=0.0, max=0.5),
+            soft_start_scale=sec.number("soft_start_scale", d.soft_start_scale, min=0.01, max=1.0),
+            soft_start_velocity_scale=sec.number("soft_start_velocity_scale", d.soft_start_velocity_scale, min=0.01,
+                                                 max=1.0),
+            park_scale=sec.number("park_scale", d.park_scale, min=0.01, max=1.0),
             park_pose=park,
-            synchronization=sec.string("synchronization", "time", choices=("time", "phase", "none")),
-            limit_scale=sec.number("limit_scale", 1.0, min=0.01, max=1.0),
+            synchronization=sec.string("synchronization", d.synchronization, choices=("time", "phase", "none")),
+            limit_scale=sec.number("limit_scale", d.limit_scale, min=0.01, max=1.0),
             velocity_limit=vec("velocity_limit"),
             acceleration_limit=vec("acceleration_limit"),
             jerk_limit=vec("jerk_limit"),
-            belt_stiffness=sec.number("belt_stiffness", 0.0, min=0.0),
-            feedforward_midpoint=sec.boolean("feedforward_midpoint", True),
-            transition_dynamics_every=sec.integer("transition_dynamics_every", 1, min=1, max=100),
+            belt_stiffness=sec.number("belt_stiffness", d.belt_stiffness, min=0.0),
+            feedforward_midpoint=sec.boolean("feedforward_midpoint", d.feedforward_midpoint),
+            transition_dynamics_every=sec.integer("transition_dynamics_every", d.transition_dynamics_every,
+                                                  min=1, max=100),
             supervisor=SupervisorConfig.from_section(sec.section("supervisor", {})),
         )
 
@@ -174,8 +180,8 @@ class CycleRecord:
     pose_ref_meas: np.ndarray | None    # commanded pose the measurement should match (delay-aligned)
     compute_s: float
     reason: str
-    setpoint_stamp: float = math.nan    # source stamp of the setpoint in use (wall clock) [s]
-    setpoint_received: float = math.nan  # ... and when the adapter received it [s]
+    setpoint_published: float = math.nan  # DDS source timestamp of the setpoint in use (wall clock) [s]
+    setpoint_received: float = math.nan   # ... and when the adapter received it [s]
 
 
 # ----------------------------------------------------------------------------------------------- pose setpoints
@@ -220,7 +226,7 @@ class Controller:
         self.dt = float(dt)
         self.clock = clock
         self.limits = cfg.slider_limits(robot)
-        self.soft_limits = self.limits.scaled(cfg.soft_start_scale)
+        self.soft_limits = self.limits.scaled(cfg.soft_start_scale, velocity_factor=cfg.soft_start_velocity_scale)
         self.park_limits = self.limits.scaled(cfg.park_scale)
         self.supervisor = Supervisor(robot, self.limits, cfg.supervisor, self.dt)
         self.gen = SliderTrajectory(self.limits, self.dt, cfg.synchronization)
@@ -593,6 +599,6 @@ class Controller:
         self.record = CycleRecord(now, self._cycle, self.state, lam_m, fb.velocity, fb.force, cmd.position,
                                   s.velocity, s.acceleration, cmd.force, self._pose_cmd, self._twist_cmd,
                                   self._accel_cmd, ref, time.perf_counter() - t_start, self.reason,
-                                  sp.stamp if sp is not None else math.nan,
+                                  sp.published if sp is not None else math.nan,
                                   sp.received if sp is not None else math.nan)
         return cmd

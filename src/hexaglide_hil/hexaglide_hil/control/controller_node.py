@@ -202,7 +202,7 @@ class ControllerNode(Node):
         self.core.region["setpoint"].write(pack_setpoint(v.setpoint, self.validator.feedforward, self._msg_id,
                                                          self._sp_buf))
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_trajectory(self, msg: MultiDOFJointTrajectory, info: dict) -> None:
         received = time.time()
         try:
             stamp_ns, frame, offs, poses, twists, accels = spm.parse_trajectory(msg)
@@ -214,15 +214,15 @@ class ControllerNode(Node):
         stamp = stamp_ns * 1e-9
         self._submit(Setpoint(stamp, frame, stamp + np.asarray(offs, dtype=float), np.asarray(poses, dtype=float),
                               np.asarray(twists, dtype=float), np.asarray(accels, dtype=float), received,
-                              "trajectory"))
+                              "trajectory", published=info["source_timestamp"] * 1e-9))
 
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _on_pose(self, msg: PoseStamped, info: dict) -> None:
         received = time.time()
         stamp = spm.stamp_to_ns(msg.header.stamp) * 1e-9
         pose = np.asarray(spm.pose_stamped_to_pose(msg), dtype=float)
         twist, accel = self._pose_diff(stamp, pose)
         self._submit(Setpoint(stamp, msg.header.frame_id, np.array([stamp]), pose[None, :], twist[None, :],
-                              accel[None, :], received, "pose"))
+                              accel[None, :], received, "pose", published=info["source_timestamp"] * 1e-9))
 
     # -------------------------------------------------------------------- records, replies, liveness
     def _drain(self) -> None:

@@ -19,7 +19,7 @@ N = 6
 MAX_POINTS = 64                              # points of one setpoint message the core can hold
 SOURCES = ("trajectory", "pose")
 FEEDFORWARD_MODES = ("none", "merlet", "full")
-_HEAD = 6                                    # K, stamp, received, source, feedforward mode, message id
+_HEAD = 7                          # K, stamp, received, source, feedforward mode, message id, published
 
 
 def setpoint_capacity(max_points: int = MAX_POINTS) -> int:
@@ -105,7 +105,7 @@ def pack_setpoint(sp: Setpoint, feedforward: str, message_id: int, out: np.ndarr
     """A prepared setpoint as one float64 vector (a view of ``out``) for :class:`LatestSlot`."""
     k = sp.t.shape[0]
     out[:_HEAD] = (k, sp.stamp, sp.received, SOURCES.index(sp.source), FEEDFORWARD_MODES.index(feedforward),
-                   message_id)
+                   message_id, sp.published)
     i = _HEAD
     for arr in (sp.t, sp.lam, sp.lamd, sp.lamdd, sp.lin, sp.coef):
         flat = np.asarray(arr, dtype=float).reshape(-1)
@@ -147,7 +147,7 @@ class SetpointReader:
         t, lam, lamd, lamdd, lin = views
         self.message_id = int(buf[5])
         sp = Setpoint(float(buf[1]), "hexaglide_base", t, lin[:, 6:12], lin[:, 12:18], lin[:, 18:24],
-                      float(buf[2]), SOURCES[int(buf[3])], lam, lamd, lamdd, lin[:, 0:6], coef, lin)
+                      float(buf[2]), SOURCES[int(buf[3])], lam, lamd, lamdd, lin[:, 0:6], coef, lin, float(buf[6]))
         return sp, FEEDFORWARD_MODES[int(buf[4])]
 
     def commit(self) -> None:

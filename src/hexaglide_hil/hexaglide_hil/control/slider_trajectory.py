@@ -58,10 +58,12 @@ class SliderLimits:
                 vals[name] = np.array(vec)
         return cls(**vals)
 
-    def scaled(self, factor: float) -> "SliderLimits":
-        """Limits scaled by ``factor`` (0, 1] (soft start, park)."""
+    def scaled(self, factor: float, velocity_factor: float | None = None) -> "SliderLimits":
+        """Acceleration and jerk limits scaled by ``factor`` (0, 1], the velocity limit by ``velocity_factor``
+        (default ``factor``): soft start keeps the velocity to catch a moving setpoint, park scales all three."""
         f = float(min(max(factor, 1e-3), 1.0))
-        return SliderLimits(self.v_max * f, self.a_max * f, self.j_max * f)
+        fv = f if velocity_factor is None else float(min(max(velocity_factor, 1e-3), 1.0))
+        return SliderLimits(self.v_max * fv, self.a_max * f, self.j_max * f)
 
 
 def clamp_target(vel: np.ndarray, acc: np.ndarray, limits: SliderLimits, margin: float = 0.995

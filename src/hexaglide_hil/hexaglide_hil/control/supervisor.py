@@ -47,6 +47,7 @@ class Setpoint:
     tau: np.ndarray | None = None         # (K, 6) feedforward of each point, filled by the controller
     coef: np.ndarray | None = None        # (K-1, 6, 6) slider interpolation polynomials, filled by the controller
     lin: np.ndarray | None = None         # (K, 24) [tau, pose, twist, accel] for linear interpolation
+    published: float = math.nan           # DDS source timestamp of the message (wall clock) [s]
 
     @property
     def t_end(self) -> float:
@@ -74,24 +75,25 @@ class SupervisorConfig:
     stroke_margin: float | None = None  # None: robot.slider_margin from hexaglide.yaml
     workspace_check_every: int = 5      # robot.check of a commanded pose off the setpoint every N cycles
     limit_tolerance: float = 1e-6       # relative tolerance of the command limit checks
-    min_message_interval: float = 0.03  # messages closer than this are skipped while the latest still covers [s]
-    workspace_check_points: int = 4     # robot.check on at most this many points per message (0 = all)
+    min_message_interval: float = 0.0   # messages closer than this are skipped while the latest still covers [s]
+    workspace_check_points: int = 0     # robot.check on at most this many points per message (0 = all)
 
     @classmethod
     def from_section(cls, sec: Section) -> "SupervisorConfig":
         margin = sec.raw("stroke_margin", None)
+        d = cls()                                   # the defaults: the dataclass is their one source
         return cls(
-            frame_id=sec.string("frame_id", BASE_FRAME),
-            stall_timeout=sec.number("stall_timeout", 0.1, min=0.0, min_exclusive=True),
-            max_extrapolation=sec.number("max_extrapolation", 0.05, min=0.0),
-            max_future=sec.number("max_future", 0.5, min=0.0),
-            max_step=sec.number("max_step", 0.01, min=0.0, min_exclusive=True),
-            follow_factor=sec.number("follow_factor", 1.25, min=1.0),
+            frame_id=sec.string("frame_id", d.frame_id),
+            stall_timeout=sec.number("stall_timeout", d.stall_timeout, min=0.0, min_exclusive=True),
+            max_extrapolation=sec.number("max_extrapolation", d.max_extrapolation, min=0.0),
+            max_future=sec.number("max_future", d.max_future, min=0.0),
+            max_step=sec.number("max_step", d.max_step, min=0.0, min_exclusive=True),
+            follow_factor=sec.number("follow_factor", d.follow_factor, min=1.0),
             stroke_margin=None if margin is None else sec.number("stroke_margin", min=0.0),
-            workspace_check_every=sec.integer("workspace_check_every", 5, min=1, max=1000),
-            limit_tolerance=sec.number("limit_tolerance", 1e-6, min=0.0),
-            min_message_interval=sec.number("min_message_interval", 0.03, min=0.0, max=1.0),
-            workspace_check_points=sec.integer("workspace_check_points", 4, min=0, max=1000),
+            workspace_check_every=sec.integer("workspace_check_every", d.workspace_check_every, min=1, max=1000),
+            limit_tolerance=sec.number("limit_tolerance", d.limit_tolerance, min=0.0),
+            min_message_interval=sec.number("min_message_interval", d.min_message_interval, min=0.0, max=1.0),
+            workspace_check_points=sec.integer("workspace_check_points", d.workspace_check_points, min=0, max=1000),
         )
 
 

@@ -59,7 +59,7 @@ class TimingStats:
         self._last_sync: float | None = None
         self._last_received = math.nan
         self.jitter, self.late, self.compute, self.io = (_Window(window) for _ in range(4))
-        self.setpoint_latency = _Window(window // 16)     # source stamp -> RPDO [s]
+        self.setpoint_latency = _Window(window // 16)     # DDS source timestamp -> RPDO [s]
         self.setpoint_age = _Window(window // 16)         # adapter reception -> RPDO [s]
 
     def add(self, recs: Records) -> None:
@@ -84,7 +84,7 @@ class TimingStats:
         new = np.flatnonzero(np.isfinite(rec_t) & (rec_t != np.concatenate([[self._last_received], rec_t[:-1]])))
         if new.shape[0]:
             rpdo = recs.col("rpdo_wall_s")[new]
-            self.setpoint_latency.add(rpdo - recs.col("setpoint_stamp")[new])
+            self.setpoint_latency.add(rpdo - recs.col("setpoint_published")[new])
             self.setpoint_age.add(rpdo - rec_t[new])
         self._last_received = float(rec_t[-1])
 

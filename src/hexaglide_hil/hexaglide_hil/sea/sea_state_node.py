@@ -49,7 +49,7 @@ EXIT_CONFIG = 3
 
 # Embedded defaults (= config/sea_state.yaml). Nested keys become dotted ROS parameter names.
 DEFAULTS: dict[str, Any] = {
-    "source": "jonswap", "preset": "", "rate_hz": 100.0, "preview_horizon_s": 0.05, "preview_step_s": 0.01,
+    "source": "jonswap", "preset": "", "rate_hz": 100.0, "preview_horizon_s": 0.2, "preview_step_s": 0.01,
     "frame_id": BASE_FRAME, "publish_pose": True, "duration": 600.0, "ramp_time": 5.0, "ramp_out_time": -1.0,
     "offset": [0.0] * 6, "autostart": True, "wait_for_subscribers": True, "start_delay": 0.0,
     "exit_when_done": False, "robot_config": "", "check_dt": 0.01, "limit_fraction": 0.9,
