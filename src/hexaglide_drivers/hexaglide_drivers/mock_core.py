@@ -21,6 +21,8 @@ import time
 import numpy as np
 
 from . import cia402 as ds
+from hexaglide_kinematics.configio import ConfigError
+
 from .config import load_drive_config, parse_overrides
 from .mock_drives import FAULT_KINDS, MockDriveSet
 from .rt_process import EXIT_PEER_LOST, ParentWatch, attach_child
@@ -35,6 +37,7 @@ VECTORS = ("lam", "lamd", "xm", "force", "tau", "pose", "twist", "accel", "aero_
            "error_code", "silent", "no_heartbeat")
 SNAPSHOT_SIZE = len(SCALARS) + N * len(VECTORS)
 COMMAND_WIDTH = 4            # [command id, fault kind index, axis (-1 = all), value (NaN = none)]
+EXIT_CONFIG = 2
 
 
 def mock_layout() -> Layout:
@@ -85,12 +88,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     region = attach_child(args.shm, mock_layout())
     log = logging.getLogger("hexaglide_drivers.mock")
-    cfg = load_drive_config(args.config or None, overrides=parse_overrides(args.overrides) or None)
-    aero = None
-    if args.aero_model == "rotor_thrust":
-        from .aero_model import RotorThrustModel
-        aero = RotorThrustModel.from_params(json.loads(args.aero_params or "{}")).wrench
-    drives = MockDriveSet(cfg, aero=aero, rt_priority=args.rt_priority)
+    try:
+        cfg = load_drive_config(args.config or None, overrides=parse_overrides(args.overrides) or None)
+        aero = None
+        if args.aero_model == "rotor_thrust":
+            from .aero_model import RotorThrustModel
+            aero = RotorThrustModel.from_params(json.loads(args.aero_params or "{}")).wrench
+        drives = MockDriveSet(cfg, aero=aero, rt_priority=args.rt_priority)
+    except (ConfigError, ValueError, OSError) as e:
+        log.error("configuration error: %s", e)
+        return EXIT_CONFIG
     snap_slot, commands, beat = region["snapshot"], region["commands"], region["child_beat"]
     watch = ParentWatch(region["parent_beat"], args.parent_timeout)
     buf = np.zeros(SNAPSHOT_SIZE)

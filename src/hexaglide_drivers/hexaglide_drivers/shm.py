@@ -286,7 +286,7 @@ LEVELS = {"DEBUG": 10, "INFO": 20, "WARNING": 30, "ERROR": 40, "CRITICAL": 50}
 
 def push_text(ring: Ring, level: int, text: str) -> bool:
     """A log line as a uint8 row: [level, len lo, len hi, utf-8 text ...] (truncated to the row)."""
-    data = text.encode("utf-8", "replace")[:ring.width - 3]
+    data = text.encode("utf-8", "replace")[:ring.width - 3].decode("utf-8", "ignore").encode()   # whole characters
     row = np.frombuffer(bytes([level & 0xFF, len(data) & 0xFF, len(data) >> 8]) + data, dtype=np.uint8)
     return ring.push(row)
 

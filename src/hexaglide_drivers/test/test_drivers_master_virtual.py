@@ -22,7 +22,7 @@ _chan = itertools.count()
 
 def _cfg(mech="rigid", **extra):
     over = {"bus": {"interface": "virtual", "channel": f"hexaglide_unit_{next(_chan)}"},
-            "cycle": {"period": 0.01, "max_missed_tpdo": 25},
+            "cycle": {"period": 0.01, "max_missed_tpdo": 25, "realtime_priority": 0},
             "drives": {"heartbeat_period": 0.8, "master_heartbeat_timeout": 5.0},
             "master": {"sdo_timeout": 2.0, "state_timeout": 20.0},
             "mock": {"mechanism": mech, "sync_timeout": 1.0}}
