@@ -126,3 +126,30 @@ def test_recorder_sigkill_then_reindex_keeps_all_but_last_second(proc_manager, t
         assert got == [h for h, _ in entries][:len(got)]       # nothing reordered, nothing foreign
         checked += len(old)
     assert checked >= 100        # (how many depends on how far the publisher keeps up on a loaded machine)
+
+
+def test_recorder_stores_campaign_metadata_with_the_live_sea_state(proc_manager, tmp_path):
+    """note / campaign_metadata parameters + the running sea_state node's parameters (fetched by the recorder)
+    land in metadata.yaml custom_data and in the MCAP campaign record."""
+    note = 'controller B: new pitch law, "run 3"'
+    def quoted(text):          # a YAML string for rcl's parameter parser (as hil_session's ros_params quotes)
+        return '"' + text.replace('"', '\\"') + '"'
+    rec = proc_manager.start('hexaglide_hil', 'recorder', ros_args=params(
+        bag_dir=str(tmp_path), session='campaign', diagnostics_period=0.0, note=quoted(note),
+        campaign_metadata=quoted('{"campaign": "wt_2026_12", "run": 3}')))
+    rec.wait_for_log('recording to', timeout=60)
+    sea = proc_manager.start('hexaglide_hil', 'sea_state', ros_args=params(
+        duration=4.0, **{'jonswap.seed': 7}, wait_for_subscribers=False))
+    rec.wait_for_log(r'campaign: sea state from /sea_state \(seed 7\)', timeout=120)
+    time.sleep(1.0)
+    rec.stop()
+    sea.stop()
+    assert rec.clean_exit(), rec.log_tail()
+    bag = tmp_path / 'campaign'
+    custom = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']['custom_data']
+    assert custom['note'] == note and custom['campaign'] == 'wt_2026_12' and custom['run'] == '3'
+    assert custom['robot_config_hash'].startswith('sha256:') and custom['sea_state_seed'] == '7'
+    assert json.loads(custom['sea_state'])['jonswap.seed'] == 7
+    assert custom['git_revision'] and custom['session'] == 'campaign'
+    from hexaglide_hil.recording.campaign import read_campaign_records
+    assert read_campaign_records(next(bag.glob('*.mcap'))) == custom

@@ -247,7 +247,7 @@ class BagWriter:
         self._ctype = _compression(self.options.compression)
         try:
             if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
-                raise BagError(f'bag directory {self.path} exists and is not an empty directory; not overwriting')
+                raise BagError(f'bag directory {self.path} exists and is not empty (or not a directory); not overwriting')
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise BagError(f'bag directory {self.path}: cannot create it ({exc.strerror or exc})') from None

@@ -162,7 +162,12 @@ def main(args: list[str] | None = None) -> int:
         print(f'recorder: unexpected argument {own[0]!r}: parameters go after --ros-args '
               f'(-p name:=value); see recorder --help', file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except RuntimeError as exc:          # rclpy's RCLError: a -p value that is not YAML
+        text = str(exc).split(', at ')[0]
+        print(f'recorder: bad --ros-args ({text}); quote text values: -p note:=\'"a: b"\'', file=sys.stderr)
+        return 2
     node = None
     rc = 0
     try:

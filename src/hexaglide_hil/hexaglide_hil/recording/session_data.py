@@ -1,0 +1,371 @@
+"""A recorded HIL session as numpy series, read straight from the bag with rosbags (no ROS needed): setpoint,
+measured pose, tracking error, slider state / command / feedforward, balance wrench, controller timing, drive
+states and faults from /diagnostics, the sea's own clock, and the campaign metadata. Topics and fields read:
+docs/recording.md ("Topics and fields report reads").
+"""
+from __future__ import annotations
+
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+T_POSE = '/hexaglide/platform/pose'
+T_SP_TRAJ = '/hexaglide/setpoint/trajectory'
+T_SP_POSE = '/hexaglide/setpoint/pose'
+T_STATE = '/hexaglide/sliders/state'
+T_CMD = '/hexaglide/sliders/command'
+T_FF = '/hexaglide/sliders/feedforward'
+T_ERR = '/hexaglide/tracking_error'
+T_DIAG = '/diagnostics'
+T_WRENCH = '/hexaglide/balance/wrench'
+TIMING_STATUS = 'hexaglide/controller/timing'
+#: /diagnostics keys holding the sea's own time [s] (sea_state: t_motion_s; sea_model: model_time) and the key and
+#: value that say the sea is running
+SEA_TIME_KEYS = ('t_motion_s', 'model_time')
+SEA_RUNNING = (('state', 'running'), ('mode', 'running'))
+EXPECTED = {
+    T_POSE: 'geometry_msgs/msg/PoseStamped',
+    T_SP_TRAJ: 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    T_SP_POSE: 'geometry_msgs/msg/PoseStamped',
+    T_STATE: 'sensor_msgs/msg/JointState',
+    T_CMD: 'sensor_msgs/msg/JointState',
+    T_FF: 'sensor_msgs/msg/JointState',
+    T_ERR: 'geometry_msgs/msg/TwistStamped',
+    T_DIAG: 'diagnostic_msgs/msg/DiagnosticArray',
+    T_WRENCH: 'geometry_msgs/msg/WrenchStamped',
+}
+SLIDERS = [f'slider_{i}' for i in range(1, 7)]
+DOF = ['x', 'y', 'z', 'roll', 'pitch', 'yaw']
+ERR_DOF = ['x', 'y', 'z', 'rot_x', 'rot_y', 'rot_z']
+WRENCH_DOF = ['Fx', 'Fy', 'Fz', 'Mx', 'My', 'Mz']
+STATE_ORDER = ['NOT READY TO SWITCH ON', 'SWITCH ON DISABLED', 'READY TO SWITCH ON', 'SWITCHED ON',
+               'OPERATION ENABLED', 'QUICK STOP ACTIVE', 'FAULT REACTION ACTIVE', 'FAULT']
+
+
+# ---------------------------------------------------------------------------------------------------------
+# rotations (same convention as hexaglide_kinematics.rotations: R = Rz(yaw) Ry(pitch) Rx(roll), q = x,y,z,w)
+# ---------------------------------------------------------------------------------------------------------
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, float)
+    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-300)
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    return np.stack([roll, pitch, yaw], -1)
+
+
+def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle) of R, vectorized (angle < pi)."""
+    cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    ang = np.arccos(cos)
+    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    s = np.sin(ang)
+    scale = np.where(s > 1e-9, ang / np.where(s > 1e-9, 2 * s, 1.0), 0.5)
+    return v * scale[..., None]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# loading
+# ---------------------------------------------------------------------------------------------------------
+
+@dataclass
+class Joint:
+    """JointState series ordered slider_1..slider_6 (NaN where a slider is absent)."""
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+@dataclass
+class Session:
+    bag: str
+    t0_ns: int
+    duration: float
+    topics: dict[str, tuple[str, int]]             # topic -> (type, count)
+    missing: list[str] = field(default_factory=list)
+    wrong_type: list[str] = field(default_factory=list)
+    pose: Optional[tuple[np.ndarray, np.ndarray]] = None          # t (N,), pose (N,6)
+    setpoint: Optional[tuple[np.ndarray, np.ndarray]] = None
+    setpoint_source: str = ''
+    error: Optional[tuple[np.ndarray, np.ndarray]] = None          # t, (N,6) lin [m], rotvec [rad]
+    error_source: str = ''
+    error_states: list[str] = field(default_factory=list)          # header.frame_id = controller state
+    state: Optional[Joint] = None
+    command: Optional[Joint] = None
+    feedforward: Optional[Joint] = None
+    timing: list[tuple[float, dict[str, str]]] = field(default_factory=list)
+    drive_states: dict[str, list[tuple[float, str]]] = field(default_factory=dict)
+    faults: list[tuple[float, str, str]] = field(default_factory=list)   # t, status name, message
+    wrench: Optional[tuple[np.ndarray, np.ndarray]] = None         # t, (N,6) force [N], moment [N m]
+    wrench_frame: str = ''
+    sea_clock: list[tuple[float, float]] = field(default_factory=list)  # (bag t, sea t) while the sea runs
+    sea_description: str = ''                                       # the sea-state node's 'source' text
+    campaign: dict[str, str] = field(default_factory=dict)          # custom_data / campaign record
+    label: str = ''                                                  # name in a comparison (default: bag name)
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def _time(header: Any, log_ns: int, t0: int) -> float:
+    """Header stamp when it is on the bag's clock (within 60 s of the receive time), else the receive time."""
+    st = _stamp_ns(header)
+    use = st if st and abs(st - log_ns) < 60_000_000_000 else log_ns
+    return (use - t0) / 1e9
+
+
+def _pose6(p: Any) -> list[float]:
+    q = np.array([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
+    rpy = matrix_to_rpy(quat_to_matrix(q))
+    return [p.position.x, p.position.y, p.position.z, *rpy]
+
+
+def _joint(rows: list[tuple[float, list[str], Any, Any, Any]]) -> Optional[Joint]:
+    if not rows:
+        return None
+    n = len(rows)
+    t = np.empty(n)
+    arr = {k: np.full((n, 6), np.nan) for k in ('p', 'v', 'e')}
+    for k, (ti, names, pos, vel, eff) in enumerate(rows):
+        t[k] = ti
+        idx = [SLIDERS.index(nm) if nm in SLIDERS else -1 for nm in names] if names else list(range(6))
+        for key, vals in (('p', pos), ('v', vel), ('e', eff)):
+            for j, val in zip(idx, list(vals)[:len(idx)] if names else list(vals)[:6]):
+                if 0 <= j < 6:
+                    arr[key][k, j] = val
+    return Joint(t, arr['p'], arr['v'], arr['e'])
+
+
+def _level(v: Any) -> int:
+    return v[0] if isinstance(v, (bytes, bytearray)) else int(v)
+
+
+def _deserializer(reader: Any) -> Any:
+    """rclpy's C deserializer when ROS is installed (the reference CDR implementation, and faster), else
+    rosbags' (pure Python; stricter about padding after empty float64 arrays written by Fast CDR)."""
+    try:
+        from rclpy.serialization import deserialize_message
+        from .recorder import import_message
+    except ImportError:
+        return reader.deserialize
+    classes: dict[str, Any] = {}
+
+    def deser(raw: bytes, msgtype: str) -> Any:
+        if msgtype not in classes:
+            try:
+                classes[msgtype] = import_message(msgtype)
+            except (ImportError, AttributeError):
+                classes[msgtype] = None
+        cls = classes[msgtype]
+        return deserialize_message(bytes(raw), cls) if cls is not None else reader.deserialize(raw, msgtype)
+    return deser
+
+
+def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
+    """Read the report topics of a bag (directory, its metadata.yaml, or an .mcap) into numpy series."""
+    from tqdm import tqdm
+    from .bagread import bag_path, open_bag
+    from .campaign import read_campaign
+    bag = bag_path(bag)
+    reader = open_bag(bag)
+    try:
+        conns = {c.topic: c for c in reader.connections}
+        topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        s = Session(bag=str(bag), t0_ns=reader.start_time, duration=(reader.end_time - reader.start_time) / 1e9,
+                    topics=topics, campaign=read_campaign(bag), label=bag.stem if bag.is_file() else bag.name)
+        wanted = []
+        for topic, mtype in EXPECTED.items():
+            if topic not in conns:
+                s.missing.append(topic)
+            elif conns[topic].msgtype != mtype:
+                s.wrong_type.append(f'{topic} is {conns[topic].msgtype}, expected {mtype}')
+            else:
+                wanted.append(conns[topic])
+        wanted_all = [c for c in reader.connections if c.topic in {w.topic for w in wanted}]
+        total = sum(c.msgcount for c in wanted_all)
+        t0 = reader.start_time
+        pose, sp_pose, sp_traj, err, wrench = [], [], [], [], []
+        js: dict[str, list] = {T_STATE: [], T_CMD: [], T_FF: []}
+        bar = tqdm(total=total, unit='msg', desc='report', disable=(not progress) if progress is not None else None,
+                   file=sys.stderr, mininterval=0.5)
+        deser = _deserializer(reader)
+        for conn, log_ns, raw in reader.messages(connections=wanted_all):
+            bar.update(1)
+            msg = deser(raw, conn.msgtype)
+            topic = conn.topic
+            if topic in (T_POSE, T_SP_POSE):
+                (pose if topic == T_POSE else sp_pose).append([_time(msg.header, log_ns, t0), *_pose6(msg.pose)])
+            elif topic == T_SP_TRAJ:
+                if not msg.points or not msg.points[0].transforms:
+                    continue
+                pt = msg.points[0]
+                tr = pt.transforms[0]
+                tfs = pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9
+                p = type('P', (), {})()
+                p.position, p.orientation = tr.translation, tr.rotation
+                sp_traj.append([_time(msg.header, log_ns, t0) + tfs, *_pose6(p)])
+            elif topic == T_ERR:
+                tw = msg.twist
+                err.append([_time(msg.header, log_ns, t0), tw.linear.x, tw.linear.y, tw.linear.z,
+                            tw.angular.x, tw.angular.y, tw.angular.z])
+                s.error_states.append(msg.header.frame_id)
+            elif topic in js:
+                js[topic].append((_time(msg.header, log_ns, t0), list(msg.name), msg.position, msg.velocity,
+                                  msg.effort))
+            elif topic == T_WRENCH:
+                f, m = msg.wrench.force, msg.wrench.torque
+                wrench.append([_time(msg.header, log_ns, t0), f.x, f.y, f.z, m.x, m.y, m.z])
+                s.wrench_frame = s.wrench_frame or msg.header.frame_id
+            elif topic == T_DIAG:
+                t = (log_ns - t0) / 1e9
+                t_stamp = _time(msg.header, log_ns, t0)
+                for st in msg.status:
+                    kv = {v.key: v.value for v in st.values}
+                    _sea_clock(s, t_stamp, kv)
+                    if st.name == TIMING_STATUS or st.name.endswith('/' + TIMING_STATUS):
+                        s.timing.append((t, kv))
+                    m = re.search(r'slider_([1-6])', st.name)
+                    state = kv.get('state') or kv.get('cia402_state')
+                    if m and state:
+                        s.drive_states.setdefault(f'slider_{m.group(1)}', []).append((t, state.upper()))
+                    if _level(st.level) == 2 or kv.get('faults', '').strip().lower() not in ('', '[]', 'none', 'false', '0'):
+                        s.faults.append((t, st.name, st.message or kv.get('faults', '')))
+        bar.close()
+    finally:
+        reader.close()
+
+    def arr(rows: list) -> Optional[tuple[np.ndarray, np.ndarray]]:
+        if not rows:
+            return None
+        a = np.asarray(rows, float)
+        a = a[np.argsort(a[:, 0], kind='stable')]
+        return a[:, 0], a[:, 1:]
+
+    s.pose = arr(pose)
+    if sp_traj:
+        s.setpoint, s.setpoint_source = arr(sp_traj), T_SP_TRAJ
+    elif sp_pose:
+        s.setpoint, s.setpoint_source = arr(sp_pose), T_SP_POSE
+    if err:
+        order = np.argsort(np.asarray(err)[:, 0], kind='stable')
+        s.error_states = [s.error_states[i] for i in order]
+        s.error, s.error_source = arr(err), T_ERR
+    elif s.pose is not None and s.setpoint is not None:
+        s.error, s.error_source = computed_error(s.setpoint, s.pose), f'computed: {T_POSE} - {s.setpoint_source}'
+    s.state, s.command, s.feedforward = _joint(js[T_STATE]), _joint(js[T_CMD]), _joint(js[T_FF])
+    s.wrench = arr(wrench)
+    return s
+
+
+def _sea_clock(s: Session, t: float, kv: dict[str, str]) -> None:
+    """Collect (bag time, sea time) from a sea-state / sea-model status while the sea runs."""
+    if not s.sea_description and kv.get('source') and any(k in kv for k in SEA_TIME_KEYS):
+        s.sea_description = kv['source']
+    if not any(kv.get(k) == v for k, v in SEA_RUNNING):
+        return
+    for key in SEA_TIME_KEYS:
+        try:
+            t_sea = float(kv[key])
+        except (KeyError, ValueError):
+            continue
+        if math.isfinite(t_sea):
+            s.sea_clock.append((t, t_sea))
+        return
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+                     np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+                     np.stack([-sp, cp * sr, cp * cr], -1)], -2)
+
+
+def computed_error(setpoint: tuple[np.ndarray, np.ndarray], pose: tuple[np.ndarray, np.ndarray]
+                   ) -> Optional[tuple[np.ndarray, np.ndarray]]:
+    """Measured minus setpoint (interpolated to the measurement times), as the controller defines
+    /hexaglide/tracking_error: position [m] and the rotation vector of R_meas R_set^T [rad]."""
+    ts, ps = setpoint
+    tm, pm = pose
+    keep = (tm >= ts[0]) & (tm <= ts[-1])
+    if keep.sum() < 2 or len(ts) < 2:
+        return None
+    tm, pm = tm[keep], pm[keep]
+    sp = np.stack([np.interp(tm, ts, np.unwrap(ps[:, k]) if k >= 3 else ps[:, k]) for k in range(6)], -1)
+    lin = pm[:, :3] - sp[:, :3]
+    rot = matrix_to_rotvec(_rpy_matrix(pm[:, 3:]) @ np.swapaxes(_rpy_matrix(sp[:, 3:]), -1, -2))
+    return tm, np.concatenate([lin, rot], -1)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# limits and summary
+# ---------------------------------------------------------------------------------------------------------
+
+@dataclass
+class Limits:
+    lam_min: Optional[np.ndarray] = None
+    lam_max: Optional[np.ndarray] = None
+    v_max: Optional[np.ndarray] = None
+    f_max: Optional[np.ndarray] = None
+    source: str = 'none'
+
+
+def load_limits(config: Optional[str] = None, force_limit: Optional[float] = None) -> Limits:
+    """Slider stroke and velocity limits from the robot model (config/hexaglide.yaml); force limit from
+    --force-limit or the drives config (drives.yaml: any 'max_force'/'force_max' number), when available."""
+    lim = Limits()
+    try:
+        from hexaglide_kinematics import load_robot
+        robot = load_robot(config) if config else load_robot()
+        lim.lam_min, lim.lam_max = np.asarray(robot.lam_min), np.asarray(robot.lam_max)
+        lim.v_max = np.asarray(robot.v_max)
+        lim.source = str(getattr(robot, 'source', config or 'hexaglide.yaml'))
+    except Exception as exc:  # noqa: BLE001 - report still runs without a model, and says so
+        lim.source = f'robot model not loaded ({exc})'
+    if force_limit:
+        lim.f_max = np.full(6, float(force_limit))
+    else:
+        try:
+            from hexaglide_kinematics.configio import load_yaml
+            data, _ = load_yaml('drives.yaml')
+            found = _find_force_limit(data)
+            if found:
+                lim.f_max = np.full(6, found)
+        except Exception:  # noqa: BLE001 - optional
+            pass
+    return lim
+
+
+def _find_force_limit(data: Any) -> Optional[float]:
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if isinstance(v, (int, float)) and re.fullmatch(r'(max_force|force_max|max_feed_force)', str(k)):
+                return float(v)
+            got = _find_force_limit(v)
+            if got:
+                return got
+    elif isinstance(data, list):
+        for v in data:
+            got = _find_force_limit(v)
+            if got:
+                return got
+    return None
+
+
