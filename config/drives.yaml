@@ -84,9 +84,9 @@ mock:
   mechanism: full            # full: six carriages coupled through the forward dynamics of config/hexaglide.yaml
                              # rigid: each carriage a free mass (slider mass only; unit tests without the mechanism)
   robot_config: hexaglide.yaml
-  substep: 0.001             # [s] max integration sub-step (semi-implicit Euler); the SYNC period is split evenly
-  mechanism_refresh: 0.020   # [s] the mechanism's inertia / bias terms (FK, A, b) are re-linearised this often
-                             # (one FK + full-model A, b costs ~1.6 ms here; 50 Hz keeps the mock real-time)
+  substep: 0.001             # [s] max integration sub-step (semi-implicit Euler); the SYNC period is split evenly;
+                             # every sub-step evaluates the exact forward dynamics of the full model (compiled kernel,
+                             # docs/physics.md; the former mechanism_refresh shortcut is gone, the key is ignored)
   sync_timeout: 0.1          # [s] no SYNC for this long while OPERATION ENABLED in CSP/IP -> quick stop + EMCY 0x8700
   following_error_timeout: 0.01  # [s] 0x6066: following error beyond 0x6065 for this long -> fault 0x8611
   initial_lambda: 0.0        # [m] slider positions at start (scalar or six values)

@@ -11,22 +11,36 @@ Per axis (slider coordinates, motor side reduced to the slider: x_m = theta * fe
 
 ``tau`` is the rail force the mechanism model sees (its slider masses included). Without power (any state other
 than OPERATION ENABLED / QUICK STOP ACTIVE) the holding brake locks the motor shaft: v_m = 0, the belt stays elastic.
-Integration: semi-implicit Euler with a fixed sub-step; the mechanism's forward dynamics are linearised in tau,
-lambda'' = a0 + M^-1 tau (exact: the dynamics are affine in tau), with (a0, M^-1) refreshed every
-``mechanism_refresh`` seconds from the pose (FK), twist and the full model's A, b (eq. 3.28 solved as in
-``hexaglide_kinematics.dynamics.forward_dynamics``). Plain numpy, no ROS.
+Integration: semi-implicit Euler with a fixed sub-step; every sub-step evaluates the EXACT coupled forward dynamics
+of the full model (FK warm-started from the last pose, S-d = J lambda', S-dd = A^-1 (tau - b), lambda'' by
+eq. 2.19: thesis eq. 3.28, hexaglide_kinematics/kernels/dynamics.py). The aerodynamic wrench (``aero``) is
+evaluated once per step and held over its sub-steps. The whole step is one compiled kernel (docs/physics.md).
 """
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
 
 from hexaglide_kinematics.configio import ConfigError, Section
+from hexaglide_kinematics.jit import kernel
+from hexaglide_kinematics.kernels import dynamics as KD
+from hexaglide_kinematics.kernels import fk as KF
+from hexaglide_kinematics.kernels.layout import SL_M
 
 from .config import DriveConfig, per_axis
+
+FK_TOL, FK_ITER = 1e-12, 30                 # forward kinematics of the plant (as robot.fk_solve's defaults)
+# rows of the plant state SliderPlant._x (6 values each)
+LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH = range(11)
+STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench")
+# rows of the servo table SliderPlant._servo
+S_KV, S_KP, S_KI, S_FLIM, S_MM, S_CM, S_KB, S_CB, S_CV, S_FC, S_IEPS, S_VMAX = range(12)
+# status bits of the step kernel
+FK_FAILED, END_STOP = 1, 2
 
 
 class PlantError(RuntimeError):
@@ -48,7 +62,6 @@ class PlantParams:
     f_coul: np.ndarray
     v_eps: np.ndarray
     substep: float
-    refresh: float
     mechanism: str
     robot_config: str
     initial_lambda: np.ndarray
@@ -60,6 +73,9 @@ class PlantParams:
     def from_config(cls, cfg: DriveConfig) -> "PlantParams":
         where = cfg.path.rsplit("/", 1)[-1]
         m = Section(cfg.mock, where, "mock")
+        if m.has("mechanism_refresh"):
+            warnings.warn(f"{where}: mock.mechanism_refresh is obsolete and ignored: the plant evaluates the exact "
+                          f"forward dynamics every sub-step", DeprecationWarning, stacklevel=2)
         sv, mo, be, fr = m.section("servo"), m.section("motor"), m.section("belt"), m.section("friction")
         sc = cfg.scaling
         red = (2.0 * math.pi / sc.feed_constant) ** 2      # pulley-side rotary inertia -> slider mass
@@ -76,7 +92,6 @@ class PlantParams:
             c_visc=per_axis(fr, "viscous", 0.0, min=0.0), f_coul=per_axis(fr, "coulomb", 0.0, min=0.0),
             v_eps=per_axis(fr, "velocity_epsilon", 0.002, min=1e-6),
             substep=m.number("substep", 0.0005, min=1e-5, max=0.01),
-            refresh=m.number("mechanism_refresh", 0.008, min=1e-4, max=0.1),
             mechanism=m.string("mechanism", "full", choices=["full", "rigid"]),
             robot_config=m.string("robot_config", "hexaglide.yaml"),
             initial_lambda=per_axis(m, "initial_lambda", 0.0, min=-10.0, max=10.0),
@@ -92,79 +107,150 @@ class PlantParams:
         return p
 
 
+@kernel
+def _clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@kernel
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@kernel
+def plant_step(kc, kg, servo, x, x_ref, v_ff, v_off, f_off, powered, h: float, t: float, full: bool, lam_lo, lam_hi,
+               ws) -> tuple:
+    """Integrate len(x_ref) sub-steps of length h (module docstring); returns (status bits, plant time).
+
+    x: the plant state rows (LAM .. WRENCH) updated in place; x_ref, v_ff (nsub, 6); v_off, f_off (6);
+    powered (6) bool. FK_FAILED: the forward kinematics did not converge (state left at that sub-step)."""
+    lam, lamd, xm, vm, integ, force, tau = x[LAM], x[LAMD], x[XM], x[VM], x[INTEG], x[FORCE], x[TAU]
+    lamdd = ws[3, 2]
+    status = 0
+    if x_ref.shape[0] == 0:
+        return status, t
+    for j in range(x_ref.shape[0]):
+        for k in range(6):
+            on = 1.0 if powered[k] else 0.0
+            kp, kb, cm = servo[S_KP, k], servo[S_KB, k], servo[S_CM, k]
+            a_m = h / servo[S_MM, k]
+            vdem = _clip(servo[S_KV, k] * (x_ref[j, k] - xm[k]) + v_ff[j, k] + v_off[k], -servo[S_VMAX, k],
+                         servo[S_VMAX, k])
+            fb = kb * (xm[k] - lam[k]) + servo[S_CB, k] * (vm[k] - lamd[k])
+            g = integ[k] + f_off[k]
+            # velocity-loop P term implicit in v_m (stable for any gain); I term, belt and friction explicit
+            vm_new = (vm[k] + a_m * (kp * vdem + g - fb)) / (1.0 + a_m * (kp + cm))
+            f = kp * (vdem - vm_new) + g
+            fs = _clip(f, -servo[S_FLIM, k], servo[S_FLIM, k])
+            if fs != f:                       # force limit: explicit with the saturated force, no wind-up
+                vm_new = vm[k] + a_m * (fs - fb - cm * vm[k])
+                ev = vdem - vm_new
+                if _sign(ev) != _sign(fs):
+                    integ[k] += servo[S_KI, k] * h * on * ev
+                f = fs
+            else:
+                integ[k] += servo[S_KI, k] * h * on * (vdem - vm_new)
+            force[k] = f
+            vm[k] = vm_new * on
+            xm[k] += h * vm[k]
+            tau[k] = fb - servo[S_CV, k] * lamd[k] - servo[S_FC, k] * math.tanh(lamd[k] * servo[S_IEPS, k])
+        if full:
+            if not KD.forward_dynamics(kc, kg, lam, lamd, tau, x[WRENCH], x[POSE], FK_TOL, FK_ITER, ws, lamdd,
+                                       x[POSE], x[TWIST], x[ACCEL]):
+                return FK_FAILED, t
+        else:
+            for k in range(6):
+                lamdd[k] = tau[k] / kc[k, SL_M]        # a free carriage
+        for k in range(6):
+            lamd[k] += h * lamdd[k]
+            lam[k] += h * lamd[k]
+        t += h
+    for k in range(6):
+        on = 1.0 if powered[k] else 0.0
+        integ[k] *= on
+        force[k] *= on
+        if lam[k] < lam_lo[k] or lam[k] > lam_hi[k]:   # mechanical end stop of the rail
+            status |= END_STOP
+            lam[k] = _clip(lam[k], lam_lo[k], lam_hi[k])
+            lamd[k] = 0.0
+    if full:                                          # pose and twist of the state at the end of the step
+        _, res = KF.fk_pose(kc, lam, x[POSE], FK_TOL, FK_ITER, ws, x[POSE])
+        if not res <= FK_TOL:
+            return status | FK_FAILED, t
+        KD.twist_from_sliders(kc, x[POSE], lamd, ws, x[TWIST])
+    return status, t
+
+
+class _StateRow:
+    """A row of the plant state as an attribute: reads give the live (6,) view, assignment copies into it."""
+
+    def __init__(self, row: int):
+        self.row = row
+
+    def __get__(self, plant: "SliderPlant", owner=None) -> np.ndarray:
+        return self if plant is None else plant._x[self.row]
+
+    def __set__(self, plant: "SliderPlant", value) -> None:
+        plant._x[self.row] = value
+
+
 class SliderPlant:
-    """State and integration of the six axes; ``robot`` is a hexaglide_kinematics RobotModel."""
+    """State and integration of the six axes; ``robot`` is a hexaglide_kinematics Robot."""
+
+    lam, lamd, xm, vm, integ, force, tau = (_StateRow(r) for r in (LAM, LAMD, XM, VM, INTEG, FORCE, TAU))
+    pose, twist, accel, wrench = (_StateRow(r) for r in (POSE, TWIST, ACCEL, WRENCH))
 
     def __init__(self, params: PlantParams, robot, aero: Optional[Callable] = None):
         self.p = params
         self.robot = robot
         self.aero = aero                     # aero(pose (6,), twist (6,), t) -> TCP wrench (6,) on the platform
-        n = 6
-        self.lam = params.initial_lambda.copy()
-        self.lamd = np.zeros(n)
-        self.xm = self.lam.copy()            # belt unloaded at start; settles under the static leg loads
-        self.vm = np.zeros(n)
-        self.integ = np.zeros(n)
-        self.force = np.zeros(n)             # motor force [N] (torque actual)
-        self.tau = np.zeros(n)
+        self.full = params.mechanism == "full"
+        self._dyn = KD if self.full else None  # legacy flag read by mock_node (use .full)
+        self._x = np.zeros((len(STATE), 6))  # lam .. wrench (STATE), one row each; the kernel updates it in place
+        self._servo = np.stack([params.kv, params.kp, params.ki, params.force_limit, params.m_motor, params.c_motor,
+                                params.k_belt, params.c_belt, params.c_visc, params.f_coul, 1.0 / params.v_eps,
+                                np.full(6, 10.0)])
         self.t = 0.0                         # simulated time [s]
         self.end_stop_hits = 0
-        self.vmax = np.full(n, 10.0)        # velocity-demand clamp [m/s] (the drive's 0x607F)
         self.lam_min = np.asarray(robot.lam_min, dtype=float)
         self.lam_max = np.asarray(robot.lam_max, dtype=float)
-        self.pose = np.asarray(robot.home_pose, dtype=float).copy()
-        self.twist = np.zeros(6)
-        self.accel = np.zeros(6)
-        self.wrench = np.zeros(6)
-        self._accel0 = np.zeros(6)
-        self._Ainv = np.eye(6)
-        self._a0 = np.zeros(n)
-        self._Minv = np.eye(n)
-        self._next_refresh = 0.0
-        self._slider_mass = np.asarray(robot.slider_mass, dtype=float)
-        if params.mechanism == "full":
-            from hexaglide_kinematics import dynamics as dyn
-            self._dyn = dyn
+        self.lam = params.initial_lambda
+        self.xm = params.initial_lambda      # belt unloaded at start; settles under the static leg loads
+        self.pose = robot.home_pose
+        if self.full:
             res = robot.fk_solve(self.lam, self.pose)
             if not np.all(res.converged):
                 raise PlantError(f"initial slider positions {self.lam} have no forward-kinematics solution")
             self.pose = res.pose
-            self._relinearise()
-            # start in static equilibrium: pre-load the belts with the static rail forces so nothing jumps
-            tau0 = np.linalg.solve(self._Minv, -self._a0)
+            if aero is not None:
+                self.wrench = aero(self.pose.copy(), self.twist.copy(), self.t)
+            # start in static equilibrium: the belts carry the static rail forces (tau at rest) so nothing jumps
+            tau0 = robot.inverse_dynamics(self.pose, np.zeros(6), np.zeros(6), wrench=self.wrench.copy())
             self.xm = self.lam + tau0 / params.k_belt
-            self.integ = tau0.copy()
-            self.force = tau0.copy()
-            self.tau = tau0.copy()
-        else:
-            self._dyn = None
-            self._a0 = np.zeros(n)
-            self._Minv = np.diag(1.0 / self._slider_mass)
+            self.integ = tau0
+            self.force = tau0
+            self.tau = tau0
+        self._run(np.zeros((0, 6)), np.zeros((0, 6)), np.zeros(6), np.zeros(6), np.zeros(6, dtype=bool), 0.0)  # compile
 
-    # ------------------------------------------------------------------ mechanism
-    def _relinearise(self) -> None:
-        robot = self.robot
-        res = robot.fk_solve(self.lam, self.pose)
-        if not np.all(res.converged):
-            raise PlantError(f"forward kinematics failed at lambda = {np.array2string(self.lam, precision=4)} m")
-        pose = res.pose
-        Jinv = robot.jacobian_inv(pose)
-        twist = np.linalg.solve(Jinv, self.lamd)
-        wrench = None
-        if self.aero is not None:
-            wrench = np.asarray(self.aero(pose, twist, self.t), dtype=float)
-            self.wrench = wrench
-        A, b = self._dyn.affine_terms(robot, pose, twist, wrench)
-        Ainv = np.linalg.inv(A)
-        accel0 = Ainv @ (-b)
-        self._a0 = robot.ik_acceleration(pose, twist, accel0)
-        self._Minv = Jinv @ Ainv
-        self._Ainv = Ainv
-        self._accel0 = accel0
-        self.pose = pose
-        self.twist = twist
+    @property
+    def vmax(self) -> np.ndarray:
+        """Velocity-demand clamp [m/s] (the drive's 0x607F); a view, writes take effect."""
+        return self._servo[S_VMAX]
+
+    @vmax.setter
+    def vmax(self, value) -> None:
+        self._servo[S_VMAX] = value
 
     # ------------------------------------------------------------------ integration
+    def _run(self, x_ref, v_ff, v_off, f_off, powered, h: float) -> None:
+        r = self.robot
+        status, self.t = plant_step(r.chain_table, r.const_table, self._servo, self._x, x_ref, v_ff, v_off, f_off,
+                                    powered, h, self.t, self.full, self.lam_min, self.lam_max, r.data.ws)
+        if status & END_STOP:
+            self.end_stop_hits += 1
+        if status & FK_FAILED:
+            raise PlantError(f"forward kinematics failed at lambda = {np.array2string(self.lam, precision=4)} m")
+
     def step(self, dt: float, x_ref: np.ndarray, v_ff: np.ndarray, v_off: np.ndarray, f_off: np.ndarray,
              powered: np.ndarray) -> None:
         """Integrate ``dt`` seconds in len(x_ref) equal sub-steps.
@@ -172,67 +258,28 @@ class SliderPlant:
         x_ref, v_ff: (nsub, 6) reference position / internal velocity feed-forward per sub-step [m, m/s];
         v_off, f_off: (6,) velocity and force offsets; powered: (6,) bool (False: power stage off, brake locked).
         """
-        p = self.p
-        nsub = x_ref.shape[0]
-        h = dt / nsub
-        full = self._dyn is not None
-        lam, lamd, xm, vm, integ = self.lam, self.lamd, self.xm, self.vm, self.integ
-        on = powered.astype(float)
-        vmax = self.vmax
-        a_m = h / p.m_motor
-        inv_den = 1.0 / (1.0 + a_m * (p.kp + p.c_motor))
-        kv, kp, kb, cb, flim = p.kv, p.kp, p.k_belt, p.c_belt, p.force_limit
-        ki_h_on = p.ki * h * on
-        cv, fcoul, inv_eps = p.c_visc, p.f_coul, 1.0 / p.v_eps
-        vff = v_ff + v_off
-        f = self.force
-        tau = self.tau
-        tanh, minimum, maximum = np.tanh, np.minimum, np.maximum
-        for j in range(nsub):
-            if full and self.t >= self._next_refresh:
-                self.lam, self.lamd = lam, lamd
-                self._relinearise()
-                self._next_refresh = self.t + p.refresh
-            vdem = minimum(maximum(kv * (x_ref[j] - xm) + vff[j], -vmax), vmax)
-            fb = kb * (xm - lam) + cb * (vm - lamd)
-            # velocity-loop P term implicit in v_m (stable for any gain); I term, belt and friction explicit
-            g = integ + f_off
-            vm_new = (vm + a_m * (kp * vdem + g - fb)) * inv_den
-            f = kp * (vdem - vm_new) + g
-            fs = minimum(maximum(f, -flim), flim)
-            ev = vdem - vm_new
-            if (fs != f).any():                   # force limit: explicit with the saturated force, no wind-up
-                sat = fs != f
-                vm_new = np.where(sat, vm + a_m * (fs - fb - p.c_motor * vm), vm_new)
-                ev = vdem - vm_new
-                integ = integ + np.where(sat & (np.sign(ev) == np.sign(fs)), 0.0, ki_h_on * ev)
-                f = fs
-            else:
-                integ = integ + ki_h_on * ev
-            vm = vm_new * on
-            xm = xm + h * vm
-            tau = fb - cv * lamd - fcoul * tanh(lamd * inv_eps)
-            lamd = lamd + h * (self._a0 + self._Minv @ tau)
-            lam = lam + h * lamd
-            self.t += h
-        integ = integ * on
-        f = f * on
-        if (lam < self.lam_min).any() or (lam > self.lam_max).any():   # mechanical end stop of the rail
-            hit = (lam < self.lam_min) | (lam > self.lam_max)
-            self.end_stop_hits += 1
-            lam = np.clip(lam, self.lam_min, self.lam_max)
-            lamd = np.where(hit, 0.0, lamd)
-        self.lam, self.lamd, self.xm, self.vm, self.integ = lam, lamd, xm, vm, integ
-        self.force = f
-        self.tau = tau
-        if full:
-            self.accel = self._accel0 + self._Ainv @ tau
+        x_ref = np.ascontiguousarray(x_ref, dtype=np.float64)
+        if x_ref.shape[0] == 0:
+            return
+        if self.aero is not None:
+            self.wrench = self.aero(self.pose.copy(), self.twist.copy(), self.t)
+        self._run(x_ref, np.ascontiguousarray(v_ff, dtype=np.float64), np.asarray(v_off, dtype=np.float64),
+                  np.asarray(f_off, dtype=np.float64), np.asarray(powered, dtype=np.bool_), dt / x_ref.shape[0])
+
+    # ------------------------------------------------------------------ views of the mechanism
+    def mechanism_accel(self, tau: np.ndarray) -> np.ndarray:
+        """Slider accelerations lambda'' the mechanism gives for rail forces ``tau`` in the current state (the
+        exact forward dynamics of the full model, or tau / m_slider for the rigid mechanism)."""
+        if not self.full:
+            return np.asarray(tau, dtype=float) / np.asarray(self.robot.slider_mass, dtype=float)
+        return self.robot.forward_dynamics(self.lam, self.lamd, tau, wrench=self.wrench, guess=self.pose)
 
     def at_rest(self, tol: float = 1e-7) -> bool:
         """Motor and carriage velocities below ``tol`` [m/s] (and the aero wrench, if any, is not driving it)."""
         return self.aero is None and float(np.max(np.abs(self.lamd))) < tol and float(np.max(np.abs(self.vm))) < tol
 
-    def balance_wrench(self) -> np.ndarray:
-        """Wrench a 6-axis balance between platform and payload measures (base frame), at the last refresh."""
+    def balance_wrench(self, frame: str = "base") -> np.ndarray:
+        """Wrench a 6-axis balance between platform and payload measures ("base" or "platform" frame), at the
+        state of the last step (pose and twist at its end, the platform acceleration of its last sub-step)."""
         return self.robot.balance_wrench(self.pose, self.twist, self.accel,
-                                         self.wrench if self.aero is not None else None)
+                                         self.wrench if self.aero is not None else None, frame)

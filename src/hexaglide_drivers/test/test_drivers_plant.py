@@ -1,4 +1,4 @@
-"""The mock plant: its linearised mechanism equals the full forward dynamics; equilibrium; servo tracking."""
+"""The mock plant: exact forward dynamics every sub-step; equilibrium; servo tracking; the rigid mechanism."""
 import numpy as np
 
 from hexaglide_kinematics import load_robot
@@ -11,18 +11,38 @@ def _plant(**mock):
     return SliderPlant(PlantParams.from_config(cfg), load_robot()), cfg
 
 
-def test_linearised_mechanism_matches_full_forward_dynamics():
+def test_mechanism_is_the_full_forward_dynamics():
     plant, _ = _plant()
     robot = plant.robot
     rng = np.random.default_rng(3)
     for _ in range(3):
         plant.lam = rng.uniform(-0.1, 0.1, 6)
         plant.lamd = rng.uniform(-0.3, 0.3, 6)
-        plant._relinearise()
+        plant.pose = robot.fk(plant.lam, plant.pose)
         for _ in range(3):
             tau = rng.uniform(-400, 400, 6)
             ref = robot.forward_dynamics(plant.lam, plant.lamd, tau, guess=plant.pose)
-            np.testing.assert_allclose(plant._a0 + plant._Minv @ tau, ref, rtol=1e-8, atol=1e-8)
+            np.testing.assert_allclose(plant.mechanism_accel(tau), ref, rtol=1e-10, atol=1e-10)
+
+
+def test_every_sub_step_integrates_the_exact_forward_dynamics():
+    """One unpowered sub-step from a moving state: lambda-dot changes by h x the full model's lambda-ddot at the
+    state it started from (semi-implicit Euler), and pose / twist follow the new slider state."""
+    plant, _ = _plant()
+    robot = plant.robot
+    plant.lamd = np.array([0.2, -0.1, 0.05, 0.1, -0.2, 0.15])
+    lam0, lamd0, pose0 = plant.lam.copy(), plant.lamd.copy(), plant.pose.copy()
+    # the rail force of this sub-step: belt (motor at rest, brake closed) minus guide friction
+    p = plant.p
+    tau = (p.k_belt * (plant.xm - lam0) + p.c_belt * (0.0 - lamd0) - p.c_visc * lamd0
+           - p.f_coul * np.tanh(lamd0 / p.v_eps))
+    expect = robot.forward_dynamics(lam0, lamd0, tau, guess=pose0)
+    h = 1e-3
+    plant.step(h, plant.xm[None].copy(), np.zeros((1, 6)), np.zeros(6), np.zeros(6), np.zeros(6, bool))
+    np.testing.assert_allclose(plant.lamd, lamd0 + h * expect, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(plant.lam, lam0 + h * plant.lamd, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(robot.ik(plant.pose), plant.lam, atol=1e-12)
+    np.testing.assert_allclose(robot.ik_velocity(plant.pose, plant.twist), plant.lamd, atol=1e-12)
 
 
 def test_starts_in_static_equilibrium_brakes_and_servo_hold():
@@ -58,9 +78,26 @@ def test_servo_tracks_a_sinusoid_with_velocity_offset_and_respects_force_limit()
         assert np.all(np.abs(plant.force) <= plant.p.force_limit + 1e-9)
     assert max(err) < 1e-3
     assert plant.end_stop_hits == 0
+    np.testing.assert_allclose(plant.t, 750 * T, rtol=1e-12)
+    # the balance sees the payload moving with the platform (its weight and inertia)
+    w_bal = plant.balance_wrench()
+    np.testing.assert_allclose(w_bal, plant.robot.balance_wrench(plant.pose, plant.twist, plant.accel))
 
 
 def test_rigid_mechanism_is_a_free_mass_per_carriage():
     plant, _ = _plant(mechanism="rigid")
     tau = np.full(6, 80.0)
-    np.testing.assert_allclose(plant._a0 + plant._Minv @ tau, tau / plant._slider_mass)
+    np.testing.assert_allclose(plant.mechanism_accel(tau), tau / plant.robot.slider_mass)
+    nsub, T = 4, 0.004
+    plant.step(T, np.tile(plant.xm, (nsub, 1)), np.zeros((nsub, 6)), np.zeros(6), np.zeros(6), np.zeros(6, bool))
+    assert np.all(np.isfinite(plant.lam)) and plant.end_stop_hits == 0
+
+
+def test_end_stop_clamps_and_counts():
+    plant, _ = _plant(mechanism="rigid")
+    plant.lam = plant.xm = plant.lam_max - 1e-4         # belt unloaded, carriage 0.1 mm from the end, 1 m/s
+    plant.lamd = np.full(6, 1.0)
+    plant.step(0.004, np.tile(plant.xm, (4, 1)), np.zeros((4, 6)), np.zeros(6), np.zeros(6), np.zeros(6, bool))
+    assert plant.end_stop_hits == 1
+    np.testing.assert_array_equal(plant.lam, plant.lam_max)
+    np.testing.assert_array_equal(plant.lamd, 0.0)

@@ -1,10 +1,14 @@
-"""Hexaglide 6-PUS physics core (plain numpy, no ROS).
+"""Hexaglide 6-PUS physics core (numpy + numba-compiled kernels, no ROS).
 
 Public API::
 
-    from hexaglide_kinematics import load_robot
+    from hexaglide_kinematics import load_robot, warmup
     robot = load_robot()            # config/hexaglide.yaml
+    warmup()                        # compile / load every kernel before a real-time loop (kernels/)
     lam = robot.ik(pose)            # pose (..., 6): x, y, z [m], roll, pitch, yaw [rad]
 """
 from .configio import ConfigError, find_config, load_yaml  # noqa: F401
-from .model import RobotModel, load_robot  # noqa: F401
+from .jit import kernel_status  # noqa: F401
+from .model import RobotModel  # noqa: F401
+from .robot import Robot, load_robot  # noqa: F401
+from .precompile import warmup  # noqa: F401

@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 
 from . import rotations as rot
 from .configio import ConfigError
-from .model import load_robot
+from .robot import load_robot
 
 POSE_TOPIC = "/hexaglide/setpoint/pose"
 JOINT_TOPIC = "/hexaglide/ik/joint_states"

@@ -1,96 +1,26 @@
-"""Workspace limits: reach, slider stroke, passive-joint ranges (thesis 4.4.1), leg clearance, conditioning."""
+"""Workspace limits as functions of (model, data, poses): reach, slider stroke, passive-joint ranges (thesis 4.4.1),
+leg clearance, Jacobian conditioning, and the report of which limit a pose violates (kernels/limits.py)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import combinations
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .kinematics import chain_state, jacobian_inv_from_state
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .model import RobotModel
+from .batching import batch_shape, c_array, count
+from .data import Data
+from .kernels import entry as K
+from .kernels import layout as L
+from .kernels import limits as KL
+from .model import RobotModel
 
 LEG_PAIRS: tuple[tuple[int, int], ...] = tuple(combinations(range(6), 2))
-_PI, _PJ = np.array([p[0] for p in LEG_PAIRS]), np.array([p[1] for p in LEG_PAIRS])
-
-
-def _angle_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Angle between unit vectors, robust near 0 (atan2 of |u x v| and u.v)."""
-    c = np.einsum("...k,...k->...", u, v)
-    s = np.linalg.norm(np.cross(u, v), axis=-1)
-    return np.arctan2(s, c)
-
-
-def passive_joint_angles(model: "RobotModel", pose: np.ndarray, cs=None) -> tuple[np.ndarray, np.ndarray]:
-    """Misalignment of each leg from its home direction at the slider (U-joint, slider frame = base frame since the
-    slider does not rotate) and at the platform (spherical-equivalent joint, platform frame). At home both are 0 by
-    design (thesis 4.1: the joint axes at A_i and B_i lie along the legs at home)."""
-    cs = chain_state(model, pose) if cs is None else cs
-    ujoint = _angle_between(cs.n, model.home_leg_dir)
-    n_plat = np.einsum("...kj,...ik->...ij", cs.R, cs.n)          # R^T n
-    platform = _angle_between(n_plat, model.home_leg_dir)
-    return ujoint, platform
-
-
-def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Minimum distance between segments p1-q1 and p2-q2 (vectorized; Ericson, Real-Time Collision Detection 5.1.9)."""
-    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a = np.einsum("...k,...k->...", d1, d1)
-    e = np.einsum("...k,...k->...", d2, d2)
-    f = np.einsum("...k,...k->...", d2, r)
-    c = np.einsum("...k,...k->...", d1, r)
-    b = np.einsum("...k,...k->...", d1, d2)
-    denom = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(denom > 1e-14 * a * e, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
-        t = (b * s + f) / e
-        s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
-        t = np.clip(t, 0.0, 1.0)
-    diff = (p1 + s[..., None] * d1) - (p2 + t[..., None] * d2)
-    return np.linalg.norm(diff, axis=-1)
-
-
-def leg_distances(model: "RobotModel", pose: np.ndarray, cs=None) -> np.ndarray:
-    """Distance between the axes of every pair of legs (..., 15), pairs in LEG_PAIRS order."""
-    cs = chain_state(model, pose) if cs is None else cs
-    A0 = model.a + cs.lam[..., None] * model.u
-    B = A0 + cs.e
-    return segment_distance(A0[..., _PI, :], B[..., _PI, :], A0[..., _PJ, :], B[..., _PJ, :])
-
-
-def limit_margins(model: "RobotModel", pose: np.ndarray, stroke_margin: float | None = None) -> dict[str, np.ndarray]:
-    """Signed margins (>= 0 means inside) of every limit, vectorized.
-
-    Keys: reach [m^2] (..., 6), stroke_low / stroke_high [m] (..., 6), ujoint / platform_joint [rad] (..., 6),
-    leg_clearance [m] (..., 15), conditioning [-] (...,).
-    """
-    sm = model.slider_margin if stroke_margin is None else stroke_margin
-    cs = chain_state(model, pose)
-    lam = cs.lam
-    uj, pj = passive_joint_angles(model, pose, cs)
-    dist = leg_distances(model, pose, cs)
-    Jinv = jacobian_inv_from_state(model, cs)
-    finite = np.all(np.isfinite(Jinv), axis=(-2, -1))
-    cond = np.full(finite.shape, np.inf)
-    if np.any(finite):
-        # 2-norm condition number from the eigenvalues of J^-T J^-1 (same value as np.linalg.cond, half the cost)
-        ev = np.linalg.eigvalsh(np.einsum("...ki,...kj->...ij", Jinv[finite], Jinv[finite]))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond[finite] = np.sqrt(ev[..., -1] / ev[..., 0])
-        cond[finite] = np.where(ev[..., 0] > 0.0, cond[finite], np.inf)
-    return {
-        "reach": cs.disc,
-        "stroke_low": lam - (model.lam_min + sm),
-        "stroke_high": (model.lam_max - sm) - lam,
-        "ujoint": model.ujoint_max_angle - uj,
-        "platform_joint": model.platform_joint_max_angle - pj,
-        "leg_clearance": dist - model.min_leg_distance,
-        "conditioning": model.max_jacobian_condition - cond,
-    }
-
-
+# margin name -> (first column, width) in the kernels' margin row; in this order in every report
+MARGINS: dict[str, tuple[int, int]] = {"reach": (L.M_REACH, 6), "stroke_low": (L.M_LOW, 6),
+                                       "stroke_high": (L.M_HIGH, 6), "ujoint": (L.M_UJ, 6),
+                                       "platform_joint": (L.M_PJ, 6), "leg_clearance": (L.M_DIST, 15),
+                                       "conditioning": (L.M_COND, 1)}
+ONE = (6,)
 _UNITS = {"reach": "m^2", "stroke_low": "m", "stroke_high": "m", "ujoint": "rad", "platform_joint": "rad",
           "leg_clearance": "m", "conditioning": ""}
 
@@ -123,6 +53,59 @@ class LimitReport:
         return text + (f"; ... {more} more" if more > 0 else "")
 
 
+def limit_values(model: RobotModel, data: Data, pose: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
+    """(batch shape, raw limit quantities (n, NVALUES)) in the layout V_* of kernels/layout.py."""
+    p = c_array(pose)
+    shape = batch_shape(p)
+    out = np.empty((count(shape), L.NVALUES))
+    K.limit_values(model.chain_table, p.reshape(-1, 6), data.ws, out)
+    return shape[:-1], out
+
+
+def passive_joint_angles(model: RobotModel, data: Data, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(U-joint angle, platform-joint angle) per chain [rad]: the leg's misalignment from its home direction."""
+    lead, v = limit_values(model, data, pose)
+    return v[:, L.V_UJ:L.V_UJ + 6].reshape(lead + (6,)), v[:, L.V_PJ:L.V_PJ + 6].reshape(lead + (6,))
+
+
+def leg_distances(model: RobotModel, data: Data, pose: np.ndarray) -> np.ndarray:
+    """Minimum distance between every pair of leg axes, (..., 15) in the pair order of LEG_PAIRS."""
+    lead, v = limit_values(model, data, pose)
+    return v[:, L.V_DIST:L.V_DIST + 15].reshape(lead + (15,))
+
+
+def jacobian_condition(model: RobotModel, data: Data, pose: np.ndarray) -> np.ndarray:
+    """2-norm condition number of J^-1 (inf where it is singular or a leg cannot reach)."""
+    lead, v = limit_values(model, data, pose)
+    return v[:, L.V_COND].reshape(lead)
+
+
+def _margins(model: RobotModel, data: Data, pose: np.ndarray, stroke_margin: float | None):
+    """(batch dims, margins by name, ok (...,), number of poses violating a limit)."""
+    sm = model.slider_margin if stroke_margin is None else float(stroke_margin)
+    p = np.asarray(pose, np.float64)
+    if p.shape == ONE:                                  # one pose: the single-pose kernel, no batch arrays
+        m = np.empty(L.NMARGINS)
+        ok = KL.limit_margins(model.chain_table, model.const_table, p, sm, data.ws, data.values, m)
+        margins = {name: m[c:c + w] if w > 1 else m[c:c + 1].reshape(()) for name, (c, w) in MARGINS.items()}
+        return (), margins, np.array(ok), 0 if ok else 1
+    p = c_array(p)
+    shape = batch_shape(p)
+    n = count(shape)
+    m, v, ok = np.empty((n, L.NMARGINS)), np.empty((n, L.NVALUES)), np.empty(n, dtype=np.bool_)
+    bad = K.limit_margins(model.chain_table, model.const_table, p.reshape(-1, 6), sm, data.ws, v, m, ok)
+    lead = shape[:-1]
+    margins = {name: m[:, c:c + w].reshape(lead + ((w,) if w > 1 else ())) for name, (c, w) in MARGINS.items()}
+    return lead, margins, ok.reshape(lead), bad
+
+
+def limit_margins(model: RobotModel, data: Data, pose: np.ndarray,
+                  stroke_margin: float | None = None) -> dict[str, np.ndarray]:
+    """Signed margins (>= 0 means inside) of every limit: reach [m^2] (..., 6), stroke_low / stroke_high [m]
+    (..., 6), ujoint / platform_joint [rad] (..., 6), leg_clearance [m] (..., 15), conditioning [-] (...,)."""
+    return _margins(model, data, pose, stroke_margin)[1]
+
+
 def _chain_label(name: str, k: int) -> str:
     if name == "leg_clearance":
         i, j = LEG_PAIRS[k]
@@ -132,31 +115,21 @@ def _chain_label(name: str, k: int) -> str:
     return f"slider_{k + 1}"
 
 
-def check(model: "RobotModel", pose: np.ndarray, stroke_margin: float | None = None,
+def check(model: RobotModel, data: Data, pose: np.ndarray, stroke_margin: float | None = None,
           max_violations: int = 100) -> LimitReport:
-    """Report which limit a pose (or batch of poses) violates and by how much."""
-    pose = np.asarray(pose, dtype=float)
-    margins = limit_margins(model, pose, stroke_margin)
-    batch = pose.shape[:-1]
-    ok = np.ones(batch, dtype=bool)
-    if not np.all(np.isfinite(pose)):
-        bad = ~np.all(np.isfinite(pose), axis=-1)
-        ok &= ~bad
+    """Which limit a pose (or batch of poses) violates and by how much. A non-finite pose is a violation."""
+    lead, margins, ok, bad = _margins(model, data, pose, stroke_margin)
+    if bad == 0:
+        return LimitReport(True if ok.ndim == 0 else ok, [], margins)
     violations: list[Violation] = []
-    for name, m in margins.items():
-        m_arr = np.asarray(m)
-        bad = ~(m_arr >= 0.0)               # NaN counts as a violation
-        if m_arr.ndim > len(batch):
-            ok &= ~np.any(bad, axis=-1)
-        else:
-            ok &= ~bad
-        for idx in np.argwhere(bad):
+    for name, m_arr in margins.items():
+        per_chain = m_arr.ndim > len(lead)
+        for idx in np.argwhere(~(m_arr >= 0.0)):           # NaN counts as a violation
             if len(violations) >= max_violations:
                 break
             idx = tuple(int(i) for i in idx)
             val = float(m_arr[idx])
-            k = idx[-1] if m_arr.ndim > len(batch) else 0
-            violations.append(Violation(name, _chain_label(name, k) if m_arr.ndim > len(batch) else "",
+            violations.append(Violation(name, _chain_label(name, idx[-1]) if per_chain else "",
                                         float(-val) if np.isfinite(val) else float("inf"), _UNITS[name],
-                                        idx[:len(batch)]))
+                                        idx[:len(lead)]))
     return LimitReport(bool(ok) if ok.ndim == 0 else ok, violations, margins)

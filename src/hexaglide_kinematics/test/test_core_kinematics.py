@@ -69,7 +69,7 @@ def test_ik_home_is_zero_and_table_2_2_geometry():
     np.testing.assert_allclose(ROBOT.ik(ROBOT.home_pose), 0.0, atol=1e-15)
     # eq. 2.7 residual: |d - lambda u| = l for random poses
     poses = random_poses(200)
-    cs = chain_state(ROBOT, poses)
+    cs = chain_state(ROBOT, ROBOT.data, poses)
     np.testing.assert_allclose(np.linalg.norm(cs.e, axis=-1), np.broadcast_to(ROBOT.leg_length, cs.lam.shape),
                                atol=1e-12)
 

@@ -1,0 +1,265 @@
+"""Dynamics of one pose (thesis Ch. 3): full rigid-body and Merlet inverse dynamics, affine terms, forward dynamics,
+energy and the balance wrench. Wrenches are (force, moment about the TCP) in the base frame, applied to the platform.
+
+Full model: sliders on their rails, legs as rigid bodies between the U-joint and the platform joint, platform +
+payload, gravity and an external wrench; the six axial leg forces t_i follow from the platform's Newton-Euler
+equations, a 6x6 system with the columns [n_i; b_i x n_i] (J_p^-T, eq. 2.15).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..jit import kernel
+from .bodies import body_wrench, leg_normal_forces
+from .fk import fk_pose
+from .geometry import chain_rates, jinv_rows, pose_ik, rotation
+from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, LEG_J, LEG_M, LEG_S, LEN, LEN2, MERLET_K, PAYLOAD, RF,
+                     SL_M, UX, UY, UZ, W_BX, W_BY, W_BZ, W_EDDX, W_EDDY, W_EDDZ, W_EDX, W_EDY, W_EDZ, W_EX, W_EY,
+                     W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
+                     W_NZ, W_Q)
+from .linalg import solve
+
+
+@kernel
+def _platform_system(kc, kg, R: tuple, twist, accel, wrench, ws, col: int) -> None:
+    """Right-hand side (column ``col`` of the system ws[1]) of the platform equations for the axial forces:
+    sum_i t_i [n_i; b_i x n_i] = wrench - (T_1 S-dd + T_2) - sum_i [f_Bi,perp; b_i x f_Bi,perp]; also the leg
+    unit vectors and, in column ``col`` of W_Q, each tau_i without its axial-force share."""
+    gx, gy, gz = kg[GX], kg[GY], kg[GZ]
+    chain_rates(kc, ws[0], twist, accel, True)
+    leg_normal_forces(kc, ws[0], gx, gy, gz)
+    M = ws[1]
+    Fx = Fy = Fz = Mx = My = Mz = 0.0
+    for i in range(6):
+        c, w = kc[i], ws[0, i]
+        inv_l = 1.0 / c[LEN]
+        nx, ny, nz = w[W_EX] * inv_l, w[W_EY] * inv_l, w[W_EZ] * inv_l
+        bx, by, bz = w[W_BX], w[W_BY], w[W_BZ]
+        w[W_NX], w[W_NY], w[W_NZ] = nx, ny, nz
+        M[0, i], M[1, i], M[2, i] = nx, ny, nz
+        M[3, i], M[4, i], M[5, i] = by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx
+        fx, fy, fz = w[W_FX], w[W_FY], w[W_FZ]
+        Fx += fx
+        Fy += fy
+        Fz += fz
+        Mx += by * fz - bz * fy
+        My += bz * fx - bx * fz
+        Mz += bx * fy - by * fx
+        w[W_Q + col] = (c[SL_M] * (w[W_LAMDD] - c[G_U]) + (w[W_LX] - fx) * c[UX] + (w[W_LY] - fy) * c[UY]
+                        + (w[W_LZ] - fz) * c[UZ])
+    W = body_wrench(R, twist, accel, kg, BODY, gx, gy, gz)
+    M[0, 6 + col] = wrench[0] - W[0] - Fx
+    M[1, 6 + col] = wrench[1] - W[1] - Fy
+    M[2, 6 + col] = wrench[2] - W[2] - Fz
+    M[3, 6 + col] = wrench[3] - W[3] - Mx
+    M[4, 6 + col] = wrench[4] - W[4] - My
+    M[5, 6 + col] = wrench[5] - W[5] - Mz
+
+
+@kernel
+def tau_full(kc, kg, pose, twist, accel, wrench, ws, tau) -> bool:
+    """Actuating forces tau_i along the rails of the full model: tau_i = m_s (lamdd - g.u) + (slider -> leg force
+    at A_i0).u with that force = m_l (a_c - g) - f_B,perp - t_i n_i. The axial forces t_i stay in ws[1][:, 6]."""
+    R = pose_ik(kc, pose, ws[0])
+    _platform_system(kc, kg, R, twist, accel, wrench, ws, 0)
+    ok = solve(ws[1], 1)
+    for i in range(6):
+        c, w = kc[i], ws[0, i]
+        t = ws[1, i, 6] if ok else math.nan
+        tau[i] = w[W_Q] - t * (w[W_NX] * c[UX] + w[W_NY] * c[UY] + w[W_NZ] * c[UZ])
+    return ok
+
+
+@kernel
+def id_detail(kc, kg, pose, twist, accel, wrench, ws, tau, rail_force, rail_torque, f_u, f_u_norm, f_b, f_b_norm,
+              axial) -> None:
+    """Full model plus the slider constraint reactions (thesis 4.5-4.6) and the joint forces.
+
+    f_u: leg -> slider at the U-joint; f_b: platform -> leg at B_i; axial: its component along n_i. Rail force
+    F = (m_s lamdd - tau) u - f_u - m_s g in the rail frame (y', z'); rail torque = carriage offset x f_u."""
+    tau_full(kc, kg, pose, twist, accel, wrench, ws, tau)
+    gx, gy, gz = kg[GX], kg[GY], kg[GZ]
+    for i in range(6):
+        c, w = kc[i], ws[0, i]
+        t = ws[1, i, 6] if tau[i] == tau[i] else math.nan
+        nx, ny, nz = w[W_NX], w[W_NY], w[W_NZ]
+        ux, uy, uz = -(w[W_LX] - w[W_FX] - t * nx), -(w[W_LY] - w[W_FY] - t * ny), -(w[W_LZ] - w[W_FZ] - t * nz)
+        bx, by, bz = w[W_FX] + t * nx, w[W_FY] + t * ny, w[W_FZ] + t * nz
+        f_u[i, 0], f_u[i, 1], f_u[i, 2] = ux, uy, uz
+        f_b[i, 0], f_b[i, 1], f_b[i, 2] = bx, by, bz
+        f_u_norm[i] = math.sqrt(ux * ux + uy * uy + uz * uz)
+        f_b_norm[i] = math.sqrt(bx * bx + by * by + bz * bz)
+        axial[i] = t
+        ms, k = c[SL_M], c[SL_M] * w[W_LAMDD] - tau[i]
+        Fx, Fy, Fz = k * c[UX] - ux - ms * gx, k * c[UY] - uy - ms * gy, k * c[UZ] - uz - ms * gz
+        ox, oy, oz = c[CO], c[CO + 1], c[CO + 2]
+        Tx, Ty, Tz = oy * uz - oz * uy, oz * ux - ox * uz, ox * uy - oy * ux
+        for a in range(3):
+            r = RF + 3 * a
+            if a > 0:
+                rail_force[i, a - 1] = c[r] * Fx + c[r + 1] * Fy + c[r + 2] * Fz
+            rail_torque[i, a] = c[r] * Tx + c[r + 1] * Ty + c[r + 2] * Tz
+
+
+@kernel
+def tau_merlet(kc, kg, pose, twist, accel, wrench, ws, tau) -> None:
+    """Merlet's model (eq. 3.1-3.29): tau = J^T (T_1 - V_1) X-dd + J^T (T_2 - V_2), the external wrench
+    subtracted: massless sliders, each leg reduced to f_N = -3 J_i / l^2 gamma_NB (3.19, 3.21) at B_i.
+    Solved as (J^-1)^T tau = sigma (3.7), the form that eq. 2.17 and the power balance require."""
+    gx, gy, gz = kg[GX], kg[GY], kg[GZ]
+    R = pose_ik(kc, pose, ws[0])
+    chain_rates(kc, ws[0], twist, accel, True)
+    M = ws[1]
+    jinv_rows(kc, ws[0], ws[2])
+    Fx = Fy = Fz = Mx = My = Mz = 0.0
+    for i in range(6):
+        c, w = kc[i], ws[0, i]
+        for k in range(6):
+            M[k, i] = ws[2, i, k]                # (J^-1)^T
+        inv_l = 1.0 / c[LEN]
+        nx, ny, nz = w[W_EX] * inv_l, w[W_EY] * inv_l, w[W_EZ] * inv_l
+        aBx, aBy, aBz = w[W_EDDX] + w[W_LAMDD] * c[UX], w[W_EDDY] + w[W_LAMDD] * c[UY], w[W_EDDZ] + w[W_LAMDD] * c[UZ]
+        an = aBx * nx + aBy * ny + aBz * nz
+        k3 = c[MERLET_K]
+        fx, fy, fz = k3 * (aBx - an * nx), k3 * (aBy - an * ny), k3 * (aBz - an * nz)
+        bx, by, bz = w[W_BX], w[W_BY], w[W_BZ]
+        Fx += fx
+        Fy += fy
+        Fz += fz
+        Mx += by * fz - bz * fy
+        My += bz * fx - bx * fz
+        Mz += bx * fy - by * fx
+    W = body_wrench(R, twist, accel, kg, BODY, gx, gy, gz)
+    M[0, 6], M[1, 6], M[2, 6] = W[0] - Fx - wrench[0], W[1] - Fy - wrench[1], W[2] - Fz - wrench[2]
+    M[3, 6], M[4, 6], M[5, 6] = W[3] - Mx - wrench[3], W[4] - My - wrench[4], W[5] - Mz - wrench[5]
+    ok = solve(M, 1)
+    for i in range(6):
+        tau[i] = M[i, 6] if ok else math.nan
+
+
+@kernel
+def affine_terms(kc, kg, pose, twist, wrench, ws, A, b) -> bool:
+    """tau = A S-dd + b of the full model (tau is affine in the platform acceleration): seven accelerations
+    (0, e_1 .. e_6) through one factorisation of the platform system."""
+    R = pose_ik(kc, pose, ws[0])
+    acc = np.zeros(6)
+    for j in range(7):
+        if j > 0:
+            acc[j - 1] = 1.0
+        if j > 1:
+            acc[j - 2] = 0.0
+        _platform_system(kc, kg, R, twist, acc, wrench, ws, j)
+    ok = solve(ws[1], 7)
+    for i in range(6):
+        w, c = ws[0, i], kc[i]
+        nu = w[W_NX] * c[UX] + w[W_NY] * c[UY] + w[W_NZ] * c[UZ]
+        b[i] = w[W_Q] - ws[1, i, 6] * nu if ok else math.nan
+        for j in range(6):
+            A[i, j] = (w[W_Q + 1 + j] - ws[1, i, 7 + j] * nu) - b[i]
+    return ok
+
+
+@kernel
+def twist_from_sliders(kc, pose, lamd, ws, out) -> bool:
+    """Platform twist S-d = J lamd (solves J^-1 S-d = lamd, eq. 2.18)."""
+    pose_ik(kc, pose, ws[0])
+    M = ws[1]
+    jinv_rows(kc, ws[0], M)
+    for i in range(6):
+        M[i, 6] = lamd[i]
+    ok = solve(M, 1)
+    for i in range(6):
+        out[i] = M[i, 6] if ok else math.nan
+    return ok
+
+
+@kernel
+def accel_from_sliders(kc, pose, twist, lamdd, ws, out) -> bool:
+    """Platform acceleration S-dd = J (lamdd - d(J^-1)/dt S-d) (eq. 2.19 solved for S-dd)."""
+    pose_ik(kc, pose, ws[0])
+    chain_rates(kc, ws[0], twist, np.zeros(6), True)
+    M = ws[1]
+    jinv_rows(kc, ws[0], M)
+    for i in range(6):
+        M[i, 6] = lamdd[i] - ws[0, i, W_LAMDD]
+    ok = solve(M, 1)
+    for i in range(6):
+        out[i] = M[i, 6] if ok else math.nan
+    return ok
+
+
+@kernel
+def forward_dynamics(kc, kg, lam, lamd, tau, wrench, guess, tol: float, max_iter: int, ws, lamdd, pose, twist,
+                     accel) -> bool:
+    """The forward dynamic problem (eq. 3.28) on the full model: pose by FK (warm start ``guess``), S-d = J lamd,
+    S-dd = A^-1 (tau - b), lamdd by eq. 2.19. False when FK does not converge (outputs then undefined)."""
+    _, res = fk_pose(kc, lam, guess, tol, max_iter, ws, pose)
+    if not res <= tol:
+        return False
+    twist_from_sliders(kc, pose, lamd, ws, twist)
+    S = ws[2]
+    affine_terms(kc, kg, pose, twist, wrench, ws, S, ws[3, 0])
+    for i in range(6):
+        S[i, 6] = tau[i] - ws[3, 0, i]
+    ok = solve(S, 1)
+    for i in range(6):
+        accel[i] = S[i, 6] if ok else math.nan
+    chain_rates(kc, ws[0], twist, accel, True)           # ws still holds the IK of ``pose`` (affine_terms)
+    for i in range(6):
+        lamdd[i] = ws[0, i, W_LAMDD]
+    return ok
+
+
+@kernel
+def energy(kc, kg, pose, twist, ws) -> tuple:
+    """(kinetic, potential) energy of the full model [J]: sliders, legs (translation of the COM, rotation
+    omega_l = e x e-dot / l^2 without spin), platform + payload."""
+    gx, gy, gz = kg[GX], kg[GY], kg[GZ]
+    R = pose_ik(kc, pose, ws[0])
+    chain_rates(kc, ws[0], twist, twist, False)
+    ke = 0.0
+    pe = 0.0
+    for i in range(6):
+        c, w = kc[i], ws[0, i]
+        s, lamd = c[LEG_S], w[W_LAMD]
+        vx, vy, vz = lamd * c[UX] + s * w[W_EDX], lamd * c[UY] + s * w[W_EDY], lamd * c[UZ] + s * w[W_EDZ]
+        ex, ey, ez, qx, qy, qz = w[W_EX], w[W_EY], w[W_EZ], w[W_EDX], w[W_EDY], w[W_EDZ]
+        ox, oy, oz = ey * qz - ez * qy, ez * qx - ex * qz, ex * qy - ey * qx
+        ke += 0.5 * (c[SL_M] * lamd * lamd + c[LEG_M] * (vx * vx + vy * vy + vz * vz)
+                     + c[LEG_J] * (ox * ox + oy * oy + oz * oz) / (c[LEN2] * c[LEN2]))
+        a0x, a0y, a0z = c[AX] + w[W_LAM] * c[UX], c[AY] + w[W_LAM] * c[UY], c[AZ] + w[W_LAM] * c[UZ]
+        pe -= gx * (c[SL_M] * a0x + c[LEG_M] * (a0x + s * ex))
+        pe -= gy * (c[SL_M] * a0y + c[LEG_M] * (a0y + s * ey))
+        pe -= gz * (c[SL_M] * a0z + c[LEG_M] * (a0z + s * ez))
+    o = BODY
+    m, cx, cy, cz = kg[o], kg[o + 1], kg[o + 2], kg[o + 3]
+    rx, ry, rz = R[0] * cx + R[1] * cy + R[2] * cz, R[3] * cx + R[4] * cy + R[5] * cz, R[6] * cx + R[7] * cy + R[8] * cz
+    wx, wy, wz = twist[3], twist[4], twist[5]
+    vGx, vGy, vGz = twist[0] + wy * rz - wz * ry, twist[1] + wz * rx - wx * rz, twist[2] + wx * ry - wy * rx
+    px, py, pz = R[0] * wx + R[3] * wy + R[6] * wz, R[1] * wx + R[4] * wy + R[7] * wz, R[2] * wx + R[5] * wy + R[8] * wz
+    Ixx, Ixy, Ixz, Iyy, Iyz, Izz = kg[o + 4], kg[o + 5], kg[o + 6], kg[o + 7], kg[o + 8], kg[o + 9]
+    ke += 0.5 * m * (vGx * vGx + vGy * vGy + vGz * vGz)
+    ke += 0.5 * (px * (Ixx * px + Ixy * py + Ixz * pz) + py * (Ixy * px + Iyy * py + Iyz * pz)
+                 + pz * (Ixz * px + Iyz * py + Izz * pz))
+    pe -= m * (gx * (pose[0] + rx) + gy * (pose[1] + ry) + gz * (pose[2] + rz))
+    return ke, pe
+
+
+@kernel
+def balance_wrench(kc, kg, pose, twist, accel, aero, platform_frame: bool, out) -> None:
+    """Wrench (about the TCP) the payload exerts on the platform through a balance at the TCP: the aerodynamic
+    wrench on the payload minus the payload's inertial and weight wrench (eq. 3.10 for the payload); base frame,
+    or platform frame when ``platform_frame``."""
+    R = rotation(pose[3], pose[4], pose[5])
+    W = body_wrench(R, twist, accel, kg, PAYLOAD, kg[GX], kg[GY], kg[GZ])
+    w = (aero[0] - W[0], aero[1] - W[1], aero[2] - W[2], aero[3] - W[3], aero[4] - W[4], aero[5] - W[5])
+    if platform_frame:
+        for k in (0, 3):
+            out[k] = R[0] * w[k] + R[3] * w[k + 1] + R[6] * w[k + 2]
+            out[k + 1] = R[1] * w[k] + R[4] * w[k + 1] + R[7] * w[k + 2]
+            out[k + 2] = R[2] * w[k] + R[5] * w[k + 1] + R[8] * w[k + 2]
+    else:
+        for k in range(6):
+            out[k] = w[k]

@@ -1,0 +1,214 @@
+"""The kernels Python calls: each loops one per-pose kernel over a batch of rows.
+
+Inputs are C-contiguous float64 arrays of shape (n, 6) (poses, twists, accelerations, slider vectors, wrenches);
+an input with a single row is used for every pose (broadcast). Outputs are preallocated by the caller. A single
+pose is a batch of one, so the real-time path and the batch path run the same compiled code.
+"""
+from __future__ import annotations
+
+from ..jit import kernel
+from . import dynamics as kd
+from . import fk as kf
+from . import geometry as kgeo
+from . import limits as kl
+from .layout import W_BX, W_DISC, W_EX, W_LAM, W_LAMD, W_LAMDD
+
+
+@kernel
+def _row(a, i: int):
+    return a[i] if a.shape[0] > 1 else a[0]
+
+
+@kernel
+def ik(kc, poses, ws, lam) -> None:
+    """Slider positions (eq. 2.8); NaN where a leg cannot reach."""
+    for n in range(poses.shape[0]):
+        kgeo.pose_ik(kc, poses[n], ws[0])
+        for i in range(6):
+            lam[n, i] = ws[0, i, W_LAM]
+
+
+@kernel
+def chain_state(kc, poses, ws, rot, lam, e, b, disc) -> None:
+    """Per-chain geometry (R row-major (n, 9), lambda, e = l n, b = R b', discriminant) of every pose."""
+    for n in range(poses.shape[0]):
+        R = kgeo.pose_ik(kc, poses[n], ws[0])
+        for k in range(9):
+            rot[n, k] = R[k]
+        for i in range(6):
+            lam[n, i] = ws[0, i, W_LAM]
+            disc[n, i] = ws[0, i, W_DISC]
+            for k in range(3):
+                e[n, i, k] = ws[0, i, W_EX + k]
+                b[n, i, k] = ws[0, i, W_BX + k]
+
+
+@kernel
+def jacobian_inv(kc, poses, ws, jinv) -> None:
+    """J^-1 (n, 6, 6) (eq. 2.17)."""
+    for n in range(poses.shape[0]):
+        kgeo.pose_ik(kc, poses[n], ws[0])
+        kgeo.jinv_rows(kc, ws[0], jinv[n])
+
+
+@kernel
+def slider_velocity(kc, poses, twists, ws, lamd) -> None:
+    """Slider velocities lambda-dot (eq. 2.18)."""
+    for n in range(poses.shape[0]):
+        kgeo.pose_ik(kc, poses[n], ws[0])
+        t = _row(twists, n)
+        kgeo.chain_rates(kc, ws[0], t, t, False)
+        for i in range(6):
+            lamd[n, i] = ws[0, i, W_LAMD]
+
+
+@kernel
+def slider_acceleration(kc, poses, twists, accels, ws, lamdd) -> None:
+    """Slider accelerations lambda-ddot (eq. 2.19)."""
+    for n in range(poses.shape[0]):
+        kgeo.pose_ik(kc, poses[n], ws[0])
+        kgeo.chain_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
+        for i in range(6):
+            lamdd[n, i] = ws[0, i, W_LAMDD]
+
+
+@kernel
+def slider_state(kc, poses, twists, accels, ws, out) -> None:
+    """lambda, lambda-dot, lambda-ddot (n, 3, 6) (eq. 2.8, 2.18, 2.19)."""
+    for n in range(poses.shape[0]):
+        kgeo.pose_ik(kc, poses[n], ws[0])
+        kgeo.chain_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
+        for i in range(6):
+            out[n, 0, i] = ws[0, i, W_LAM]
+            out[n, 1, i] = ws[0, i, W_LAMD]
+            out[n, 2, i] = ws[0, i, W_LAMDD]
+
+
+@kernel
+def tau_full(kc, kg, poses, twists, accels, wrenches, ws, tau) -> None:
+    """Actuating forces of the full rigid-body model."""
+    for n in range(poses.shape[0]):
+        kd.tau_full(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(wrenches, n), ws, tau[n])
+
+
+@kernel
+def tau_merlet(kc, kg, poses, twists, accels, wrenches, ws, tau) -> None:
+    """Actuating forces of Merlet's model (eq. 3.29)."""
+    for n in range(poses.shape[0]):
+        kd.tau_merlet(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(wrenches, n), ws, tau[n])
+
+
+@kernel
+def id_detail(kc, kg, poses, twists, accels, wrenches, ws, tau, rail_force, rail_torque, f_u, f_u_norm, f_b,
+              f_b_norm, axial) -> None:
+    """Full model with the slider constraint reactions and joint forces (thesis 4.5-4.6)."""
+    for n in range(poses.shape[0]):
+        kd.id_detail(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(wrenches, n), ws, tau[n],
+                     rail_force[n], rail_torque[n], f_u[n], f_u_norm[n], f_b[n], f_b_norm[n], axial[n])
+
+
+@kernel
+def affine_terms(kc, kg, poses, twists, wrenches, ws, A, b) -> None:
+    """tau = A S-dd + b of the full model: A (n, 6, 6), b (n, 6)."""
+    for n in range(poses.shape[0]):
+        kd.affine_terms(kc, kg, poses[n], _row(twists, n), _row(wrenches, n), ws, A[n], b[n])
+
+
+@kernel
+def forward_dynamics(kc, kg, lam, lamd, tau, wrenches, guesses, tol: float, max_iter: int, ws, lamdd, poses,
+                     twists, accels) -> int:
+    """Forward dynamics of every slider state; returns how many had no FK solution."""
+    failed = 0
+    for n in range(lam.shape[0]):
+        if not kd.forward_dynamics(kc, kg, lam[n], _row(lamd, n), _row(tau, n), _row(wrenches, n),
+                                   _row(guesses, n), tol, max_iter, ws, lamdd[n], poses[n], twists[n], accels[n]):
+            failed += 1
+    return failed
+
+
+@kernel
+def twist_from_sliders(kc, poses, lamd, ws, out) -> None:
+    """Platform twists S-d = J lamd."""
+    for n in range(poses.shape[0]):
+        kd.twist_from_sliders(kc, poses[n], _row(lamd, n), ws, out[n])
+
+
+@kernel
+def accel_from_sliders(kc, poses, twists, lamdd, ws, out) -> None:
+    """Platform accelerations S-dd = J (lamdd - d(J^-1)/dt S-d)."""
+    for n in range(poses.shape[0]):
+        kd.accel_from_sliders(kc, poses[n], _row(twists, n), _row(lamdd, n), ws, out[n])
+
+
+@kernel
+def energy(kc, kg, poses, twists, ws, ke, pe) -> None:
+    """Kinetic and potential energy (n,) of the full model."""
+    for n in range(poses.shape[0]):
+        ke[n], pe[n] = kd.energy(kc, kg, poses[n], _row(twists, n), ws)
+
+
+@kernel
+def balance_wrench(kc, kg, poses, twists, accels, aero, platform_frame: bool, out) -> None:
+    """Wrench a 6-axis balance between platform and payload measures, base or platform frame."""
+    for n in range(poses.shape[0]):
+        kd.balance_wrench(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(aero, n), platform_frame, out[n])
+
+
+@kernel
+def fk(kc, lam, guesses, tol: float, max_iter: int, ws, poses, converged, residual) -> int:
+    """Forward kinematics of every slider vector; returns the largest iteration count."""
+    most = 0
+    for n in range(lam.shape[0]):
+        it, res = kf.fk_pose(kc, lam[n], _row(guesses, n), tol, max_iter, ws, poses[n])
+        converged[n] = res <= tol
+        residual[n] = res
+        most = max(most, it)
+    return most
+
+
+@kernel
+def limit_values(kc, poses, ws, values) -> None:
+    """Raw limit quantities (n, NVALUES) of every pose."""
+    for n in range(poses.shape[0]):
+        kl.limit_values(kc, poses[n], ws, values[n])
+
+
+@kernel
+def limit_margins(kc, kg, poses, stroke_margin: float, ws, values, margins, ok) -> int:
+    """Limit margins (n, NMARGINS) and the verdict (n,) of every pose; returns how many violate a limit."""
+    bad = 0
+    for n in range(poses.shape[0]):
+        ok[n] = kl.limit_margins(kc, kg, poses[n], stroke_margin, ws, values[n], margins[n])
+        if not ok[n]:
+            bad += 1
+    return bad
+
+
+# ----------------------------------------------------------------------------- single pose (1-D rows)
+# The per-pose kernels of dynamics.py, fk.py and limits.py take 1-D rows and are called directly; these three
+# give the kinematic maps of one pose the same form.
+
+@kernel
+def ik1(kc, pose, ws, lam) -> None:
+    """Slider positions of one pose."""
+    kgeo.pose_ik(kc, pose, ws[0])
+    for i in range(6):
+        lam[i] = ws[0, i, W_LAM]
+
+
+@kernel
+def slider_velocity1(kc, pose, twist, ws, lamd) -> None:
+    """Slider velocities of one pose."""
+    kgeo.pose_ik(kc, pose, ws[0])
+    kgeo.chain_rates(kc, ws[0], twist, twist, False)
+    for i in range(6):
+        lamd[i] = ws[0, i, W_LAMD]
+
+
+@kernel
+def slider_acceleration1(kc, pose, twist, accel, ws, lamdd) -> None:
+    """Slider accelerations of one pose."""
+    kgeo.pose_ik(kc, pose, ws[0])
+    kgeo.chain_rates(kc, ws[0], twist, accel, True)
+    for i in range(6):
+        lamdd[i] = ws[0, i, W_LAMDD]

@@ -1,0 +1,81 @@
+"""``warmup()`` and ``python -m hexaglide_kinematics.precompile``: compile (or load from the cache) every physics-core kernel before a real-time loop.
+
+numba compiles a kernel at its first call; on the real-time path that first call would cost seconds. ``warmup``
+runs every public Robot method once, single pose and batch, so every kernel specialisation the API uses exists
+before the loop starts (test_core_compiled.py checks that nothing compiles afterwards).
+
+    python -m hexaglide_kinematics.precompile      # also fills the on-disk cache, e.g. after an install
+"""
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from .jit import dispatchers, kernel_status
+
+_DONE: dict[str, Any] = {}
+
+
+def kernel_dispatchers() -> dict[str, Any]:
+    """name -> numba dispatcher of every kernel the API calls (kernels/entry.py)."""
+    from .kernels import entry
+    return dispatchers(entry)
+
+
+def exercise(robot) -> None:
+    """Call every public Robot method once on a single pose and on a batch (what warmup compiles)."""
+    home = np.asarray(robot.home_pose, dtype=float)
+    z = np.zeros(6)
+    batch = np.stack([home, home + 0.01])
+    for p, t in ((home, z), (batch, np.zeros((2, 6)))):
+        lam = robot.ik(p)
+        robot.jacobian_inv(p)
+        robot.ik_velocity(p, t)
+        robot.ik_acceleration(p, t, t)
+        robot.slider_state(p, t, t)
+        robot.twist_from_sliders(p, t)
+        robot.accel_from_sliders(p, t, t)
+        robot.fk_solve(lam, p)
+        robot.fk_solve(lam)
+        robot.passive_joint_angles(p)
+        robot.leg_distances(p)
+        robot.jacobian_condition(p)
+        robot.limit_margins(p)
+        robot.check(p)
+        robot.check(p + 10.0)                      # the violation report
+        for kind in ("full", "merlet"):
+            robot.inverse_dynamics(p, t, t, model=kind)
+            robot.inverse_dynamics(p, t, t, model=kind, wrench=t)
+        robot.inverse_dynamics_detail(p, t, t, wrench=t)
+        robot.forward_dynamics_detail(lam, t, robot.inverse_dynamics(p, t, t), guess=p)
+        robot.mass_matrix_platform(p, t)
+        robot.energy(p, t)
+        robot.balance_wrench(p, t, t)
+        robot.balance_wrench(p, t, t, aero_wrench=t, frame="platform")
+
+
+def warmup(robot=None) -> dict[str, Any]:
+    """Compile or load every kernel (once per process); returns seconds, compiled (bool), cache dir, note."""
+    if not _DONE:
+        t0 = time.perf_counter()
+        if robot is None:
+            from .robot import load_robot
+            robot = load_robot()
+        exercise(robot)
+        _DONE.update(kernel_status(), seconds=time.perf_counter() - t0, kernels=len(kernel_dispatchers()))
+    return dict(_DONE)
+
+
+def main(argv: list[str] | None = None) -> int:
+    info = warmup()
+    how = "compiled kernels" if info["compiled"] else "plain-Python kernels"
+    print(f"hexaglide_kinematics.precompile: {info['kernels']} {how} ready in {info['seconds']:.2f} s; "
+          f"cache {info['cache'] or 'none'}" + (f" ({info['note']})" if info["note"] else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
