@@ -1,12 +1,13 @@
 """HIL-like traffic generator for recorder tests, the benchmark and the fallback sample bag.
 
     python -m hexaglide_hil.recording.bag_testsession --duration 10 --rate 250 --log published.json
+    python -m hexaglide_hil.recording.bag_testsession --duration 6 --rest 1.5 --delay-cycles 4   # a "session B"
 
 Publishes every topic the controller of a HIL session publishes, at the session's rates, with a physically
 consistent content: a wave-like platform setpoint, the "measured" pose (the setpoint delayed by 2 cycles plus
 0.1 mm noise), slider positions / velocities from the robot's inverse kinematics and forces from its inverse
-dynamics (hexaglide_kinematics, config/hexaglide.yaml), tracking error, balance wrench, controller timing and
-six CiA 402 drive states on /diagnostics, and a transient-local session-info message published once before
+dynamics (hexaglide_kinematics, config/hexaglide.yaml), tracking error, balance wrench (a function of the sea's own time and the platform acceleration), controller
+timing, six CiA 402 drive states and a sea-state status with the sea's clock (``t_motion_s``) on /diagnostics, and a transient-local session-info message published once before
 anyone subscribes. It is NOT the controller: it replays a precomputed motion so the recorder can be checked
 message by message. With --log it writes, per topic, the canonical SHA-1 (bag_check.canonical_sha1) of every message and its publish
 time, so a test compares a bag with exactly what was published.
@@ -46,20 +47,29 @@ BEST_EFFORT = {'/hexaglide/balance/wrench'}
 LATCHED = '/hexaglide/session/info'
 
 
-def motion(n: int, rate: float, seed: int = 1) -> dict[str, np.ndarray]:
-    """Precomputed setpoint / measured pose, twist, accel and slider quantities for n cycles."""
-    t = np.arange(n) / rate
+SEA_SOURCE = 'bag_testsession: six sines 0.25-0.5 Hz, 2 s ramp (not a sea state)'
+
+
+def motion(n: int, rate: float, seed: int = 1, rest: float = 0.0, delay: int = 2) -> dict[str, np.ndarray]:
+    """Precomputed setpoint / measured pose, twist, accel and slider quantities for n cycles: `rest` s at the home
+    pose, then the motion (the sea's own time starts there); measured = setpoint `delay` cycles late + noise."""
+    t = np.arange(n) / rate - rest          # the sea's own time
     w = 2 * np.pi * np.array([0.5, 0.35, 0.3, 0.45, 0.4, 0.25])
     amp = np.array([0.05, 0.02, 0.03, math.radians(1.5), math.radians(2.0), math.radians(1.0)])
     home = np.array([0.0, 0.0, 0.98, 0.0, 0.0, 0.0])
-    ramp = np.clip(t / 2.0, 0, 1)[:, None]
+    ramp = np.clip(t / 2.0, 0, 1)[:, None]       # (0 while resting: t < 0)
     sp = home + ramp * amp * np.sin(w * t[:, None])
     spd = ramp * amp * w * np.cos(w * t[:, None])
     spdd = -ramp * amp * w ** 2 * np.sin(w * t[:, None])
     rng = np.random.default_rng(seed)
-    delay = 2
-    meas = np.concatenate([np.repeat(sp[:1], delay, 0), sp[:-delay]]) + rng.normal(0, 1e-4, sp.shape) * [1, 1, 1, 0.01, 0.01, 0.01]
+    late = np.concatenate([np.repeat(sp[:1], delay, 0), sp[:-delay]]) if delay > 0 else sp.copy()
+    meas = late + rng.normal(0, 1e-4, sp.shape) * [1, 1, 1, 0.01, 0.01, 0.01]
     out = {'t': t, 'sp': sp, 'spd': spd, 'spdd': spdd, 'meas': meas}
+    # balance wrench: a slow sine of the sea's time plus the platform's inertial reaction (model mass 10 kg)
+    out['wrench'] = np.zeros((n, 6))
+    out['wrench'][:, 0] = 2.0 + 0.2 * np.sin(t) - 10.0 * spdd[:, 0]
+    out['wrench'][:, 2] = -98.0 - 10.0 * spdd[:, 2]
+    out['wrench'][:, 4] = -1.5 * spdd[:, 4]
     try:
         from hexaglide_kinematics import load_robot
         from hexaglide_kinematics import rotations as rot
@@ -96,10 +106,11 @@ def motion(n: int, rate: float, seed: int = 1) -> dict[str, np.ndarray]:
 class SessionPublisher:
     """Publishes precomputed cycles on a node; catches up when the timer is late so counts are exact."""
 
-    def __init__(self, node: Any, rate: float, duration: float, log: bool, seed: int = 1, depth: int = 500):
+    def __init__(self, node: Any, rate: float, duration: float, log: bool, seed: int = 1, depth: int = 500,
+                 rest: float = 0.0, delay: int = 2):
         self.node, self.rate, self.log = node, rate, log
         self.n = int(round(duration * rate))
-        self.m = motion(self.n, rate, seed)
+        self.m = motion(self.n, rate, seed, rest, delay)
         rel = QoSProfile(depth=depth)
         be = QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.pubs = {t: node.create_publisher(c, t, be if t in BEST_EFFORT else rel) for t, c in CYCLE_TOPICS.items()}
@@ -178,8 +189,9 @@ class SessionPublisher:
         self._send('/hexaglide/tracking_error', te)
         wr = WrenchStamped()
         wr.header.stamp, wr.header.frame_id = now, 'hexaglide_platform'
-        wr.wrench.force.x = 2.0 + 0.2 * math.sin(k / self.rate)
-        wr.wrench.force.z = -98.0
+        w = m['wrench'][k]
+        wr.wrench.force.x, wr.wrench.force.y, wr.wrench.force.z = (float(v) for v in w[:3])
+        wr.wrench.torque.x, wr.wrench.torque.y, wr.wrench.torque.z = (float(v) for v in w[3:])
         self._send('/hexaglide/balance/wrench', wr)
         if k % int(self.rate) == 0:
             self._diagnostics(k, now)
@@ -200,6 +212,12 @@ class SessionPublisher:
             st.values = [KeyValue(key='state', value='OPERATION ENABLED' if k > 0 else 'SWITCHED ON'),
                          KeyValue(key='statusword', value='0x0237')]
             arr.status.append(st)
+        t_sea = float(self.m['t'][k])
+        sea = DiagnosticStatus(level=DiagnosticStatus.OK, name='sea_state: setpoints', hardware_id='bag_testsession',
+                               message='running' if t_sea >= 0 else 'waiting')
+        sea.values = [KeyValue(key='state', value='running' if t_sea >= 0 else 'waiting'),
+                      KeyValue(key='source', value=SEA_SOURCE), KeyValue(key='t_motion_s', value=f'{max(t_sea, 0):.3f}')]
+        arr.status.append(sea)
         self._send('/diagnostics', arr)
 
     def run(self) -> None:
@@ -231,11 +249,15 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument('--wait-timeout', type=float, default=60.0)
     ap.add_argument('--linger', type=float, default=1.0, help='s to stay alive after the last message')
     ap.add_argument('--depth', type=int, default=500, help='keep_last depth of the publishers')
+    ap.add_argument('--rest', type=float, default=0.0, help='s at the home pose before the motion (sea time 0)')
+    ap.add_argument('--delay-cycles', type=int, default=2, help='measured pose = setpoint this many cycles late')
+    ap.add_argument('--seed', type=int, default=1, help='seed of the measurement noise')
     args = ap.parse_args(argv)
     rclpy.init()
     node = rclpy.create_node('bag_testsession')
     try:
-        sp = SessionPublisher(node, args.rate, args.duration, log=bool(args.log), depth=args.depth)
+        sp = SessionPublisher(node, args.rate, args.duration, log=bool(args.log), depth=args.depth, seed=args.seed,
+                              rest=args.rest, delay=args.delay_cycles)
         sp.publish_latched()
         if args.wait_subscribers and not sp.wait_for_subscribers(args.wait_subscribers, args.wait_timeout):
             print('bag_testsession: subscribers did not appear', file=sys.stderr)

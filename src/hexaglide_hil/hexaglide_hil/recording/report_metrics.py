@@ -170,8 +170,8 @@ def rms_difference(al: Aligned, ref: int = 0) -> list[Optional[list[float]]]:
 
 
 def residual_lag(al: Aligned, ref: int = 0, max_lag_s: float = 1.0) -> list[Optional[float]]:
-    """Lag [s] of each session's series against the reference that maximizes their cross-correlation (summed
-    over the normalized columns) within +-max_lag_s: ~0 when the sea-time alignment is right."""
+    """Lag [s] of each session's series against the reference that maximizes their normalized cross-correlation
+    (all columns, each scaled to unit variance) within +-max_lag_s: ~0 when the sea-time alignment is right."""
     r = al.values[ref]
     dt = float(al.t[1] - al.t[0])
     m = int(max_lag_s / dt)
@@ -191,7 +191,7 @@ def residual_lag(al: Aligned, ref: int = 0, max_lag_s: float = 1.0) -> list[Opti
         best, lag = -np.inf, 0
         for k in range(-m, m + 1):
             x, y = (a[m + k:len(a) - m + k], b[m:len(b) - m])
-            c = float(np.sum(x * y))
+            c = float(np.sum(x * y) / max(np.sqrt(np.sum(x * x) * np.sum(y * y)), 1e-300))   # normalized
             if c > best:
                 best, lag = c, k
         out.append(-lag * dt)
