@@ -283,3 +283,25 @@ class SliderPlant:
         state of the last step (pose and twist at its end, the platform acceleration of its last sub-step)."""
         return self.robot.balance_wrench(self.pose, self.twist, self.accel,
                                          self.wrench if self.aero is not None else None, frame)
+
+
+def precompile() -> float:
+    """Compile (or load from the cache) the plant kernel and the physics core; returns seconds. Run after an install
+    (``python -m hexaglide_drivers.plant``) so the first mock start does not compile."""
+    import time
+
+    from hexaglide_kinematics import load_robot, warmup
+
+    from .config import load_drive_config
+    t0 = time.perf_counter()
+    robot = load_robot()
+    warmup(robot)
+    for mechanism in ("full", "rigid"):
+        cfg = load_drive_config(overrides={"mock": {"mechanism": mechanism}})
+        plant = SliderPlant(PlantParams.from_config(cfg), robot)
+        plant.step(0.004, np.tile(plant.xm, (4, 1)), np.zeros((4, 6)), np.zeros(6), np.zeros(6), np.zeros(6, bool))
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    print(f"hexaglide_drivers.plant: kernels ready in {precompile():.2f} s")

@@ -11,4 +11,9 @@ from .configio import ConfigError, find_config, load_yaml  # noqa: F401
 from .jit import kernel_status  # noqa: F401
 from .model import RobotModel  # noqa: F401
 from .robot import Robot, load_robot  # noqa: F401
-from .precompile import warmup  # noqa: F401
+
+
+def warmup(robot=None) -> dict:
+    """Compile or load every physics-core kernel before a real-time loop (precompile.py); once per process."""
+    from .precompile import warmup as _warmup
+    return _warmup(robot)

@@ -54,16 +54,17 @@ def kernel_status() -> dict[str, Any]:
     return dict(_STATUS)
 
 
-def _source_stamp() -> str:
+def source_stamp(directory: Path = KERNEL_DIR) -> str:
+    """sha256 of the name and content of every .py file in ``directory`` (the kernels' cache stamp)."""
     h = hashlib.sha256()
-    for path in sorted(KERNEL_DIR.glob("*.py")):
+    for path in sorted(Path(directory).glob("*.py")):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()
 
 
 if numba is not None:
-    _STAMP = _source_stamp()
+    _STAMP = source_stamp()
 
     class _KernelSourceStamp:
         """Locator mixin: numba's stamp of the function's own file plus the content of every kernel source."""
@@ -88,7 +89,7 @@ def kernel(fn: F) -> F:
         _say_once("numba is not installed: the physics-core kernels run as plain Python (about 100x slower); "
                   "pip install numba (requirements.lock)")
         return fn
-    disp = numba.njit(cache=False, error_model="numpy", fastmath={"contract"})(fn)
+    disp = numba.njit(cache=False, error_model="numpy")(fn)
     if not isinstance(disp, Dispatcher):          # NUMBA_DISABLE_JIT=1: numba returned fn itself
         return disp
     try:

@@ -20,18 +20,20 @@ _DONE: dict[str, Any] = {}
 
 
 def kernel_dispatchers() -> dict[str, Any]:
-    """name -> numba dispatcher of every kernel the API calls (kernels/entry.py)."""
-    from .kernels import entry
-    return dispatchers(entry)
+    """name -> numba dispatcher of every physics-core kernel (empty in plain-Python mode)."""
+    from .kernels import bodies, dynamics, entry, fk, geometry, limits, linalg
+    return dispatchers(bodies, dynamics, entry, fk, geometry, limits, linalg)
 
 
 def exercise(robot) -> None:
     """Call every public Robot method once on a single pose and on a batch (what warmup compiles)."""
+    from .kinematics import chain_state
     home = np.asarray(robot.home_pose, dtype=float)
     z = np.zeros(6)
     batch = np.stack([home, home + 0.01])
     for p, t in ((home, z), (batch, np.zeros((2, 6)))):
         lam = robot.ik(p)
+        chain_state(robot, robot.data, p)
         robot.jacobian_inv(p)
         robot.ik_velocity(p, t)
         robot.ik_acceleration(p, t, t)
