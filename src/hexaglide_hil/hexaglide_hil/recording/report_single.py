@@ -329,13 +329,26 @@ def _cell(text: str, limit: int = 160) -> str:
     return text if len(text) <= limit else text[:limit - 3] + '...'
 
 
+SEA_SPEC_KEYS = ('source', 'preset', 'preset_file', 'scale', 'rao', 'duration', 'ramp_time')
+
+
+def sea_spec_text(spec: dict[str, Any]) -> str:
+    """The identifying part of a sea-state spec: its source, preset, scale, RAO, duration and the parameters of
+    the source in use (e.g. jonswap.*), not the defaults of the sources it does not use."""
+    src = spec.get('source')
+    if not isinstance(src, str):
+        return ', '.join(f'{k}={spec[k]}' for k in sorted(spec) if k != 'preset_content')
+    keys = [k for k in SEA_SPEC_KEYS if k in spec and spec[k] not in ('', None)]
+    keys += sorted(k for k in spec if k.startswith(src + '.'))
+    return ', '.join(f'{k}={spec[k]}' for k in keys)
+
+
 def campaign_value(s: Session, key: str) -> str:
     """A campaign value as shown in a table (the sea-state spec shortened, the hash to 16 hex digits)."""
     v = s.campaign.get(key, '')
     if key == 'sea_state' and v:
         try:
-            spec = json.loads(v)
-            v = ', '.join(f'{k}={spec[k]}' for k in sorted(spec) if k != 'preset_content')
+            v = sea_spec_text(json.loads(v))
         except (ValueError, TypeError, AttributeError):
             pass
     if key == 'robot_config_hash' and v.startswith('sha256:'):
@@ -354,7 +367,8 @@ def campaign_table(sessions: list[Session]) -> list[str]:
     rows = ['| | ' + ' | '.join(f'`{s.label}`' for s in sessions) + ' |', '|---' * (len(sessions) + 1) + '|']
     for k in keys:
         vals = [s.sea_description if k == 'sea state (/diagnostics)' else campaign_value(s, k) for s in sessions]
-        rows.append(f'| {k} | ' + ' | '.join(_cell(v) if v else '-' for v in vals) + ' |')
+        limit = 400 if k.startswith('sea') else 160
+        rows.append(f'| {k} | ' + ' | '.join(_cell(v, limit) if v else '-' for v in vals) + ' |')
     prov = [s.campaign.get('provenance') for s in sessions if s.campaign.get('provenance')]
     if prov:
         rows += [''] + [f'- provenance of `{s.label}`: {_cell(s.campaign["provenance"], 400)}'
