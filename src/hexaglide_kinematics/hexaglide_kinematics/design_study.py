@@ -13,7 +13,6 @@ Outputs: out/design_study/ (summary.md, results.json, *.csv, figures/*.png); see
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import sys
 import time
@@ -219,11 +218,6 @@ def make_spec(args: argparse.Namespace, cfg: Section, z_home: float):
                      samples_per_period=samples, periods=periods)
 
 
-def _combined(q: dict, actuator) -> np.ndarray:
-    from .study_actuator import combined_load_factor
-    return combined_load_factor(actuator, q)
-
-
 def convergence_table(results: list, samples: list[int]) -> dict:
     """Relative change of every maximum (Table 4-6 quantities and per-law maxima) between successive samplings."""
     from .study_aggregate import law_maxima, overall_table
@@ -324,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"design_study: error: {exc}", file=sys.stderr)
         return 2
 
-    combined_fn = functools.partial(_combined, actuator=actuator) if actuator is not None and actuator.combined_load else None
+    from .study_actuator import combined_weights
+    weights = combined_weights(actuator) if actuator is not None and actuator.combined_load else None
     n_cases = 0
     from .study_laws import law_cases
     for law in laws:
@@ -333,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{spec.periods} periods x {spec.samples_per_period} samples; robot {robot.source} "
         f"(mass set {robot.mass_set or '?'}, payload {robot.payload.mass:.2f} kg)")
     res = run_study(robot, spec, laws, chunk_poses=chunk, periodic_shortcut=not args.full_periods,
-                    exclude_limit_violations=exclude, combined_fn=combined_fn,
+                    exclude_limit_violations=exclude, combined_weights=weights,
                     progress=not (args.no_progress or args.quiet), jobs=jobs, symmetry=args.symmetry)
     say(f"study done in {res.elapsed:.1f} s ({sum(lr.n_evaluated_poses for lr in res.laws)} poses evaluated"
         f"{', mirror symmetry used' if res.symmetry_used else ''})")
@@ -349,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
             say(f"convergence run: {n} samples per period")
             runs.append(run_study(robot, replace(spec, samples_per_period=n), laws, chunk_poses=chunk,
                                   periodic_shortcut=not args.full_periods, exclude_limit_violations=exclude,
-                                  combined_fn=combined_fn, progress=not (args.no_progress or args.quiet),
+                                  combined_weights=weights, progress=not (args.no_progress or args.quiet),
                                   jobs=jobs, symmetry=args.symmetry))
         conv = convergence_table(runs, list(args.convergence))
 

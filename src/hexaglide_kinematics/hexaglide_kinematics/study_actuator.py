@@ -25,7 +25,8 @@ import numpy as np
 
 from .configio import ConfigError, Section, load_yaml
 
-__all__ = ["CatalogueValue", "Actuator", "load_actuator", "check_actuator", "CRITERIA", "COMBINED_TERMS"]
+__all__ = ["CatalogueValue", "Actuator", "load_actuator", "check_actuator", "combined_weights",
+           "combined_load_factor", "CRITERIA", "COMBINED_TERMS"]
 
 # (catalogue key, study requirement key, label, unit)
 CRITERIA: tuple[tuple[str, str, str, str], ...] = (
@@ -92,6 +93,11 @@ def load_actuator(name: str = "actuators/festo_egc_80_tb_kf.yaml") -> Actuator:
                                                  str(entry.raw("note", "")))
     return Actuator(sec.string("name"), str(sec.raw("ref", "")), values, sec.boolean("combined_load", True),
                     str(path))
+
+
+def combined_weights(act: Actuator) -> np.ndarray:
+    """(5,) weights of fv = sum_k w_k |load_k| for the loads of COMBINED_TERMS (F_Ay, F_Az, T_Ax, T_Ay, T_Az)."""
+    return np.array([1.0 / act.limit(ck) for _, ck in COMBINED_TERMS])
 
 
 def combined_load_factor(act: Actuator, loads: Mapping[str, np.ndarray]) -> np.ndarray:

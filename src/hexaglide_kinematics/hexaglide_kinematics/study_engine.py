@@ -1,8 +1,10 @@
-"""Batch engine of the design study: motion-law cases -> core calls in chunks -> per-case maxima -> per-law tables.
+"""Batch engine of the design study: motion-law cases -> compiled kernel in chunks -> per-case maxima -> per-law tables.
 
 One *case* is one thesis simulation (one grid point, one orientation offset, one law, two periods). A chunk holds
-whole cases (cases x samples poses) so that every case is reduced over time inside one core call; only the
-per-case maxima and the sample index where they occur are kept (memory ~ cases x chains, not poses).
+whole cases; the kernel (kernels/study.py) runs every sample of a case through the core's per-pose kernels (full
+inverse dynamics with reactions, limits) and keeps only the per-case maxima and the sample where each occurs
+(memory ~ cases x chains, not poses). :func:`evaluate_poses` is the same evaluation through the public Robot API,
+per pose; the tests hold the engine against it (and against a per-pose loop, :func:`run_case_loop`).
 
 Periodicity: the imposed motion (eq. 4.1) is exactly periodic and every quantity here is an instantaneous function
 of (pose, twist, accel) (inverse kinematics and rigid-body inverse dynamics have no state), so the samples of the
@@ -12,17 +14,18 @@ evaluated (``periodic_shortcut=True``); ``periodic_shortcut=False`` evaluates al
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
+
+from .kernels import study as KS
 
 from .study_laws import LAWS, LawCases, MotionLaw, StudySpec, law_cases, sample_times, trajectory
 
 __all__ = ["ABS_QUANTITIES", "QUANTITY_INFO", "CaseReduction", "LawResult", "StudyResult", "run_study",
-           "evaluate_poses", "reduce_cases", "pose_at", "run_case_loop", "geometry_mirror",
+           "evaluate_poses", "pose_at", "run_case_loop", "geometry_mirror",
            "model_is_mirror_symmetric", "mirror_case_index", "MIRROR_CHAINS", "MIRROR_SIGN", "MIRROR_PAIRS"]
 
 # quantities whose max |.| over time is the requirement (thesis eq. 4.3-4.6, Fig. 4-14)
@@ -43,6 +46,10 @@ QUANTITY_INFO: dict[str, tuple[str, str, str]] = {
     "UB_force": ("max platform-joint force magnitude |UB|", "N", "App. C"),
     "combined": ("max combined carriage load fv (actuator catalogue)", "-", "catalogue"),
 }
+# loads of the combined carriage load fv = sum w_k |load_k| (study_actuator.combined_weights), kernel order
+COMBINED_LOADS: tuple[str, ...] = ("F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az")
+MARGIN_NAMES: tuple[str, ...] = ("reach", "stroke_low", "stroke_high", "ujoint", "platform_joint", "leg_clearance",
+                                 "conditioning")      # limits.MARGINS order (the kernel's worst-margin columns)
 STATUS_OK, STATUS_LIMIT, STATUS_UNREACHABLE = 0, 1, 2
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_LIMIT: "limit violated", STATUS_UNREACHABLE: "unreachable"}
 
@@ -68,7 +75,7 @@ def geometry_mirror(n_t: int) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
-                   combined_fn: Callable[[dict], np.ndarray] | None = None,
+                   combined_weights: np.ndarray | None = None,
                    geometry: tuple[np.ndarray, np.ndarray] | None = None, n_cases: int | None = None
                    ) -> dict[str, np.ndarray]:
     """Every study quantity at every pose (M, 6) of the full rigid-body model, through the public core API only
@@ -116,8 +123,8 @@ def evaluate_poses(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray
         "ujoint_angle": uj, "platform_angle": pj, "leg_distance": dist,
         "margins": margins,
     }
-    if combined_fn is not None:
-        out["combined"] = combined_fn(out)
+    if combined_weights is not None:
+        out["combined"] = sum(w * np.abs(out[k]) for w, k in zip(combined_weights, COMBINED_LOADS))
     return out
 
 
@@ -155,55 +162,34 @@ class CaseReduction:
                              cat_d("worst_arg"))
 
 
-def _argext(a: np.ndarray, fn) -> tuple[np.ndarray, np.ndarray]:
-    """Extremum over axis 1 (time) ignoring NaN; -> (values, indices). All-NaN rows give NaN, index 0."""
-    allnan = np.all(np.isnan(a), axis=1)
-    fill = -np.inf if fn is np.nanargmax else np.inf
-    b = np.where(np.isnan(a), fill, a)
-    idx = np.argmax(b, axis=1) if fn is np.nanargmax else np.argmin(b, axis=1)
-    val = np.take_along_axis(b, idx[:, None], axis=1)[:, 0]
-    val = np.where(allnan, np.nan, val)
-    return val, idx
-
-
-def reduce_cases(q: dict, n_cases: int, n_t: int, phase_index: np.ndarray | None = None) -> CaseReduction:
-    """Reduce per-pose quantities of ``n_cases`` x ``n_t`` poses (case-major) over time.
-
-    ``phase_index`` maps evaluated samples to the sample index reported (identity when None).
-    """
-    def shp(a):
-        return a.reshape((n_cases, n_t) + a.shape[1:])
-
-    def tix(idx):
-        return idx if phase_index is None else phase_index[idx]
-
-    absmax, absarg = {}, {}
-    keys = list(ABS_QUANTITIES) + (["combined"] if "combined" in q else [])
-    for k in keys:
-        v, i = _argext(np.abs(shp(q[k])), np.nanargmax)
-        absmax[k], absarg[k] = v, tix(i)
-    lam = shp(q["lam"])
-    lmin, imin = _argext(lam, np.nanargmin)
-    lmax, imax = _argext(lam, np.nanargmax)
-    ang_min, ang_max, ang_arg = {}, {}, {}
-    for k in ("ujoint_angle", "platform_angle"):
-        a = shp(q[k])
-        ang_min[k] = _argext(a, np.nanargmin)[0]
-        ang_max[k], i = _argext(a, np.nanargmax)
-        ang_arg[k] = tix(i)
-    dmin, darg = _argext(shp(q["leg_distance"]), np.nanargmin)
-    reach = np.all(np.isfinite(lam), axis=(1, 2)) & np.all(np.isfinite(shp(q["tau"])), axis=(1, 2))
-    worst, worst_arg = {}, {}
-    violated = np.zeros(n_cases, dtype=bool)
-    for name, m in q["margins"].items():
-        m = shp(np.asarray(m, dtype=float))
-        m = m.reshape(n_cases, n_t, -1).min(axis=2) if m.ndim > 2 else m
-        w, i = _argext(m, np.nanargmin)
-        worst[name], worst_arg[name] = w, tix(i)
-        violated |= (w < 0.0)
+def reduce_cases(robot, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+                 geometry: tuple[np.ndarray, np.ndarray] | None = None,
+                 combined_weights: np.ndarray | None = None) -> CaseReduction:
+    """Per-case extrema over time of every study quantity for (C, T, 6) poses, twists, accelerations (the
+    compiled kernel kernels/study.py; ``geometry`` as in :func:`evaluate_poses`)."""
+    C, T = pose.shape[:2]
+    subset, gather = geometry if geometry is not None else (np.arange(T), np.arange(T))
+    w = np.zeros(5) if combined_weights is None else np.asarray(combined_weights, dtype=float)
+    f, i = np.float64, np.int64
+    qmax, qarg = np.empty((C, KS.NQ, 6), f), np.empty((C, KS.NQ, 6), i)
+    lmin, lmax, lmin_arg, lmax_arg = np.empty((C, 6), f), np.empty((C, 6), f), np.empty((C, 6), i), np.empty((C, 6), i)
+    amin, amax, aarg = np.empty((C, 2, 6), f), np.empty((C, 2, 6), f), np.empty((C, 2, 6), i)
+    dmin, darg, reach = np.empty((C, 15), f), np.empty((C, 15), i), np.empty(C, np.bool_)
+    wmin, warg = np.empty((C, 7), f), np.empty((C, 7), i)
+    KS.reduce_cases(robot.chain_table, robot.const_table, np.ascontiguousarray(pose), np.ascontiguousarray(twist),
+                    np.ascontiguousarray(accel), np.ascontiguousarray(subset, dtype=i),
+                    np.ascontiguousarray(gather, dtype=i), w, float(robot.slider_margin), robot.data.ws,
+                    qmax, qarg, lmin, lmax, lmin_arg, lmax_arg, amin, amax, aarg, dmin, darg, reach, wmin, warg)
+    keys = list(ABS_QUANTITIES) + (["combined"] if combined_weights is not None else [])
+    absmax = {k: qmax[:, j] for j, k in enumerate(keys)}
+    absarg = {k: qarg[:, j] for j, k in enumerate(keys)}
+    angles = ("ujoint_angle", "platform_angle")
+    worst = {k: wmin[:, j] for j, k in enumerate(MARGIN_NAMES)}
+    violated = np.any(wmin < 0.0, axis=1)                 # a NaN worst margin is no evidence of a violation
     status = np.where(~reach, STATUS_UNREACHABLE, np.where(violated, STATUS_LIMIT, STATUS_OK)).astype(np.int8)
-    return CaseReduction(absmax, absarg, lmin, lmax, tix(imin), tix(imax), ang_min, ang_max, ang_arg, dmin,
-                         tix(darg), status, worst, worst_arg)
+    return CaseReduction(absmax, absarg, lmin, lmax, lmin_arg, lmax_arg, {k: amin[:, j] for j, k in enumerate(angles)},
+                         {k: amax[:, j] for j, k in enumerate(angles)}, {k: aarg[:, j] for j, k in enumerate(angles)},
+                         dmin, darg, status, worst, {k: warg[:, j] for j, k in enumerate(MARGIN_NAMES)})
 
 
 @dataclass
@@ -225,9 +211,10 @@ class LawResult:
 
 
 def pose_at(law: MotionLaw, offset: np.ndarray, amplitude: float, frequency: float, t: float) -> np.ndarray:
-    """The platform pose of a case at time t (eq. 4.1)."""
-    p, _, _ = trajectory(law, np.asarray(offset)[None, :], amplitude, frequency, np.array([t]))
-    return p[0, 0]
+    """The platform pose of a case at time t (eq. 4.1; the pose part of study_laws.trajectory)."""
+    pose = np.array(offset, dtype=float)
+    pose[law.axis] += amplitude * np.sin(2.0 * np.pi * frequency * np.asarray(t, dtype=float))
+    return pose
 
 
 @dataclass
@@ -261,14 +248,11 @@ def _period_samples(t_eval: np.ndarray, frequency: float) -> int:
 
 
 def _run_chunk(args):
-    robot, law, offsets, amplitude, frequency, t_eval, phase_index, combined_fn = args
-    c = offsets.shape[0]
+    robot, law, offsets, amplitude, frequency, t_eval, combined_weights = args
     pose, twist, accel = trajectory(law, offsets, amplitude, frequency, t_eval)
     n_t = t_eval.shape[0]
-    geometry = geometry_mirror(n_t) if phase_index is None and n_t == _period_samples(t_eval, frequency) else None
-    q = evaluate_poses(robot, pose.reshape(-1, 6), twist.reshape(-1, 6), accel.reshape(-1, 6), combined_fn,
-                       geometry, c)
-    return reduce_cases(q, c, n_t, phase_index)
+    geometry = geometry_mirror(n_t) if n_t == _period_samples(t_eval, frequency) else None
+    return reduce_cases(robot, pose, twist, accel, geometry, combined_weights)
 
 
 MIRROR_CHAINS = np.array([5, 4, 3, 2, 1, 0])            # chain i <-> 7 - i under y -> -y
@@ -312,14 +296,12 @@ def model_is_mirror_symmetric(robot, tol: float = 1e-9, n: int = 48, seed: int =
 def mirror_case_index(lc: LawCases) -> np.ndarray | None:
     """Index of the mirrored case (y0 -> -y0, alpha0 -> -alpha0, gamma0 -> -gamma0) of every case, or None when
     the case set is not closed under the mirror (asymmetric grid or offset set)."""
-    keys = {tuple(np.round(o, 10)): i for i, o in enumerate(lc.offsets)}
-    idx = np.empty(lc.n, dtype=np.int64)
-    for i, o in enumerate(lc.offsets):
-        j = keys.get(tuple(np.round(o * MIRROR_SIGN + 0.0, 10)))
-        if j is None:
-            return None
-        idx[i] = j
-    return idx
+    def keys(a: np.ndarray) -> list[bytes]:
+        r = np.ascontiguousarray(np.round(a, 10) + 0.0)    # + 0.0: -0.0 and 0.0 are one key
+        return [row.tobytes() for row in r]
+    where = {k: i for i, k in enumerate(keys(lc.offsets))}
+    idx = np.array([where.get(k, -1) for k in keys(lc.offsets * MIRROR_SIGN)], dtype=np.int64)
+    return None if np.any(idx < 0) else idx
 
 
 def _mirror_reduction(sub: CaseReduction, src: np.ndarray, flip: np.ndarray, shift: int, n_t: int) -> CaseReduction:
@@ -359,7 +341,7 @@ def _mirror_reduction(sub: CaseReduction, src: np.ndarray, flip: np.ndarray, shi
 
 def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk_poses: int = 100000,
               periodic_shortcut: bool = True, exclude_limit_violations: bool = False,
-              combined_fn: Callable[[dict], np.ndarray] | None = None, progress: bool = False,
+              combined_weights: np.ndarray | None = None, progress: bool = False,
               jobs: int = 1, symmetry: str = "auto") -> StudyResult:
     """Run the study of ``laws`` on ``robot`` (any object with the physics-core API of docs/CONTRACTS.md).
 
@@ -375,7 +357,6 @@ def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk
     t_all = sample_times(spec)
     n_per = spec.samples_per_period
     t_eval = t_all[:n_per] if periodic_shortcut else t_all
-    phase_index = None      # indices into the first period are valid indices into t_all as well
     n_t = t_eval.shape[0]
     all_cases = [(law, law_cases(law, spec)) for law in laws]
     use_sym = (symmetry == "auto" and periodic_shortcut and n_t % 2 == 0 and all_cases
@@ -402,7 +383,7 @@ def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk
 
     def args_of(task):
         law, offs, amp = task
-        return (robot, law, offs, amp, spec.frequency, t_eval, phase_index, combined_fn)
+        return (robot, law, offs, amp, spec.frequency, t_eval, combined_weights)
 
     if jobs > 1 and len(tasks) > 1:
         from concurrent.futures import ProcessPoolExecutor

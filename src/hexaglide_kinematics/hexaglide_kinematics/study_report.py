@@ -145,7 +145,7 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
         return p
 
     with open(w("results.json"), "w", encoding="utf-8") as fh:
-        json.dump(_clean(report), fh, separators=(",", ":"))   # C encoder (indent would use the slow one)
+        fh.write(json.dumps(_clean(report), separators=(",", ":")))   # dumps: the C encoder (dump is pure Python)
 
     with open(w("table_4_6.csv"), "w", newline="", encoding="utf-8") as fh:
         cw = csv.writer(fh)

@@ -2,32 +2,26 @@
 from __future__ import annotations
 
 from ..jit import kernel
-from .layout import (LEG_J, LEG_M, LEG_S, LEN2, UX, UY, UZ, W_EDDX, W_EDDY, W_EDDZ, W_EX, W_EY, W_EZ, W_FX, W_FY,
-                     W_FZ, W_LAMDD, W_LX, W_LY, W_LZ)
+from .layout import LEG_J, LEG_M, LEG_S, LEN2, UX, UY, UZ
 
 
 @kernel
-def leg_normal_forces(kc, wc, gx: float, gy: float, gz: float) -> None:
-    """Newton-Euler of each leg about its U-joint centre -> the platform's force on the leg normal to it at B_i.
+def leg_normal_force(c, ex: float, ey: float, ez: float, qx: float, qy: float, qz: float, lamdd: float, gx: float,
+                     gy: float, gz: float) -> tuple:
+    """Newton-Euler of one leg about its U-joint centre -> the platform's force on the leg normal to it at B_i.
 
-    Both joints are the Fig. 4-6c arrangement (no joint moment), the axisymmetric leg carries no spin, so
-    omega_l-dot = e x e-ddot / l^2 and M_A = J w_l-dot + s e x m_l (a_c - g); f_B,perp = M_A x e / l^2, with
-    a_c = lamdd u + s e-ddot the COM acceleration. Writes f_B,perp and the leg load m_l (a_c - g) into wc.
-    Needs the rates of geometry.chain_rates (second order) in wc."""
-    for i in range(6):
-        c, w = kc[i], wc[i]
-        ex, ey, ez = w[W_EX], w[W_EY], w[W_EZ]
-        qx, qy, qz = w[W_EDDX], w[W_EDDY], w[W_EDDZ]
-        lamdd = w[W_LAMDD]
-        ml, Jp, s, l2 = c[LEG_M], c[LEG_J], c[LEG_S], c[LEN2]
-        Lx = ml * (lamdd * c[UX] + s * qx - gx)
-        Ly = ml * (lamdd * c[UY] + s * qy - gy)
-        Lz = ml * (lamdd * c[UZ] + s * qz - gz)
-        Mx = Jp * (ey * qz - ez * qy) / l2 + s * (ey * Lz - ez * Ly)
-        My = Jp * (ez * qx - ex * qz) / l2 + s * (ez * Lx - ex * Lz)
-        Mz = Jp * (ex * qy - ey * qx) / l2 + s * (ex * Ly - ey * Lx)
-        w[W_FX], w[W_FY], w[W_FZ] = (My * ez - Mz * ey) / l2, (Mz * ex - Mx * ez) / l2, (Mx * ey - My * ex) / l2
-        w[W_LX], w[W_LY], w[W_LZ] = Lx, Ly, Lz
+    e = l n, q = e-ddot, lamdd of the chain (geometry.chain_rates). Both joints are the Fig. 4-6c arrangement (no
+    joint moment) and the axisymmetric leg carries no spin, so omega_l-dot = e x e-ddot / l^2 and
+    M_A = J w_l-dot + s e x m_l (a_c - g) with a_c = lamdd u + s e-ddot the COM acceleration; f_B,perp = M_A x e / l^2.
+    Returns (f_B,perp (3), leg load m_l (a_c - g) (3))."""
+    ml, Jp, s, l2 = c[LEG_M], c[LEG_J], c[LEG_S], c[LEN2]
+    Lx = ml * (lamdd * c[UX] + s * qx - gx)
+    Ly = ml * (lamdd * c[UY] + s * qy - gy)
+    Lz = ml * (lamdd * c[UZ] + s * qz - gz)
+    Mx = Jp * (ey * qz - ez * qy) / l2 + s * (ey * Lz - ez * Ly)
+    My = Jp * (ez * qx - ex * qz) / l2 + s * (ez * Lx - ex * Lz)
+    Mz = Jp * (ex * qy - ey * qx) / l2 + s * (ex * Ly - ey * Lx)
+    return (My * ez - Mz * ey) / l2, (Mz * ex - Mx * ez) / l2, (Mx * ey - My * ex) / l2, Lx, Ly, Lz
 
 
 @kernel

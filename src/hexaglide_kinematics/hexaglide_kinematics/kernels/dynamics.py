@@ -12,43 +12,45 @@ import math
 import numpy as np
 
 from ..jit import kernel
-from .bodies import body_wrench, leg_normal_forces
+from .bodies import body_wrench, leg_normal_force
 from .fk import fk_pose
-from .geometry import chain_rates, jinv_rows, pose_ik, rotation
+from .geometry import chain_ik, chain_rates, chains_rates, jinv_rows, pose_ik, rotation
 from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, LEG_J, LEG_M, LEG_S, LEN, LEN2, MERLET_K, PAYLOAD, RF,
                      SL_M, UX, UY, UZ, W_BX, W_BY, W_BZ, W_EDDX, W_EDDY, W_EDDZ, W_EDX, W_EDY, W_EDZ, W_EX, W_EY,
-                     W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
+                     W_DISC, W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
                      W_NZ, W_Q)
 from .linalg import solve
 
 
 @kernel
-def _platform_system(kc, kg, R: tuple, twist, accel, wrench, ws, col: int) -> None:
-    """Right-hand side (column ``col`` of the system ws[1]) of the platform equations for the axial forces:
-    sum_i t_i [n_i; b_i x n_i] = wrench - (T_1 S-dd + T_2) - sum_i [f_Bi,perp; b_i x f_Bi,perp]; also the leg
-    unit vectors and, in column ``col`` of W_Q, each tau_i without its axial-force share."""
+def _platform_system(kc, kg, R: tuple, pose, twist, accel, wrench, ws, col: int) -> None:
+    """One pass over the chains (IK, rates, leg normal forces) and the platform's equations for the axial forces:
+    sum_i t_i [n_i; b_i x n_i] = wrench - (T_1 S-dd + T_2) - sum_i [f_Bi,perp; b_i x f_Bi,perp], the matrix into
+    ws[1][:, :6], the right-hand side into column 6 + ``col``. Per chain into ws[0]: lambda, e, b, rates, n,
+    f_B,perp, the leg load, and (column W_Q + ``col``) tau_i without its axial-force share."""
     gx, gy, gz = kg[GX], kg[GY], kg[GZ]
-    chain_rates(kc, ws[0], twist, accel, True)
-    leg_normal_forces(kc, ws[0], gx, gy, gz)
     M = ws[1]
     Fx = Fy = Fz = Mx = My = Mz = 0.0
     for i in range(6):
         c, w = kc[i], ws[0, i]
+        lam, ex, ey, ez, bx, by, bz, disc = chain_ik(c, R, pose[0], pose[1], pose[2])
+        lamd, lamdd, edx, edy, edz, qx, qy, qz = chain_rates(c, ex, ey, ez, bx, by, bz, twist, accel)
+        fx, fy, fz, Lx, Ly, Lz = leg_normal_force(c, ex, ey, ez, qx, qy, qz, lamdd, gx, gy, gz)
         inv_l = 1.0 / c[LEN]
-        nx, ny, nz = w[W_EX] * inv_l, w[W_EY] * inv_l, w[W_EZ] * inv_l
-        bx, by, bz = w[W_BX], w[W_BY], w[W_BZ]
-        w[W_NX], w[W_NY], w[W_NZ] = nx, ny, nz
+        nx, ny, nz = ex * inv_l, ey * inv_l, ez * inv_l
         M[0, i], M[1, i], M[2, i] = nx, ny, nz
         M[3, i], M[4, i], M[5, i] = by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx
-        fx, fy, fz = w[W_FX], w[W_FY], w[W_FZ]
         Fx += fx
         Fy += fy
         Fz += fz
         Mx += by * fz - bz * fy
         My += bz * fx - bx * fz
         Mz += bx * fy - by * fx
-        w[W_Q + col] = (c[SL_M] * (w[W_LAMDD] - c[G_U]) + (w[W_LX] - fx) * c[UX] + (w[W_LY] - fy) * c[UY]
-                        + (w[W_LZ] - fz) * c[UZ])
+        w[W_LAM], w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ] = lam, ex, ey, ez, bx, by, bz
+        w[W_DISC] = disc
+        w[W_LAMD], w[W_LAMDD], w[W_NX], w[W_NY], w[W_NZ] = lamd, lamdd, nx, ny, nz
+        w[W_FX], w[W_FY], w[W_FZ], w[W_LX], w[W_LY], w[W_LZ] = fx, fy, fz, Lx, Ly, Lz
+        w[W_Q + col] = (c[SL_M] * (lamdd - c[G_U]) + (Lx - fx) * c[UX] + (Ly - fy) * c[UY] + (Lz - fz) * c[UZ])
     W = body_wrench(R, twist, accel, kg, BODY, gx, gy, gz)
     M[0, 6 + col] = wrench[0] - W[0] - Fx
     M[1, 6 + col] = wrench[1] - W[1] - Fy
@@ -62,8 +64,8 @@ def _platform_system(kc, kg, R: tuple, twist, accel, wrench, ws, col: int) -> No
 def tau_full(kc, kg, pose, twist, accel, wrench, ws, tau) -> bool:
     """Actuating forces tau_i along the rails of the full model: tau_i = m_s (lamdd - g.u) + (slider -> leg force
     at A_i0).u with that force = m_l (a_c - g) - f_B,perp - t_i n_i. The axial forces t_i stay in ws[1][:, 6]."""
-    R = pose_ik(kc, pose, ws[0])
-    _platform_system(kc, kg, R, twist, accel, wrench, ws, 0)
+    R = rotation(pose[3], pose[4], pose[5])
+    _platform_system(kc, kg, R, pose, twist, accel, wrench, ws, 0)
     ok = solve(ws[1], 1)
     for i in range(6):
         c, w = kc[i], ws[0, i]
@@ -110,7 +112,7 @@ def tau_merlet(kc, kg, pose, twist, accel, wrench, ws, tau) -> None:
     Solved as (J^-1)^T tau = sigma (3.7), the form that eq. 2.17 and the power balance require."""
     gx, gy, gz = kg[GX], kg[GY], kg[GZ]
     R = pose_ik(kc, pose, ws[0])
-    chain_rates(kc, ws[0], twist, accel, True)
+    chains_rates(kc, ws[0], twist, accel, True)
     M = ws[1]
     jinv_rows(kc, ws[0], ws[2])
     Fx = Fy = Fz = Mx = My = Mz = 0.0
@@ -143,14 +145,14 @@ def tau_merlet(kc, kg, pose, twist, accel, wrench, ws, tau) -> None:
 def affine_terms(kc, kg, pose, twist, wrench, ws, A, b) -> bool:
     """tau = A S-dd + b of the full model (tau is affine in the platform acceleration): seven accelerations
     (0, e_1 .. e_6) through one factorisation of the platform system."""
-    R = pose_ik(kc, pose, ws[0])
+    R = rotation(pose[3], pose[4], pose[5])
     acc = np.zeros(6)
     for j in range(7):
         if j > 0:
             acc[j - 1] = 1.0
         if j > 1:
             acc[j - 2] = 0.0
-        _platform_system(kc, kg, R, twist, acc, wrench, ws, j)
+        _platform_system(kc, kg, R, pose, twist, acc, wrench, ws, j)
     ok = solve(ws[1], 7)
     for i in range(6):
         w, c = ws[0, i], kc[i]
@@ -179,7 +181,7 @@ def twist_from_sliders(kc, pose, lamd, ws, out) -> bool:
 def accel_from_sliders(kc, pose, twist, lamdd, ws, out) -> bool:
     """Platform acceleration S-dd = J (lamdd - d(J^-1)/dt S-d) (eq. 2.19 solved for S-dd)."""
     pose_ik(kc, pose, ws[0])
-    chain_rates(kc, ws[0], twist, np.zeros(6), True)
+    chains_rates(kc, ws[0], twist, np.zeros(6), True)
     M = ws[1]
     jinv_rows(kc, ws[0], M)
     for i in range(6):
@@ -206,7 +208,7 @@ def forward_dynamics(kc, kg, lam, lamd, tau, wrench, guess, tol: float, max_iter
     ok = solve(S, 1)
     for i in range(6):
         accel[i] = S[i, 6] if ok else math.nan
-    chain_rates(kc, ws[0], twist, accel, True)           # ws still holds the IK of ``pose`` (affine_terms)
+    chains_rates(kc, ws[0], twist, accel, True)           # ws still holds the IK of ``pose`` (affine_terms)
     for i in range(6):
         lamdd[i] = ws[0, i, W_LAMDD]
     return ok
@@ -218,7 +220,7 @@ def energy(kc, kg, pose, twist, ws) -> tuple:
     omega_l = e x e-dot / l^2 without spin), platform + payload."""
     gx, gy, gz = kg[GX], kg[GY], kg[GZ]
     R = pose_ik(kc, pose, ws[0])
-    chain_rates(kc, ws[0], twist, twist, False)
+    chains_rates(kc, ws[0], twist, twist, False)
     ke = 0.0
     pe = 0.0
     for i in range(6):

@@ -57,7 +57,7 @@ def slider_velocity(kc, poses, twists, ws, lamd) -> None:
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
         t = _row(twists, n)
-        kgeo.chain_rates(kc, ws[0], t, t, False)
+        kgeo.chains_rates(kc, ws[0], t, t, False)
         for i in range(6):
             lamd[n, i] = ws[0, i, W_LAMD]
 
@@ -67,7 +67,7 @@ def slider_acceleration(kc, poses, twists, accels, ws, lamdd) -> None:
     """Slider accelerations lambda-ddot (eq. 2.19)."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
-        kgeo.chain_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
+        kgeo.chains_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
         for i in range(6):
             lamdd[n, i] = ws[0, i, W_LAMDD]
 
@@ -77,7 +77,7 @@ def slider_state(kc, poses, twists, accels, ws, out) -> None:
     """lambda, lambda-dot, lambda-ddot (n, 3, 6) (eq. 2.8, 2.18, 2.19)."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
-        kgeo.chain_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
+        kgeo.chains_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
         for i in range(6):
             out[n, 0, i] = ws[0, i, W_LAM]
             out[n, 1, i] = ws[0, i, W_LAMD]
@@ -200,7 +200,7 @@ def ik1(kc, pose, ws, lam) -> None:
 def slider_velocity1(kc, pose, twist, ws, lamd) -> None:
     """Slider velocities of one pose."""
     kgeo.pose_ik(kc, pose, ws[0])
-    kgeo.chain_rates(kc, ws[0], twist, twist, False)
+    kgeo.chains_rates(kc, ws[0], twist, twist, False)
     for i in range(6):
         lamd[i] = ws[0, i, W_LAMD]
 
@@ -209,6 +209,6 @@ def slider_velocity1(kc, pose, twist, ws, lamd) -> None:
 def slider_acceleration1(kc, pose, twist, accel, ws, lamdd) -> None:
     """Slider accelerations of one pose."""
     kgeo.pose_ik(kc, pose, ws[0])
-    kgeo.chain_rates(kc, ws[0], twist, accel, True)
+    kgeo.chains_rates(kc, ws[0], twist, accel, True)
     for i in range(6):
         lamdd[i] = ws[0, i, W_LAMDD]

@@ -53,23 +53,53 @@ def rotvec_rotation(R: tuple, dwx: float, dwy: float, dwz: float) -> tuple:
 
 
 @kernel
+def chain_ik(c, R: tuple, px: float, py: float, pz: float) -> tuple:
+    """IK of one chain (c = its chain-table row): eq. 2.4 d = p + R b' - a, eq. 2.8 for any rail direction
+    (lambda = d.u + h sqrt(l^2 - |d|^2 + (d.u)^2)), eq. 2.16 e = l n = d - lambda u.
+    Returns (lambda, ex, ey, ez, bx, by, bz, disc); NaN lambda (disc < 0) where the leg cannot reach."""
+    bx = R[0] * c[BPX] + R[1] * c[BPY] + R[2] * c[BPZ]
+    by = R[3] * c[BPX] + R[4] * c[BPY] + R[5] * c[BPZ]
+    bz = R[6] * c[BPX] + R[7] * c[BPY] + R[8] * c[BPZ]
+    dx, dy, dz = px + bx - c[AX], py + by - c[AY], pz + bz - c[AZ]
+    du = dx * c[UX] + dy * c[UY] + dz * c[UZ]
+    disc = c[LEN2] - (dx * dx + dy * dy + dz * dz) + du * du
+    lam = du + c[BRANCH] * safe_sqrt(disc)
+    return lam, dx - lam * c[UX], dy - lam * c[UY], dz - lam * c[UZ], bx, by, bz, disc
+
+
+@kernel
+def chain_velocity(c, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist) -> tuple:
+    """Slider velocity lamd = e.v_B / e.u (eq. 2.18, the row of J^-1 times S-dot) and e-dot = v_B - lamd u.
+    Returns (lamd, edx, edy, edz)."""
+    wx, wy, wz = twist[3], twist[4], twist[5]
+    vBx, vBy, vBz = twist[0] + wy * bz - wz * by, twist[1] + wz * bx - wx * bz, twist[2] + wx * by - wy * bx
+    lamd = (ex * vBx + ey * vBy + ez * vBz) / (ex * c[UX] + ey * c[UY] + ez * c[UZ])
+    return lamd, vBx - lamd * c[UX], vBy - lamd * c[UY], vBz - lamd * c[UZ]
+
+
+@kernel
+def chain_rates(c, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist, accel) -> tuple:
+    """Slider velocity and acceleration from |e|^2 = l^2 differentiated twice (eq. 2.18, 2.19 in closed form):
+    lamdd = (e.a_B + |e-dot|^2) / e.u with a_B of B_i (eq. 3.16), which equals J^-1 S-dd + d(J^-1)/dt S-d.
+    Returns (lamd, lamdd, edx, edy, edz, eddx, eddy, eddz)."""
+    lamd, edx, edy, edz = chain_velocity(c, ex, ey, ez, bx, by, bz, twist)
+    wx, wy, wz = twist[3], twist[4], twist[5]
+    dwx, dwy, dwz = accel[3], accel[4], accel[5]
+    wbx, wby, wbz = wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx
+    aBx = accel[0] + (dwy * bz - dwz * by) + (wy * wbz - wz * wby)
+    aBy = accel[1] + (dwz * bx - dwx * bz) + (wz * wbx - wx * wbz)
+    aBz = accel[2] + (dwx * by - dwy * bx) + (wx * wby - wy * wbx)
+    lamdd = ((ex * aBx + ey * aBy + ez * aBz + edx * edx + edy * edy + edz * edz)
+             / (ex * c[UX] + ey * c[UY] + ez * c[UZ]))
+    return lamd, lamdd, edx, edy, edz, aBx - lamdd * c[UX], aBy - lamdd * c[UY], aBz - lamdd * c[UZ]
+
+
+@kernel
 def chains_ik(kc, R: tuple, px: float, py: float, pz: float, wc) -> None:
-    """IK of the six chains into wc: eq. 2.4 d_i = p + R b'_i - a_i, eq. 2.8 for any rail direction
-    (lambda = d.u + h sqrt(l^2 - |d|^2 + (d.u)^2)), eq. 2.16 e_i = l_i n_i = d_i - lambda_i u_i; NaN: no reach."""
+    """:func:`chain_ik` of the six chains into the chain workspace (lambda, e, b, disc)."""
     for i in range(6):
-        c = kc[i]
-        bx = R[0] * c[BPX] + R[1] * c[BPY] + R[2] * c[BPZ]
-        by = R[3] * c[BPX] + R[4] * c[BPY] + R[5] * c[BPZ]
-        bz = R[6] * c[BPX] + R[7] * c[BPY] + R[8] * c[BPZ]
-        dx, dy, dz = px + bx - c[AX], py + by - c[AY], pz + bz - c[AZ]
-        du = dx * c[UX] + dy * c[UY] + dz * c[UZ]
-        disc = c[LEN2] - (dx * dx + dy * dy + dz * dz) + du * du
-        lam = du + c[BRANCH] * safe_sqrt(disc)
         w = wc[i]
-        w[W_LAM] = lam
-        w[W_EX], w[W_EY], w[W_EZ] = dx - lam * c[UX], dy - lam * c[UY], dz - lam * c[UZ]
-        w[W_BX], w[W_BY], w[W_BZ] = bx, by, bz
-        w[W_DISC] = disc
+        w[W_LAM], w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ], w[W_DISC] = chain_ik(kc[i], R, px, py, pz)
 
 
 @kernel
@@ -83,7 +113,7 @@ def pose_ik(kc, pose, wc) -> tuple:
 @kernel
 def jinv_rows(kc, wc, M) -> None:
     """J^-1 = J_q^-1 J_p^-1 into M[:, :6]: row i = [n_i^T, (b_i x n_i)^T] / (n_i . u_i) (eq. 2.14-2.17),
-    written with e = l n (the length cancels)."""
+    written with e = l n (the length cancels). Needs the IK in wc."""
     for i in range(6):
         c, w = kc[i], wc[i]
         ex, ey, ez, bx, by, bz = w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ]
@@ -93,31 +123,17 @@ def jinv_rows(kc, wc, M) -> None:
 
 
 @kernel
-def chain_rates(kc, wc, twist, accel, second: bool) -> None:
-    """Slider velocity and acceleration from |e|^2 = l^2 differentiated (eq. 2.18, 2.19 in closed form).
-
-    lamd = e.v_B / e.u, lamdd = (e.a_B + |e-dot|^2) / e.u, with v_B, a_B of B_i (eq. 3.16); also e-dot and
-    (if ``second``) e-ddot into wc. lamdd equals J^-1 S-dd + d(J^-1)/dt S-d (eq. 2.19)."""
-    vx, vy, vz, wx, wy, wz = twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]
+def chains_rates(kc, wc, twist, accel, second: bool) -> None:
+    """:func:`chain_velocity` (or, if ``second``, :func:`chain_rates`) of the six chains into wc; needs the IK."""
     for i in range(6):
         c, w = kc[i], wc[i]
-        ux, uy, uz = c[UX], c[UY], c[UZ]
-        ex, ey, ez, bx, by, bz = w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ]
-        wbx, wby, wbz = wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx
-        vBx, vBy, vBz = vx + wbx, vy + wby, vz + wbz
-        eu = ex * ux + ey * uy + ez * uz
-        lamd = (ex * vBx + ey * vBy + ez * vBz) / eu
-        edx, edy, edz = vBx - lamd * ux, vBy - lamd * uy, vBz - lamd * uz
-        w[W_LAMD] = lamd
-        w[W_EDX], w[W_EDY], w[W_EDZ] = edx, edy, edz
+        e_b = (w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ])
         if second:
-            ax, ay, az, dwx, dwy, dwz = accel[0], accel[1], accel[2], accel[3], accel[4], accel[5]
-            aBx = ax + (dwy * bz - dwz * by) + (wy * wbz - wz * wby)
-            aBy = ay + (dwz * bx - dwx * bz) + (wz * wbx - wx * wbz)
-            aBz = az + (dwx * by - dwy * bx) + (wx * wby - wy * wbx)
-            lamdd = (ex * aBx + ey * aBy + ez * aBz + edx * edx + edy * edy + edz * edz) / eu
-            w[W_LAMDD] = lamdd
-            w[W_EDDX], w[W_EDDY], w[W_EDDZ] = aBx - lamdd * ux, aBy - lamdd * uy, aBz - lamdd * uz
+            (w[W_LAMD], w[W_LAMDD], w[W_EDX], w[W_EDY], w[W_EDZ], w[W_EDDX], w[W_EDDY],
+             w[W_EDDZ]) = chain_rates(c, e_b[0], e_b[1], e_b[2], e_b[3], e_b[4], e_b[5], twist, accel)
+        else:
+            w[W_LAMD], w[W_EDX], w[W_EDY], w[W_EDZ] = chain_velocity(c, e_b[0], e_b[1], e_b[2], e_b[3], e_b[4],
+                                                                     e_b[5], twist)
 
 
 @kernel

@@ -111,7 +111,7 @@ def gram_extreme_eigenvalues(J, S, d, e) -> tuple:
             if it > 60:
                 return math.nan, math.nan
             g = (d[l + 1] - d[l]) / (2.0 * e[l])
-            r = math.hypot(g, 1.0)
+            r = math.sqrt(g * g + 1.0) if abs(g) < 1e150 else abs(g)     # hypot, without its cost
             g = d[m] - d[l] + e[l] / (g + math.copysign(r, g))
             s = 1.0
             c = 1.0
@@ -121,7 +121,7 @@ def gram_extreme_eigenvalues(J, S, d, e) -> tuple:
             while i >= l:
                 f = s * e[i]
                 b = c * e[i]
-                r = math.hypot(f, g)
+                r = math.sqrt(f * f + g * g)
                 e[i + 1] = r
                 if r == 0.0:
                     d[i + 1] -= p
