@@ -143,7 +143,8 @@ def main() -> int:
         log = synthetic_bag(bag, args.duration, args.rate_hz, args.topics)
         types = {t: 'geometry_msgs/msg/PoseStamped' for t in log}
     total = sum(len(v) for v in log.values())
-    print(f'bag {bag}: {total} messages on {len(log)} topics, {(max(max(v) for v in log.values()) - min(min(v) for v in log.values())) / 1e9:.1f} s; '
+    span = (max(max(v) for v in log.values()) - min(min(v) for v in log.values())) / 1e9
+    print(f'bag {bag}: {total} messages on {len(log)} topics, {span:.1f} s; '
           f'replay --clock {args.clock:g} --rate {args.rate:g}')
     load0 = os.getloadavg()
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',

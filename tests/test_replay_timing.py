@@ -278,7 +278,8 @@ def test_replay_clock_follows_bag_time(proc_manager, bags):
             clock_at = vm[k] + (t_arr - tm[k]) * 1e9            # rate 1: interpolate from the last tick
             errs.append((clock_at - (T0 + int(bags['offs'][i]))) / 1e9)
     assert len(errs) > N // 2
-    assert np.percentile(np.abs(errs), 90) < 0.1 and np.max(np.abs(errs)) < 0.5, np.percentile(np.abs(errs), [50, 90, 100])
+    err = np.abs(errs)
+    assert np.percentile(err, 90) < 0.1 and err.max() < 0.5, np.percentile(err, [50, 90, 100])
 
 
 def test_replay_start_paused_step_and_resume_through_services(proc_manager, bags):

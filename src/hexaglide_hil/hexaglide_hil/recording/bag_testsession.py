@@ -6,11 +6,13 @@
 Publishes every topic the controller of a HIL session publishes, at the session's rates, with a physically
 consistent content: a wave-like platform setpoint, the "measured" pose (the setpoint delayed by 2 cycles plus
 0.1 mm noise), slider positions / velocities from the robot's inverse kinematics and forces from its inverse
-dynamics (hexaglide_kinematics, config/hexaglide.yaml), tracking error, balance wrench (a function of the sea's own time and the platform acceleration), controller
-timing, six CiA 402 drive states and a sea-state status with the sea's clock (``t_motion_s``) on /diagnostics, and a transient-local session-info message published once before
+dynamics (hexaglide_kinematics, config/hexaglide.yaml), tracking error, balance wrench (a function of the sea's own
+time and the platform acceleration), controller timing, six CiA 402 drive states and a sea-state status with the
+sea's clock (``t_motion_s``) on /diagnostics, and a transient-local session-info message published once before
 anyone subscribes. It is NOT the controller: it replays a precomputed motion so the recorder can be checked
-message by message. With --log it writes, per topic, the canonical SHA-1 (bag_check.canonical_sha1) of every message and its publish
-time, so a test compares a bag with exactly what was published.
+message by message (header stamps are the cycles' nominal times). With --log it writes, per topic, the canonical
+SHA-1 (bag_check.canonical_sha1) of every message and its publish time, so a test compares a bag with exactly what
+was published.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
@@ -121,6 +124,7 @@ class SessionPublisher:
         self.counts: dict[str, int] = {t: 0 for t in self.published}
         self.k = 0
         self.t_start = 0.0
+        self.t_wall0_ns = 0                 # wall clock of cycle 0: stamps are the cycles' nominal times
         self.missed = 0
 
     def _send(self, topic: str, msg: Any, pub: Any = None) -> None:
@@ -153,7 +157,10 @@ class SessionPublisher:
 
     def _cycle(self, k: int) -> None:
         m = self.m
-        now = self.node.get_clock().now().to_msg()
+        # (nominal, not publish time: a cycle sent late while catching up keeps its place in the motion, as the
+        # sea_state node stamps the setpoint with the time it is computed for)
+        now = Time()
+        now.sec, now.nanosec = divmod(self.t_wall0_ns + round(k * 1e9 / self.rate), 1_000_000_000)
         sp, meas = m['sp'][k], m['meas'][k]
         qc, qm = m['q_cmd'][k], m['q_meas'][k]
         try:
@@ -216,13 +223,15 @@ class SessionPublisher:
         sea = DiagnosticStatus(level=DiagnosticStatus.OK, name='sea_state: setpoints', hardware_id='bag_testsession',
                                message='running' if t_sea >= 0 else 'waiting')
         sea.values = [KeyValue(key='state', value='running' if t_sea >= 0 else 'waiting'),
-                      KeyValue(key='source', value=SEA_SOURCE), KeyValue(key='t_motion_s', value=f'{max(t_sea, 0):.3f}')]
+                      KeyValue(key='source', value=SEA_SOURCE),
+                      KeyValue(key='t_motion_s', value=f'{max(t_sea, 0):.3f}')]
         arr.status.append(sea)
         self._send('/diagnostics', arr)
 
     def run(self) -> None:
         """Publish all n cycles on a wall-clock schedule (catching up after late wake-ups)."""
         self.t_start = time.monotonic()
+        self.t_wall0_ns = time.time_ns()
         period = 1.0 / self.rate
         while self.k < self.n and rclpy.ok():
             due = int((time.monotonic() - self.t_start) / period) + 1

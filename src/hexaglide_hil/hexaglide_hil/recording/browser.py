@@ -120,7 +120,8 @@ def render(page: Path, chromium: str, screenshot: Optional[Path] = None, width: 
         h = min(max(out.height, 600), max_height)
         res = _run(chromium, [f'--screenshot={Path(screenshot).resolve()}', f'--window-size={width},{h}', url], timeout)
         if not Path(screenshot).is_file():
-            raise RuntimeError(f'chromium --screenshot wrote nothing (rc {res.returncode}): {res.stderr.strip()[-400:]}')
+            raise RuntimeError(f'chromium --screenshot wrote nothing (rc {res.returncode}): '
+                               f'{res.stderr.strip()[-400:]}')
         out.screenshot = Path(screenshot)
     return out
 

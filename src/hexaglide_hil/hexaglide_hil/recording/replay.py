@@ -86,7 +86,8 @@ class ClockPublisher:
         if not hz > 0:
             raise ValueError(f'--clock: expected a rate > 0 Hz, got {hz}')
         self._msg = Clock
-        self.pub = node.create_publisher(Clock, '/clock', QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.pub = node.create_publisher(Clock, '/clock',
+                                         QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.clock, self.period = clock, 1.0 / hz
         self.published = 0
         self._stop = threading.Event()
@@ -293,7 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = ap.add_argument_group('re-drive into a live controller')
     r.add_argument('--redrive', action='store_true',
                    help='play only /hexaglide/setpoint/* topics, re-stamped, into a live controller')
-    r.add_argument('--robot-config', default='', help='the rig\'s robot config for the hash check (default hexaglide.yaml)')
+    r.add_argument('--robot-config', default='',
+                   help='the rig\'s robot config for the hash check (default hexaglide.yaml)')
     r.add_argument('--frame', default=redrive_checks.BASE_FRAME, help='frame_id the setpoints must carry')
     r.add_argument('--allow-unknown-config', action='store_true',
                    help='re-drive a bag that records no robot config hash')

@@ -169,7 +169,8 @@ def write_compare_markdown(sessions: list[Session], m: dict[str, Any], lim: Limi
         L += ['## Warnings', ''] + [f'- {w}' for w in m['warnings']] + ['']
     L += ['## Campaign', ''] + campaign_table(sessions)
     L += ['', '## Summary of differences', ''] + difference_table(sessions, m)
-    L += ['', '## Tracking error per DoF', '', 'RMS / max of measured − setpoint while the controller was tracking.', '',
+    L += ['', '## Tracking error per DoF', '',
+          'RMS / max of measured − setpoint while the controller was tracking.', '',
           '| DoF | ' + ' | '.join(f'`{s.label}` RMS | `{s.label}` max' for s in sessions) + ' |',
           '|---' * (1 + 2 * len(sessions)) + '|']
     for k, dof in enumerate(ERR_DOF):

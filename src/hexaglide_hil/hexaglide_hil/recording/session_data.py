@@ -24,6 +24,8 @@ T_ERR = '/hexaglide/tracking_error'
 T_DIAG = '/diagnostics'
 T_WRENCH = '/hexaglide/balance/wrench'
 TIMING_STATUS = 'hexaglide/controller/timing'
+#: also accepted: the diagnostic_updater-style name ("<node>: <task>", issue 13)
+TIMING_STATUS_NAMES = (TIMING_STATUS, 'controller: timing')
 #: /diagnostics keys holding the sea's own time [s] (sea_state: t_motion_s; sea_model: model_time) and the key and
 #: value that say the sea is running
 SEA_TIME_KEYS = ('t_motion_s', 'model_time')
@@ -239,7 +241,7 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
                 for st in msg.status:
                     kv = {v.key: v.value for v in st.values}
                     _sea_clock(s, t_stamp, kv)
-                    if st.name == TIMING_STATUS or st.name.endswith('/' + TIMING_STATUS):
+                    if st.name in TIMING_STATUS_NAMES or st.name.endswith('/' + TIMING_STATUS):
                         s.timing.append((t, kv))
                     m = re.search(r'slider_([1-6])', st.name)
                     state = kv.get('state') or kv.get('cia402_state')
