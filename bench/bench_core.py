@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of the physics core (issue 12): single-pose latency, limit check, batch throughput, mock plant step,
-kernel start-up. Prints figures only; run it through a load guard, e.g.
-``../shared/tools/quiet-run .venv/bin/python bench/bench_core.py``.
+kernel start-up. Prints figures only; run it on a quiet machine (load average below 1: the figures are
+latencies) and quote them with the load it prints.
 
 Single pose, along motion law 1 (x = 0.5 sin(2 pi 0.7 t), the fastest thesis law, plus a yaw wobble) sampled at
 the 250 Hz control rate: ik, ik_velocity + ik_acceleration, fk warm-started from the previous cycle's pose (the

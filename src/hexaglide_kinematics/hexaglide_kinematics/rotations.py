@@ -1,6 +1,7 @@
-"""Rotations for the Hexaglide (thesis Appendix B), vectorized over leading batch dimensions.
+"""Rotations for the Hexaglide (thesis Appendix B), vectorized over leading batch dimensions: the one rotation
+module of the project (the compiled kernels write R = Rz Ry Rx out in kernels/geometry.py).
 
-Convention (ARCHITECTURE.md, thesis App. C): roll alpha, pitch beta, yaw gamma about the *fixed* x, y, z axes,
+Convention (docs/physics.md, thesis App. B): roll alpha, pitch beta, yaw gamma about the *fixed* x, y, z axes,
 ``R = Rz(gamma) @ Ry(beta) @ Rx(alpha)``. Quaternions are ``(x, y, z, w)`` like geometry_msgs. Angular velocity
 omega is expressed in the base frame (``Omega = dR/dt R^T``, eq. B.14-B.15).
 """

@@ -265,7 +265,7 @@ def model_is_mirror_symmetric(robot, tol: float = 1e-9, n: int = 48, seed: int =
     """Numerical probe: does the core give chain-mirrored results for xz-plane-mirrored states?
 
     Chains 1<->6, 2<->5, 3<->4 under y -> -y, alpha -> -alpha, gamma -> -gamma (thesis 2.2.1 symmetry type 1).
-    Random states near home are evaluated through the same public calls the study uses; every study quantity
+    Random states near home are evaluated by the study's own kernel (as n one-sample cases); every study quantity
     (absolute values) must agree to ``tol`` relative. A model edited to be asymmetric fails the probe and the study
     then evaluates every case.
     """
@@ -274,21 +274,20 @@ def model_is_mirror_symmetric(robot, tol: float = 1e-9, n: int = 48, seed: int =
     pose = home + np.column_stack([rng.uniform(-0.3, 0.3, (n, 3)) * [1, 1, 0.6], rng.uniform(-0.2, 0.2, (n, 3))])
     twist = rng.normal(0.0, 0.5, (n, 6))
     accel = rng.normal(0.0, 3.0, (n, 6))
-    q = evaluate_poses(robot, pose, twist, accel)
-    qm = evaluate_poses(robot, pose * MIRROR_SIGN, twist * MIRROR_SIGN, accel * MIRROR_SIGN)
-    for k in ("lam", "lamd", "lamdd", "tau", "F_Ay", "F_Az", "T_Ax", "T_Ay", "T_Az", "U_force", "UB_force",
-              "ujoint_angle",
-              "platform_angle", "leg_distance"):
-        a, b = np.abs(q[k]), np.abs(qm[k])
-        b = b[:, MIRROR_PAIRS] if k == "leg_distance" else b[:, MIRROR_CHAINS]
-        ok = np.isfinite(a) | np.isfinite(b)
-        if not np.allclose(a[ok], b[ok], rtol=tol, atol=tol * (1.0 + np.nanmax(a[ok], initial=0.0))):
+    a = reduce_cases(robot, pose[:, None], twist[:, None], accel[:, None])
+    b = reduce_cases(robot, (pose * MIRROR_SIGN)[:, None], (twist * MIRROR_SIGN)[:, None],
+                     (accel * MIRROR_SIGN)[:, None])
+    pairs = [(a.absmax[k], b.absmax[k][:, MIRROR_CHAINS]) for k in a.absmax]
+    pairs += [(np.abs(a.lam_min), np.abs(b.lam_min[:, MIRROR_CHAINS])), (a.dist_min, b.dist_min[:, MIRROR_PAIRS])]
+    pairs += [(a.ang_max[k], b.ang_max[k][:, MIRROR_CHAINS]) for k in a.ang_max]
+    for x, y in pairs:
+        ok = np.isfinite(x) | np.isfinite(y)
+        if not np.allclose(x[ok], y[ok], rtol=tol, atol=tol * (1.0 + np.nanmax(x[ok], initial=0.0))):
             return False
-    for name, m in q["margins"].items():
-        a = np.asarray(m).reshape(n, -1).min(axis=1)
-        b = np.asarray(qm["margins"][name]).reshape(n, -1).min(axis=1)
-        fin = np.isfinite(a) & np.isfinite(b)
-        if not np.allclose(a[fin], b[fin], rtol=tol, atol=tol) or np.any(np.isfinite(a) != np.isfinite(b)):
+    for name in a.worst_margin:
+        x, y = a.worst_margin[name], b.worst_margin[name]
+        fin = np.isfinite(x) & np.isfinite(y)
+        if not np.allclose(x[fin], y[fin], rtol=tol, atol=tol) or np.any(np.isfinite(x) != np.isfinite(y)):
             return False
     return True
 

@@ -129,7 +129,7 @@ _LOC_HDR = ["law", "y0", "z0", "alpha0_deg", "beta0_deg", "gamma0_deg", "t", "x"
 
 
 def _fmt(v: float) -> str:
-    return "" if v is None or not np.isfinite(v) else f"{v:.6g}"
+    return "" if v is None or not math.isfinite(v) else f"{v:.6g}"
 
 
 def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = True,
@@ -194,11 +194,12 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
             cw.writerow(["iy", "iz", "y [m]", "z [m]", "chain"] +
                         [f"{k} [{(_PLOT_INFO.get(k) or QUANTITY_INFO[k])[1]}]" for k in keys])
             ys, zs = lawd["y_values"], lawd["z_values"]
+            cells = np.stack([np.asarray(lawd["grid"][k], dtype=float) for k in keys], axis=-1).tolist()
             for iy in range(len(ys)):
                 for iz in range(len(zs)):
                     for ch in range(6):
                         cw.writerow([iy, iz, f"{ys[iy]:.4f}", f"{zs[iz]:.4f}", ch + 1] +
-                                    [_fmt(lawd["grid"][k][iy, iz, ch]) for k in keys])
+                                    [_fmt(v) for v in cells[iy][iz][ch]])
 
     if "actuator_check" in report:
         with open(w("actuator_check.csv"), "w", newline="", encoding="utf-8") as fh:

@@ -1,13 +1,15 @@
 """Newton-Euler terms of the bodies (thesis Ch. 3): the legs' normal forces and a rigid body's required wrench."""
 from __future__ import annotations
 
+import numpy as np
+
 from ..jit import kernel
 from .layout import LEG_J, LEG_M, LEG_S, LEN2, UX, UY, UZ
 
 
 @kernel
-def leg_normal_force(c, ex: float, ey: float, ez: float, qx: float, qy: float, qz: float, lamdd: float, gx: float,
-                     gy: float, gz: float) -> tuple:
+def leg_normal_force(c: np.ndarray, ex: float, ey: float, ez: float, qx: float, qy: float, qz: float, lamdd: float,
+                     gx: float, gy: float, gz: float) -> tuple:
     """Newton-Euler of one leg about its U-joint centre -> the platform's force on the leg normal to it at B_i.
 
     e = l n, q = e-ddot, lamdd of the chain (geometry.chain_rates). Both joints are the Fig. 4-6c arrangement (no
@@ -25,7 +27,8 @@ def leg_normal_force(c, ex: float, ey: float, ez: float, qx: float, qy: float, q
 
 
 @kernel
-def body_wrench(R: tuple, twist, accel, kg, o: int, gx: float, gy: float, gz: float) -> tuple:
+def body_wrench(R: tuple, twist: np.ndarray, accel: np.ndarray, kg: np.ndarray, o: int, gx: float, gy: float,
+                gz: float) -> tuple:
     """Wrench about the TCP that moves a rigid body (eq. 3.10-3.15: T_1 X-dd + T_2), base frame.
 
     kg[o:o+10] = mass, COM from the TCP (platform frame), Ixx Ixy Ixz Iyy Iyz Izz about the COM (platform axes).

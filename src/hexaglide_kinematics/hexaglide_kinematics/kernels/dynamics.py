@@ -23,7 +23,8 @@ from .linalg import solve
 
 
 @kernel
-def _platform_system(kc, kg, R: tuple, pose, twist, accel, wrench, ws, col: int) -> None:
+def _platform_system(kc: np.ndarray, kg: np.ndarray, R: tuple, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+                     wrench: np.ndarray, ws: np.ndarray, col: int) -> None:
     """One pass over the chains (IK, rates, leg normal forces) and the platform's equations for the axial forces:
     sum_i t_i [n_i; b_i x n_i] = wrench - (T_1 S-dd + T_2) - sum_i [f_Bi,perp; b_i x f_Bi,perp], the matrix into
     ws[1][:, :6], the right-hand side into column 6 + ``col``. Per chain into ws[0]: lambda, e, b, rates, n,
@@ -61,7 +62,8 @@ def _platform_system(kc, kg, R: tuple, pose, twist, accel, wrench, ws, col: int)
 
 
 @kernel
-def tau_full(kc, kg, pose, twist, accel, wrench, ws, tau) -> bool:
+def tau_full(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+             wrench: np.ndarray, ws: np.ndarray, tau: np.ndarray) -> bool:
     """Actuating forces tau_i along the rails of the full model: tau_i = m_s (lamdd - g.u) + (slider -> leg force
     at A_i0).u with that force = m_l (a_c - g) - f_B,perp - t_i n_i. The axial forces t_i stay in ws[1][:, 6]."""
     R = rotation(pose[3], pose[4], pose[5])
@@ -75,8 +77,9 @@ def tau_full(kc, kg, pose, twist, accel, wrench, ws, tau) -> bool:
 
 
 @kernel
-def id_detail(kc, kg, pose, twist, accel, wrench, ws, tau, rail_force, rail_torque, f_u, f_u_norm, f_b, f_b_norm,
-              axial) -> None:
+def id_detail(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+              wrench: np.ndarray, ws: np.ndarray, tau: np.ndarray, rail_force: np.ndarray, rail_torque: np.ndarray,
+              f_u: np.ndarray, f_u_norm: np.ndarray, f_b: np.ndarray, f_b_norm: np.ndarray, axial: np.ndarray) -> None:
     """Full model plus the slider constraint reactions (thesis 4.5-4.6) and the joint forces.
 
     f_u: leg -> slider at the U-joint; f_b: platform -> leg at B_i; axial: its component along n_i. Rail force
@@ -106,7 +109,8 @@ def id_detail(kc, kg, pose, twist, accel, wrench, ws, tau, rail_force, rail_torq
 
 
 @kernel
-def tau_merlet(kc, kg, pose, twist, accel, wrench, ws, tau) -> None:
+def tau_merlet(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+               wrench: np.ndarray, ws: np.ndarray, tau: np.ndarray) -> None:
     """Merlet's model (eq. 3.1-3.29): tau = J^T (T_1 - V_1) X-dd + J^T (T_2 - V_2), the external wrench
     subtracted: massless sliders, each leg reduced to f_N = -3 J_i / l^2 gamma_NB (3.19, 3.21) at B_i.
     Solved as (J^-1)^T tau = sigma (3.7), the form that eq. 2.17 and the power balance require."""
@@ -142,7 +146,8 @@ def tau_merlet(kc, kg, pose, twist, accel, wrench, ws, tau) -> None:
 
 
 @kernel
-def affine_terms(kc, kg, pose, twist, wrench, ws, A, b) -> bool:
+def affine_terms(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, wrench: np.ndarray,
+                 ws: np.ndarray, A: np.ndarray, b: np.ndarray) -> bool:
     """tau = A S-dd + b of the full model (tau is affine in the platform acceleration): seven accelerations
     (0, e_1 .. e_6) through one factorisation of the platform system."""
     R = rotation(pose[3], pose[4], pose[5])
@@ -164,7 +169,7 @@ def affine_terms(kc, kg, pose, twist, wrench, ws, A, b) -> bool:
 
 
 @kernel
-def twist_from_sliders(kc, pose, lamd, ws, out) -> bool:
+def twist_from_sliders(kc: np.ndarray, pose: np.ndarray, lamd: np.ndarray, ws: np.ndarray, out: np.ndarray) -> bool:
     """Platform twist S-d = J lamd (solves J^-1 S-d = lamd, eq. 2.18)."""
     pose_ik(kc, pose, ws[0])
     M = ws[1]
@@ -178,7 +183,8 @@ def twist_from_sliders(kc, pose, lamd, ws, out) -> bool:
 
 
 @kernel
-def accel_from_sliders(kc, pose, twist, lamdd, ws, out) -> bool:
+def accel_from_sliders(kc: np.ndarray, pose: np.ndarray, twist: np.ndarray, lamdd: np.ndarray, ws: np.ndarray,
+                       out: np.ndarray) -> bool:
     """Platform acceleration S-dd = J (lamdd - d(J^-1)/dt S-d) (eq. 2.19 solved for S-dd)."""
     pose_ik(kc, pose, ws[0])
     chains_rates(kc, ws[0], twist, np.zeros(6), True)
@@ -193,8 +199,9 @@ def accel_from_sliders(kc, pose, twist, lamdd, ws, out) -> bool:
 
 
 @kernel
-def forward_dynamics(kc, kg, lam, lamd, tau, wrench, guess, tol: float, max_iter: int, ws, lamdd, pose, twist,
-                     accel) -> bool:
+def forward_dynamics(kc: np.ndarray, kg: np.ndarray, lam: np.ndarray, lamd: np.ndarray, tau: np.ndarray,
+                     wrench: np.ndarray, guess: np.ndarray, tol: float, max_iter: int, ws: np.ndarray,
+                     lamdd: np.ndarray, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> bool:
     """The forward dynamic problem (eq. 3.28) on the full model: pose by FK (warm start ``guess``), S-d = J lamd,
     S-dd = A^-1 (tau - b), lamdd by eq. 2.19. False when FK does not converge (outputs then undefined)."""
     _, res = fk_pose(kc, lam, guess, tol, max_iter, ws, pose)
@@ -215,7 +222,7 @@ def forward_dynamics(kc, kg, lam, lamd, tau, wrench, guess, tol: float, max_iter
 
 
 @kernel
-def energy(kc, kg, pose, twist, ws) -> tuple:
+def energy(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, ws: np.ndarray) -> tuple:
     """(kinetic, potential) energy of the full model [J]: sliders, legs (translation of the COM, rotation
     omega_l = e x e-dot / l^2 without spin), platform + payload."""
     gx, gy, gz = kg[GX], kg[GY], kg[GZ]
@@ -250,7 +257,8 @@ def energy(kc, kg, pose, twist, ws) -> tuple:
 
 
 @kernel
-def balance_wrench(kc, kg, pose, twist, accel, aero, platform_frame: bool, out) -> None:
+def balance_wrench(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
+                   aero: np.ndarray, platform_frame: bool, out: np.ndarray) -> None:
     """Wrench (about the TCP) the payload exerts on the platform through a balance at the TCP: the aerodynamic
     wrench on the payload minus the payload's inertial and weight wrench (eq. 3.10 for the payload); base frame,
     or platform frame when ``platform_frame``."""

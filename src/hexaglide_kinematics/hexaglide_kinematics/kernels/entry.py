@@ -6,6 +6,8 @@ pose is a batch of one, so the real-time path and the batch path run the same co
 """
 from __future__ import annotations
 
+import numpy as np
+
 from ..jit import kernel
 from . import dynamics as kd
 from . import fk as kf
@@ -15,12 +17,12 @@ from .layout import W_BX, W_DISC, W_EX, W_LAM, W_LAMD, W_LAMDD
 
 
 @kernel
-def _row(a, i: int):
+def _row(a: np.ndarray, i: int):
     return a[i] if a.shape[0] > 1 else a[0]
 
 
 @kernel
-def ik(kc, poses, ws, lam) -> None:
+def ik(kc: np.ndarray, poses: np.ndarray, ws: np.ndarray, lam: np.ndarray) -> None:
     """Slider positions (eq. 2.8); NaN where a leg cannot reach."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
@@ -29,7 +31,8 @@ def ik(kc, poses, ws, lam) -> None:
 
 
 @kernel
-def chain_state(kc, poses, ws, rot, lam, e, b, disc) -> None:
+def chain_state(kc: np.ndarray, poses: np.ndarray, ws: np.ndarray, rot: np.ndarray, lam: np.ndarray, e: np.ndarray,
+                b: np.ndarray, disc: np.ndarray) -> None:
     """Per-chain geometry (R row-major (n, 9), lambda, e = l n, b = R b', discriminant) of every pose."""
     for n in range(poses.shape[0]):
         R = kgeo.pose_ik(kc, poses[n], ws[0])
@@ -44,7 +47,7 @@ def chain_state(kc, poses, ws, rot, lam, e, b, disc) -> None:
 
 
 @kernel
-def jacobian_inv(kc, poses, ws, jinv) -> None:
+def jacobian_inv(kc: np.ndarray, poses: np.ndarray, ws: np.ndarray, jinv: np.ndarray) -> None:
     """J^-1 (n, 6, 6) (eq. 2.17)."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
@@ -52,7 +55,7 @@ def jacobian_inv(kc, poses, ws, jinv) -> None:
 
 
 @kernel
-def slider_velocity(kc, poses, twists, ws, lamd) -> None:
+def slider_velocity(kc: np.ndarray, poses: np.ndarray, twists: np.ndarray, ws: np.ndarray, lamd: np.ndarray) -> None:
     """Slider velocities lambda-dot (eq. 2.18)."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
@@ -63,7 +66,8 @@ def slider_velocity(kc, poses, twists, ws, lamd) -> None:
 
 
 @kernel
-def slider_acceleration(kc, poses, twists, accels, ws, lamdd) -> None:
+def slider_acceleration(kc: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray, ws: np.ndarray,
+                        lamdd: np.ndarray) -> None:
     """Slider accelerations lambda-ddot (eq. 2.19)."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
@@ -73,7 +77,8 @@ def slider_acceleration(kc, poses, twists, accels, ws, lamdd) -> None:
 
 
 @kernel
-def slider_state(kc, poses, twists, accels, ws, out) -> None:
+def slider_state(kc: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray, ws: np.ndarray,
+                 out: np.ndarray) -> None:
     """lambda, lambda-dot, lambda-ddot (n, 3, 6) (eq. 2.8, 2.18, 2.19)."""
     for n in range(poses.shape[0]):
         kgeo.pose_ik(kc, poses[n], ws[0])
@@ -85,22 +90,25 @@ def slider_state(kc, poses, twists, accels, ws, out) -> None:
 
 
 @kernel
-def tau_full(kc, kg, poses, twists, accels, wrenches, ws, tau) -> None:
+def tau_full(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray,
+             wrenches: np.ndarray, ws: np.ndarray, tau: np.ndarray) -> None:
     """Actuating forces of the full rigid-body model."""
     for n in range(poses.shape[0]):
         kd.tau_full(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(wrenches, n), ws, tau[n])
 
 
 @kernel
-def tau_merlet(kc, kg, poses, twists, accels, wrenches, ws, tau) -> None:
+def tau_merlet(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray,
+               wrenches: np.ndarray, ws: np.ndarray, tau: np.ndarray) -> None:
     """Actuating forces of Merlet's model (eq. 3.29)."""
     for n in range(poses.shape[0]):
         kd.tau_merlet(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(wrenches, n), ws, tau[n])
 
 
 @kernel
-def id_detail(kc, kg, poses, twists, accels, wrenches, ws, tau, rail_force, rail_torque, f_u, f_u_norm, f_b,
-              f_b_norm, axial) -> None:
+def id_detail(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray,
+              wrenches: np.ndarray, ws: np.ndarray, tau: np.ndarray, rail_force: np.ndarray, rail_torque: np.ndarray,
+              f_u: np.ndarray, f_u_norm: np.ndarray, f_b: np.ndarray, f_b_norm: np.ndarray, axial: np.ndarray) -> None:
     """Full model with the slider constraint reactions and joint forces (thesis 4.5-4.6)."""
     for n in range(poses.shape[0]):
         kd.id_detail(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(wrenches, n), ws, tau[n],
@@ -108,15 +116,17 @@ def id_detail(kc, kg, poses, twists, accels, wrenches, ws, tau, rail_force, rail
 
 
 @kernel
-def affine_terms(kc, kg, poses, twists, wrenches, ws, A, b) -> None:
+def affine_terms(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, wrenches: np.ndarray,
+                 ws: np.ndarray, A: np.ndarray, b: np.ndarray) -> None:
     """tau = A S-dd + b of the full model: A (n, 6, 6), b (n, 6)."""
     for n in range(poses.shape[0]):
         kd.affine_terms(kc, kg, poses[n], _row(twists, n), _row(wrenches, n), ws, A[n], b[n])
 
 
 @kernel
-def forward_dynamics(kc, kg, lam, lamd, tau, wrenches, guesses, tol: float, max_iter: int, ws, lamdd, poses,
-                     twists, accels) -> int:
+def forward_dynamics(kc: np.ndarray, kg: np.ndarray, lam: np.ndarray, lamd: np.ndarray, tau: np.ndarray,
+                     wrenches: np.ndarray, guesses: np.ndarray, tol: float, max_iter: int, ws: np.ndarray,
+                     lamdd: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray) -> int:
     """Forward dynamics of every slider state; returns how many had no FK solution."""
     failed = 0
     for n in range(lam.shape[0]):
@@ -127,35 +137,39 @@ def forward_dynamics(kc, kg, lam, lamd, tau, wrenches, guesses, tol: float, max_
 
 
 @kernel
-def twist_from_sliders(kc, poses, lamd, ws, out) -> None:
+def twist_from_sliders(kc: np.ndarray, poses: np.ndarray, lamd: np.ndarray, ws: np.ndarray, out: np.ndarray) -> None:
     """Platform twists S-d = J lamd."""
     for n in range(poses.shape[0]):
         kd.twist_from_sliders(kc, poses[n], _row(lamd, n), ws, out[n])
 
 
 @kernel
-def accel_from_sliders(kc, poses, twists, lamdd, ws, out) -> None:
+def accel_from_sliders(kc: np.ndarray, poses: np.ndarray, twists: np.ndarray, lamdd: np.ndarray, ws: np.ndarray,
+                       out: np.ndarray) -> None:
     """Platform accelerations S-dd = J (lamdd - d(J^-1)/dt S-d)."""
     for n in range(poses.shape[0]):
         kd.accel_from_sliders(kc, poses[n], _row(twists, n), _row(lamdd, n), ws, out[n])
 
 
 @kernel
-def energy(kc, kg, poses, twists, ws, ke, pe) -> None:
+def energy(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, ws: np.ndarray, ke: np.ndarray,
+           pe: np.ndarray) -> None:
     """Kinetic and potential energy (n,) of the full model."""
     for n in range(poses.shape[0]):
         ke[n], pe[n] = kd.energy(kc, kg, poses[n], _row(twists, n), ws)
 
 
 @kernel
-def balance_wrench(kc, kg, poses, twists, accels, aero, platform_frame: bool, out) -> None:
+def balance_wrench(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray,
+                   aero: np.ndarray, platform_frame: bool, out: np.ndarray) -> None:
     """Wrench a 6-axis balance between platform and payload measures, base or platform frame."""
     for n in range(poses.shape[0]):
         kd.balance_wrench(kc, kg, poses[n], _row(twists, n), _row(accels, n), _row(aero, n), platform_frame, out[n])
 
 
 @kernel
-def fk(kc, lam, guesses, tol: float, max_iter: int, ws, poses, converged, residual) -> int:
+def fk(kc: np.ndarray, lam: np.ndarray, guesses: np.ndarray, tol: float, max_iter: int, ws: np.ndarray,
+       poses: np.ndarray, converged: np.ndarray, residual: np.ndarray) -> int:
     """Forward kinematics of every slider vector; returns the largest iteration count."""
     most = 0
     for n in range(lam.shape[0]):
@@ -167,14 +181,15 @@ def fk(kc, lam, guesses, tol: float, max_iter: int, ws, poses, converged, residu
 
 
 @kernel
-def limit_values(kc, poses, ws, values) -> None:
+def limit_values(kc: np.ndarray, poses: np.ndarray, ws: np.ndarray, values: np.ndarray) -> None:
     """Raw limit quantities (n, NVALUES) of every pose."""
     for n in range(poses.shape[0]):
         kl.limit_values(kc, poses[n], ws, values[n])
 
 
 @kernel
-def limit_margins(kc, kg, poses, stroke_margin: float, ws, values, margins, ok) -> int:
+def limit_margins(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, stroke_margin: float, ws: np.ndarray,
+                  values: np.ndarray, margins: np.ndarray, ok: np.ndarray) -> int:
     """Limit margins (n, NMARGINS) and the verdict (n,) of every pose; returns how many violate a limit."""
     bad = 0
     for n in range(poses.shape[0]):
@@ -189,7 +204,7 @@ def limit_margins(kc, kg, poses, stroke_margin: float, ws, values, margins, ok) 
 # give the kinematic maps of one pose the same form.
 
 @kernel
-def ik1(kc, pose, ws, lam) -> None:
+def ik1(kc: np.ndarray, pose: np.ndarray, ws: np.ndarray, lam: np.ndarray) -> None:
     """Slider positions of one pose."""
     kgeo.pose_ik(kc, pose, ws[0])
     for i in range(6):
@@ -197,7 +212,7 @@ def ik1(kc, pose, ws, lam) -> None:
 
 
 @kernel
-def slider_velocity1(kc, pose, twist, ws, lamd) -> None:
+def slider_velocity1(kc: np.ndarray, pose: np.ndarray, twist: np.ndarray, ws: np.ndarray, lamd: np.ndarray) -> None:
     """Slider velocities of one pose."""
     kgeo.pose_ik(kc, pose, ws[0])
     kgeo.chains_rates(kc, ws[0], twist, twist, False)
@@ -206,7 +221,8 @@ def slider_velocity1(kc, pose, twist, ws, lamd) -> None:
 
 
 @kernel
-def slider_acceleration1(kc, pose, twist, accel, ws, lamdd) -> None:
+def slider_acceleration1(kc: np.ndarray, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray, ws: np.ndarray,
+                         lamdd: np.ndarray) -> None:
     """Slider accelerations of one pose."""
     kgeo.pose_ik(kc, pose, ws[0])
     kgeo.chains_rates(kc, ws[0], twist, accel, True)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..jit import kernel
 from .geometry import ik_residual, jinv_rows, rotation, rotvec_rotation, rpy_of
 from .layout import W_LAM
@@ -15,7 +17,8 @@ BACKTRACK = 12      # step halvings before giving up on a step
 
 
 @kernel
-def fk_pose(kc, lam, guess, tol: float, max_iter: int, ws, pose) -> tuple:
+def fk_pose(kc: np.ndarray, lam: np.ndarray, guess: np.ndarray, tol: float, max_iter: int, ws: np.ndarray,
+            pose: np.ndarray) -> tuple:
     """Pose (x, y, z, roll, pitch, yaw) of slider positions ``lam`` from the warm start ``guess`` into ``pose``.
 
     Returns (iterations, residual max |ik(pose) - lam|): converged when residual <= tol; NaN residual when the

@@ -1,11 +1,14 @@
 """Kinematic kernels of one pose (thesis Ch. 2, App. B): rotation, IK, Jacobian rows, slider rates, Rodrigues.
 
-``kc`` is the model's chain table, ``wc`` the chain workspace wc[0] (layout.py); a pose/twist/accel is a row of 6 floats.
+``kc`` is the model's chain table, ``wc`` the chain workspace (Data.ws[0], layout.py); a pose, twist or accel
+is a row of 6 floats.
 Twists are (TCP velocity, omega in the base frame); R is a row-major 9-tuple.
 """
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from ..jit import kernel
 from .layout import (AX, AY, AZ, BPX, BPY, BPZ, BRANCH, LEN2, UX, UY, UZ, W_BX, W_BY, W_BZ, W_DISC, W_EDDX,
@@ -53,7 +56,7 @@ def rotvec_rotation(R: tuple, dwx: float, dwy: float, dwz: float) -> tuple:
 
 
 @kernel
-def chain_ik(c, R: tuple, px: float, py: float, pz: float) -> tuple:
+def chain_ik(c: np.ndarray, R: tuple, px: float, py: float, pz: float) -> tuple:
     """IK of one chain (c = its chain-table row): eq. 2.4 d = p + R b' - a, eq. 2.8 for any rail direction
     (lambda = d.u + h sqrt(l^2 - |d|^2 + (d.u)^2)), eq. 2.16 e = l n = d - lambda u.
     Returns (lambda, ex, ey, ez, bx, by, bz, disc); NaN lambda (disc < 0) where the leg cannot reach."""
@@ -68,7 +71,8 @@ def chain_ik(c, R: tuple, px: float, py: float, pz: float) -> tuple:
 
 
 @kernel
-def chain_velocity(c, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist) -> tuple:
+def chain_velocity(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float,
+                   twist: np.ndarray) -> tuple:
     """Slider velocity lamd = e.v_B / e.u (eq. 2.18, the row of J^-1 times S-dot) and e-dot = v_B - lamd u.
     Returns (lamd, edx, edy, edz)."""
     wx, wy, wz = twist[3], twist[4], twist[5]
@@ -78,7 +82,8 @@ def chain_velocity(c, ex: float, ey: float, ez: float, bx: float, by: float, bz:
 
 
 @kernel
-def chain_rates(c, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist, accel) -> tuple:
+def chain_rates(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist: np.ndarray,
+                accel: np.ndarray) -> tuple:
     """Slider velocity and acceleration from |e|^2 = l^2 differentiated twice (eq. 2.18, 2.19 in closed form):
     lamdd = (e.a_B + |e-dot|^2) / e.u with a_B of B_i (eq. 3.16), which equals J^-1 S-dd + d(J^-1)/dt S-d.
     Returns (lamd, lamdd, edx, edy, edz, eddx, eddy, eddz)."""
@@ -95,7 +100,7 @@ def chain_rates(c, ex: float, ey: float, ez: float, bx: float, by: float, bz: fl
 
 
 @kernel
-def chains_ik(kc, R: tuple, px: float, py: float, pz: float, wc) -> None:
+def chains_ik(kc: np.ndarray, R: tuple, px: float, py: float, pz: float, wc: np.ndarray) -> None:
     """:func:`chain_ik` of the six chains into the chain workspace (lambda, e, b, disc)."""
     for i in range(6):
         w = wc[i]
@@ -103,7 +108,7 @@ def chains_ik(kc, R: tuple, px: float, py: float, pz: float, wc) -> None:
 
 
 @kernel
-def pose_ik(kc, pose, wc) -> tuple:
+def pose_ik(kc: np.ndarray, pose: np.ndarray, wc: np.ndarray) -> tuple:
     """IK of one pose (x, y, z, roll, pitch, yaw) into wc; returns R."""
     R = rotation(pose[3], pose[4], pose[5])
     chains_ik(kc, R, pose[0], pose[1], pose[2], wc)
@@ -111,7 +116,7 @@ def pose_ik(kc, pose, wc) -> tuple:
 
 
 @kernel
-def jinv_rows(kc, wc, M) -> None:
+def jinv_rows(kc: np.ndarray, wc: np.ndarray, M: np.ndarray) -> None:
     """J^-1 = J_q^-1 J_p^-1 into M[:, :6]: row i = [n_i^T, (b_i x n_i)^T] / (n_i . u_i) (eq. 2.14-2.17),
     written with e = l n (the length cancels). Needs the IK in wc."""
     for i in range(6):
@@ -123,7 +128,7 @@ def jinv_rows(kc, wc, M) -> None:
 
 
 @kernel
-def chains_rates(kc, wc, twist, accel, second: bool) -> None:
+def chains_rates(kc: np.ndarray, wc: np.ndarray, twist: np.ndarray, accel: np.ndarray, second: bool) -> None:
     """:func:`chain_velocity` (or, if ``second``, :func:`chain_rates`) of the six chains into wc; needs the IK."""
     for i in range(6):
         c, w = kc[i], wc[i]
@@ -137,7 +142,7 @@ def chains_rates(kc, wc, twist, accel, second: bool) -> None:
 
 
 @kernel
-def ik_residual(kc, R: tuple, px: float, py: float, pz: float, target, wc) -> float:
+def ik_residual(kc: np.ndarray, R: tuple, px: float, py: float, pz: float, target: np.ndarray, wc: np.ndarray) -> float:
     """IK at (p, R) into wc; max |lambda - target| (NaN when a leg cannot reach): the FK Newton residual."""
     chains_ik(kc, R, px, py, pz, wc)
     res = 0.0

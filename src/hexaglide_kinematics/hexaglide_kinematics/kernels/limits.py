@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..jit import kernel
 from .geometry import jinv_rows, pose_ik
 from .layout import (AX, AY, AZ, HX, HY, HZ, LAM_MAX, LAM_MIN, LEN, M_COND, M_DIST, M_HIGH, M_LOW, M_PJ, M_REACH,
@@ -29,7 +31,9 @@ def _clip01(x: float) -> float:
 
 
 @kernel
-def segment_distance(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z) -> float:
+def segment_distance(p1x: np.ndarray, p1y: np.ndarray, p1z: np.ndarray, q1x: np.ndarray, q1y: np.ndarray,
+                     q1z: np.ndarray, p2x: np.ndarray, p2y: np.ndarray, p2z: np.ndarray, q2x: np.ndarray,
+                     q2y: np.ndarray, q2z: np.ndarray) -> float:
     """Minimum distance between the segments p1-q1 and p2-q2 (Ericson, Real-Time Collision Detection 5.1.9)."""
     d1x, d1y, d1z = q1x - p1x, q1y - p1y, q1z - p1z
     d2x, d2y, d2z = q2x - p2x, q2y - p2y, q2z - p2z
@@ -54,7 +58,7 @@ def segment_distance(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q2z)
 
 
 @kernel
-def limit_values(kc, pose, ws, v) -> None:
+def limit_values(kc: np.ndarray, pose: np.ndarray, ws: np.ndarray, v: np.ndarray) -> None:
     """Raw limit quantities of one pose into v (layout V_*): lambda, reach discriminant, U-joint and platform-joint
     angles [rad], the 15 leg-axis distances (pairs (0,1), (0,2) .. (4,5)) [m], cond(J^-1) (inf if singular)."""
     R = pose_ik(kc, pose, ws[0])
@@ -97,7 +101,8 @@ def limit_values(kc, pose, ws, v) -> None:
 
 
 @kernel
-def limit_margins(kc, kg, pose, stroke_margin: float, ws, v, m) -> bool:
+def limit_margins(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, stroke_margin: float, ws: np.ndarray,
+                  v: np.ndarray, m: np.ndarray) -> bool:
     """Signed margins (>= 0 inside) of every limit into m (layout M_*), the raw values into v; True when the pose
     is finite and every margin >= 0 (a NaN margin counts as a violation)."""
     limit_values(kc, pose, ws, v)

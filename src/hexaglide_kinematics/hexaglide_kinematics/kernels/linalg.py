@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..jit import kernel
 
 
 @kernel
-def solve(M, nrhs: int) -> bool:
+def solve(M: np.ndarray, nrhs: int) -> bool:
     """Solve M[:, :6] X = M[:, 6:6+nrhs] in place (Gaussian elimination, partial pivoting); X replaces the
     right-hand sides. False for a singular matrix (a zero pivot); NaN entries give NaN."""
     for k in range(6):
@@ -42,7 +44,7 @@ def solve(M, nrhs: int) -> bool:
 
 
 @kernel
-def gram_extreme_eigenvalues(J, S, d, e) -> tuple:
+def gram_extreme_eigenvalues(J: np.ndarray, S: np.ndarray, d: np.ndarray, e: np.ndarray) -> tuple:
     """(smallest, largest) eigenvalue of S = J^T J for a 6x6 J (the 2-norm condition number of J is
     sqrt(largest / smallest)). Householder tridiagonalisation and implicit QL (Numerical Recipes tred2/tqli,
     eigenvalues only); S (6x6), d, e (6) are scratch. NaN when QL does not converge."""

@@ -33,8 +33,11 @@ def _less(v: float, best: float) -> bool:
 
 
 @kernel
-def reduce_cases(kc, kg, poses, twists, accels, subset, gather, weights, stroke_margin: float, ws,
-                 qmax, qarg, lmin, lmax, lmin_arg, lmax_arg, amin, amax, aarg, dmin, darg, reach, wmin, warg) -> None:
+def reduce_cases(kc: np.ndarray, kg: np.ndarray, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray,
+                 subset: np.ndarray, gather: np.ndarray, weights: np.ndarray, stroke_margin: float, ws: np.ndarray,
+                 qmax: np.ndarray, qarg: np.ndarray, lmin: np.ndarray, lmax: np.ndarray, lmin_arg: np.ndarray,
+                 lmax_arg: np.ndarray, amin: np.ndarray, amax: np.ndarray, aarg: np.ndarray, dmin: np.ndarray,
+                 darg: np.ndarray, reach: np.ndarray, wmin: np.ndarray, warg: np.ndarray) -> None:
     """poses, twists, accels (C, T, 6); subset (S,), gather (T,) int; weights (5,): combined-load weights of
     |F_Ay|, |F_Az|, |T_Ax|, |T_Ay|, |T_Az|. Outputs per case c: qmax/qarg (C, NQ, 6) max |quantity| and its
     sample; lmin/lmax (+ _arg) (C, 6) lambda; amin/amax/aarg (C, 2, 6) U-joint and platform-joint angles;
