@@ -20,7 +20,8 @@ cycle:
   period: 0.004              # SYNC period [s] owned by DriveMaster.run (0x60C2 interpolation period)
   mode: csp                  # csp (CiA 402 mode 8, default) | ip (mode 7, linear interpolation, 0x60C1:01)
   deadline_tolerance: 0.25   # a cycle whose SYNC leaves later than this fraction of the period counts as missed
-  spin_margin: 0.0004        # [s] sleep until this long before the wake-up, then spin (yielding the GIL)
+  spin_margin: 0.0001        # [s] sleep until this long before the wake-up, then spin (SCHED_FIFO wakes on time;
+                             # every 0.1 ms spun costs 2.5 % of a core at 250 Hz)
   initial_lead: 0.25         # feedback + cycle_fn + RPDOs start this fraction of a period before the SYNC deadline;
   max_lead: 0.5              # the lead then adapts to the p99 of that work + 0.1 ms, at most max_lead x period
   max_missed_tpdo: 5         # consecutive cycles without a TPDO from a drive -> fault (synchronized halt)

@@ -41,7 +41,7 @@ def test_ip_period_encoding():
 
 @pytest.mark.parametrize("over, key", [
     ({"bus": {"interface": "slcan_typo"}}, "bus.interface"),
-    ({"bus": {"host": "0.0.0.0"}}, "bus.host"),
+    ({"bus": {"interface": "remote", "host": "0.0.0.0"}}, "bus.host"),
     ({"drives": {"node_ids": [1, 2, 3, 4, 5, 5]}}, "drives.node_ids"),
     ({"master": {"node_id": 3}}, "master.node_id"),
     ({"scaling": {"feed_constant": [0.1, 0.1]}}, "scaling.feed_constant"),

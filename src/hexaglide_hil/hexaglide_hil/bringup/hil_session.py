@@ -33,7 +33,7 @@ from typing import Sequence
 
 from hexaglide_kinematics.configio import ConfigError, Section, load_yaml
 
-from .processes import Proc, find_executable, free_port, port_open, ros_params
+from .processes import CpuMeter, Proc, find_executable, free_port, port_open, ros_params
 from .session_summary import SessionStats
 
 EXIT_OK, EXIT_START_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -211,6 +211,8 @@ class Session:
         self.check_alive()
         call("reset_statistics", 10.0)
         st.collecting = True
+        cpu = CpuMeter([p.pid for p in self.procs] + [os.getpid()])
+        cpu.start()
         t_run = time.monotonic() + a.duration
         next_note = time.monotonic() + 10.0
         while time.monotonic() < t_run:
@@ -223,9 +225,19 @@ class Session:
                          f"RMS x {rms[0] * 1e3:.3f} mm, z {rms[2] * 1e3:.3f} mm, "
                          f"missed deadlines {st.timing.get('missed_deadlines', '?')}")
         st.collecting = False
+        usage = cpu.stop()
         spin_for(1.5)      # the last diagnostics
         print(st.report(f"HIL session: {a.duration:.0f} s, mode {a.mode}, {a.feedforward or 'configured'} "
                         f"feedforward, transport {self.transport}"), flush=True)
+        print("CPU per process over the run (% of one core): "
+              + ", ".join(f"{name} {pct:.0f}" for name, _, pct in usage), flush=True)
+        if a.stats_json:
+            import json
+            Path(a.stats_json).write_text(json.dumps({
+                "duration_s": a.duration, "mode": a.mode, "feedforward": a.feedforward, "transport": self.transport,
+                "timing": st.timing, "tracking": st.tracking, "controller": st.controller, "setpoints": st.setpoints,
+                "states": st.states, "cpu_percent": [{"process": n, "pid": pid, "cpu": c} for n, pid, c in usage],
+                "load_average": os.getloadavg()}, indent=1))
         if st.n_err == 0:
             self.say("WARNING: no tracking-error samples while tracking (did the controller track?)")
             return EXIT_START_FAILED
@@ -280,6 +292,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="simulated CAN/DDS isolation: private namespace (auto falls back to the hub)")
     ap.add_argument("--rig", action="store_true", help="the real rig on SocketCAN: no namespace, no mock drives")
     ap.add_argument("--can-channel", default="can0", help="SocketCAN interface of the rig (--rig)")
+    ap.add_argument("--stats-json", default="", help="write the session's figures (timing, tracking, CPU) here")
     ap.add_argument("--drive-overrides", default=None,
                     help="YAML mapping merged over drives.yaml (default: session.drive_overrides)")
     args = ap.parse_args(argv)

@@ -97,3 +97,80 @@ class Proc:
         return self.popen.returncode
 
 
+
+
+def _stat(pid: int) -> list[str] | None:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            text = f.read()
+    except OSError:
+        return None
+    return text.rsplit(")", 1)[1].split()          # fields after the command name: state, ppid, ...
+
+
+def descendants(pid: int) -> list[int]:
+    """Every live descendant of ``pid`` (children, grandchildren, ...)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            st = _stat(int(entry))
+            if st is not None:
+                children.setdefault(int(st[1]), []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of ``pid`` [s] (None when it is gone)."""
+    st = _stat(pid)
+    if st is None:
+        return None
+    tick = os.sysconf("SC_CLK_TCK")
+    return (int(st[11]) + int(st[12])) / tick
+
+
+def process_name(pid: int) -> str:
+    """The executable or ``-m`` module a process runs (for CPU tables)."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+    except OSError:
+        return str(pid)
+    if "-m" in argv[:3]:
+        return argv[argv.index("-m") + 1].rsplit(".", 1)[-1]
+    return Path(argv[1] if len(argv) > 1 and argv[0].endswith(("python", "python3", "python3.11")) else argv[0]).name
+
+
+class CpuMeter:
+    """CPU use per process of a process tree over a window: ``start()``, then ``stop()`` -> {name: % of a core}."""
+
+    def __init__(self, roots: Sequence[int]):
+        self.roots = list(roots)
+        self._t0 = 0.0
+        self._cpu0: dict[int, float] = {}
+
+    def _pids(self) -> list[int]:
+        out = []
+        for r in self.roots:
+            out += [r] + descendants(r)
+        return out
+
+    def start(self) -> None:
+        import time
+        self._t0 = time.monotonic()
+        self._cpu0 = {p: c for p in self._pids() if (c := cpu_seconds(p)) is not None}
+
+    def stop(self) -> list[tuple[str, int, float]]:
+        """(name, pid, % of one core) per process alive over the whole window, busiest first."""
+        import time
+        wall = max(time.monotonic() - self._t0, 1e-9)
+        out = []
+        for p, c0 in self._cpu0.items():
+            c1 = cpu_seconds(p)
+            if c1 is not None:
+                out.append((process_name(p), p, 100.0 * (c1 - c0) / wall))
+        return sorted(out, key=lambda x: -x[2])

@@ -112,8 +112,9 @@ class ControllerNode(Node):
             raise ConfigError(f"the real-time core did not start (exit {code})")
         self._auto = ["home"] * bool(self.p["auto_home"] or self.p["auto_arm"]) + ["arm"] * bool(self.p["auto_arm"])
 
-        self.create_subscription(MultiDOFJointTrajectory, names.SETPOINT_TRAJECTORY, self._on_trajectory, 10)
-        self.create_subscription(PoseStamped, names.SETPOINT_POSE, self._on_pose, 10)
+        # depth 1: only the newest setpoint matters; a queue would only hand the cycle stale ones after a hiccup
+        self.create_subscription(MultiDOFJointTrajectory, names.SETPOINT_TRAJECTORY, self._on_trajectory, 1)
+        self.create_subscription(PoseStamped, names.SETPOINT_POSE, self._on_pose, 1)
         self.create_subscription(Bool, names.ESTOP, self._on_estop_topic, 10)
         # the service coroutines wait for the core's reply in a group of their own, so the timer that resolves
         # the replies (default group) keeps running meanwhile
