@@ -68,8 +68,8 @@ def test_sea_state_publishes_the_analytic_jonswap_motion(proc_manager):
         for m in held[:5]:
             _, frame, t_off, P, V, A = parse_trajectory(m)
             assert frame == "hexaglide_base" and m.joint_names == ["hexaglide_platform"]
-            np.testing.assert_allclose(t_off, np.arange(6) * 0.01, atol=1e-9)      # 5 preview points, 10 ms
-            np.testing.assert_allclose(P, np.tile(robot.home_pose, (6, 1)), atol=1e-12)
+            np.testing.assert_allclose(t_off, np.arange(21) * 0.01, atol=1e-9)     # 20 preview points, 10 ms
+            np.testing.assert_allclose(P, np.tile(robot.home_pose, (21, 1)), atol=1e-12)
             assert np.all(V == 0) and np.all(A == 0)
         n_held = len(rt.messages(TRAJ))
         resp = rt.call_service(Trigger, "/hexaglide/sea_state/start")
