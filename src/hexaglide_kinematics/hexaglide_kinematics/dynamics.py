@@ -82,7 +82,8 @@ def inverse_dynamics_detail(model: RobotModel, data: Data, pose: np.ndarray, twi
     shape, (p, t, a, w) = inputs(pose, twist, accel, wrench)
     n, lead = count(shape), shape[:-1]
     tau, rf, rt = np.empty((n, 6)), np.empty((n, 6, 2)), np.empty((n, 6, 3))
-    fu, fun, fb, fbn, ax = np.empty((n, 6, 3)), np.empty((n, 6)), np.empty((n, 6, 3)), np.empty((n, 6)), np.empty((n, 6))
+    fu, fb = np.empty((n, 6, 3)), np.empty((n, 6, 3))
+    fun, fbn, ax = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
     K.id_detail(model.chain_table, model.const_table, p, t, a, w, data.ws, tau, rf, rt, fu, fun, fb, fbn, ax)
     return DynamicsResult(tau=tau.reshape(shape), rail_force=rf.reshape(lead + (6, 2)),
                           rail_torque=rt.reshape(lead + (6, 3)), ujoint_force=fu.reshape(lead + (6, 3)),

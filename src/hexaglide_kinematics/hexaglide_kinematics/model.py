@@ -123,6 +123,7 @@ def _chain_table(m: RobotModel) -> np.ndarray:
     t[:, L.LAM_MIN], t[:, L.LAM_MAX] = m.lam_min, m.lam_max
     t[:, L.RF:L.RF + 9] = np.asarray(m.rail_frame).reshape(N_CHAINS, 9)
     t[:, L.CO:L.CO + 3] = m.carriage_offset
+    t[:, L.INV_LEN], t[:, L.INV_LEN2] = 1.0 / m.leg_length, 1.0 / m.leg_length ** 2
     t.setflags(write=False)
     return t
 

@@ -1,4 +1,5 @@
-"""``warmup()`` and ``python -m hexaglide_kinematics.precompile``: compile (or load from the cache) every physics-core kernel before a real-time loop.
+"""``warmup()`` and ``python -m hexaglide_kinematics.precompile``: compile (or load from the cache) every
+physics-core kernel before a real-time loop.
 
 numba compiles a kernel at its first call; on the real-time path that first call would cost seconds. ``warmup``
 runs every public Robot method once, single pose and batch, so every kernel specialisation the API uses exists

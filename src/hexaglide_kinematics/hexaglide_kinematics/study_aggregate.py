@@ -2,14 +2,12 @@
 passive-joint angle ranges, leg clearance, grid maps for the heatmaps, and the list of cases out of reach."""
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from .study_engine import (ABS_QUANTITIES, QUANTITY_INFO, STATUS_LIMIT, STATUS_NAMES, STATUS_OK,
                            STATUS_UNREACHABLE, LawResult, StudyResult)
-from .study_laws import COORD_NAMES
 
 __all__ = ["location", "law_maxima", "overall_table", "passive_joints", "leg_clearance", "grid_map",
            "out_of_reach", "requirements", "LEG_PAIRS", "status_counts", "travel_envelope"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import kernel
-from .layout import LEG_J, LEG_M, LEG_S, LEN2, UX, UY, UZ
+from .layout import INV_LEN2, LEG_J, LEG_M, LEG_S, UX, UY, UZ
 
 
 @kernel
@@ -16,14 +16,14 @@ def leg_normal_force(c: np.ndarray, ex: float, ey: float, ez: float, qx: float, 
     joint moment) and the axisymmetric leg carries no spin, so omega_l-dot = e x e-ddot / l^2 and
     M_A = J w_l-dot + s e x m_l (a_c - g) with a_c = lamdd u + s e-ddot the COM acceleration; f_B,perp = M_A x e / l^2.
     Returns (f_B,perp (3), leg load m_l (a_c - g) (3))."""
-    ml, Jp, s, l2 = c[LEG_M], c[LEG_J], c[LEG_S], c[LEN2]
+    ml, Jp, s, il2 = c[LEG_M], c[LEG_J], c[LEG_S], c[INV_LEN2]
     Lx = ml * (lamdd * c[UX] + s * qx - gx)
     Ly = ml * (lamdd * c[UY] + s * qy - gy)
     Lz = ml * (lamdd * c[UZ] + s * qz - gz)
-    Mx = Jp * (ey * qz - ez * qy) / l2 + s * (ey * Lz - ez * Ly)
-    My = Jp * (ez * qx - ex * qz) / l2 + s * (ez * Lx - ex * Lz)
-    Mz = Jp * (ex * qy - ey * qx) / l2 + s * (ex * Ly - ey * Lx)
-    return (My * ez - Mz * ey) / l2, (Mz * ex - Mx * ez) / l2, (Mx * ey - My * ex) / l2, Lx, Ly, Lz
+    Mx = Jp * (ey * qz - ez * qy) * il2 + s * (ey * Lz - ez * Ly)
+    My = Jp * (ez * qx - ex * qz) * il2 + s * (ez * Lx - ex * Lz)
+    Mz = Jp * (ex * qy - ey * qx) * il2 + s * (ex * Ly - ey * Lx)
+    return (My * ez - Mz * ey) * il2, (Mz * ex - Mx * ez) * il2, (Mx * ey - My * ex) * il2, Lx, Ly, Lz
 
 
 @kernel

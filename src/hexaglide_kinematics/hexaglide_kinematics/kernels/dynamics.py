@@ -15,9 +15,9 @@ from ..jit import kernel
 from .bodies import body_wrench, leg_normal_force
 from .fk import fk_pose
 from .geometry import chain_ik, chain_rates, chains_rates, jinv_rows, pose_ik, rotation
-from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, LEG_J, LEG_M, LEG_S, LEN, LEN2, MERLET_K, PAYLOAD, RF,
-                     SL_M, UX, UY, UZ, W_BX, W_BY, W_BZ, W_EDDX, W_EDDY, W_EDDZ, W_EDX, W_EDY, W_EDZ, W_EX, W_EY,
-                     W_DISC, W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
+from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, INV_LEN, INV_LEN2, LEG_J, LEG_M, LEG_S, MERLET_K,
+                     PAYLOAD, RF, SL_M, UX, UY, UZ, W_BX, W_BY, W_BZ, W_DISC, W_EDDX, W_EDDY, W_EDDZ, W_EDX, W_EDY,
+                     W_EDZ, W_EX, W_EY, W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
                      W_NZ, W_Q)
 from .linalg import solve
 
@@ -37,7 +37,7 @@ def _platform_system(kc: np.ndarray, kg: np.ndarray, R: tuple, pose: np.ndarray,
         lam, ex, ey, ez, bx, by, bz, disc = chain_ik(c, R, pose[0], pose[1], pose[2])
         lamd, lamdd, edx, edy, edz, qx, qy, qz = chain_rates(c, ex, ey, ez, bx, by, bz, twist, accel)
         fx, fy, fz, Lx, Ly, Lz = leg_normal_force(c, ex, ey, ez, qx, qy, qz, lamdd, gx, gy, gz)
-        inv_l = 1.0 / c[LEN]
+        inv_l = c[INV_LEN]
         nx, ny, nz = ex * inv_l, ey * inv_l, ez * inv_l
         M[0, i], M[1, i], M[2, i] = nx, ny, nz
         M[3, i], M[4, i], M[5, i] = by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx
@@ -124,7 +124,7 @@ def tau_merlet(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarr
         c, w = kc[i], ws[0, i]
         for k in range(6):
             M[k, i] = ws[2, i, k]                # (J^-1)^T
-        inv_l = 1.0 / c[LEN]
+        inv_l = c[INV_LEN]
         nx, ny, nz = w[W_EX] * inv_l, w[W_EY] * inv_l, w[W_EZ] * inv_l
         aBx, aBy, aBz = w[W_EDDX] + w[W_LAMDD] * c[UX], w[W_EDDY] + w[W_LAMDD] * c[UY], w[W_EDDZ] + w[W_LAMDD] * c[UZ]
         an = aBx * nx + aBy * ny + aBz * nz
@@ -237,7 +237,7 @@ def energy(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray, 
         ex, ey, ez, qx, qy, qz = w[W_EX], w[W_EY], w[W_EZ], w[W_EDX], w[W_EDY], w[W_EDZ]
         ox, oy, oz = ey * qz - ez * qy, ez * qx - ex * qz, ex * qy - ey * qx
         ke += 0.5 * (c[SL_M] * lamd * lamd + c[LEG_M] * (vx * vx + vy * vy + vz * vz)
-                     + c[LEG_J] * (ox * ox + oy * oy + oz * oz) / (c[LEN2] * c[LEN2]))
+                     + c[LEG_J] * (ox * ox + oy * oy + oz * oz) * c[INV_LEN2] * c[INV_LEN2])
         a0x, a0y, a0z = c[AX] + w[W_LAM] * c[UX], c[AY] + w[W_LAM] * c[UY], c[AZ] + w[W_LAM] * c[UZ]
         pe -= gx * (c[SL_M] * a0x + c[LEG_M] * (a0x + s * ex))
         pe -= gy * (c[SL_M] * a0y + c[LEG_M] * (a0y + s * ey))

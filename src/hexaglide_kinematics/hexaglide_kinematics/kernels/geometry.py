@@ -74,11 +74,12 @@ def chain_ik(c: np.ndarray, R: tuple, px: float, py: float, pz: float) -> tuple:
 def chain_velocity(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float,
                    twist: np.ndarray) -> tuple:
     """Slider velocity lamd = e.v_B / e.u (eq. 2.18, the row of J^-1 times S-dot) and e-dot = v_B - lamd u.
-    Returns (lamd, edx, edy, edz)."""
+    Returns (lamd, edx, edy, edz, 1 / e.u)."""
     wx, wy, wz = twist[3], twist[4], twist[5]
     vBx, vBy, vBz = twist[0] + wy * bz - wz * by, twist[1] + wz * bx - wx * bz, twist[2] + wx * by - wy * bx
-    lamd = (ex * vBx + ey * vBy + ez * vBz) / (ex * c[UX] + ey * c[UY] + ez * c[UZ])
-    return lamd, vBx - lamd * c[UX], vBy - lamd * c[UY], vBz - lamd * c[UZ]
+    inv_eu = 1.0 / (ex * c[UX] + ey * c[UY] + ez * c[UZ])
+    lamd = (ex * vBx + ey * vBy + ez * vBz) * inv_eu
+    return lamd, vBx - lamd * c[UX], vBy - lamd * c[UY], vBz - lamd * c[UZ], inv_eu
 
 
 @kernel
@@ -87,15 +88,14 @@ def chain_rates(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: f
     """Slider velocity and acceleration from |e|^2 = l^2 differentiated twice (eq. 2.18, 2.19 in closed form):
     lamdd = (e.a_B + |e-dot|^2) / e.u with a_B of B_i (eq. 3.16), which equals J^-1 S-dd + d(J^-1)/dt S-d.
     Returns (lamd, lamdd, edx, edy, edz, eddx, eddy, eddz)."""
-    lamd, edx, edy, edz = chain_velocity(c, ex, ey, ez, bx, by, bz, twist)
+    lamd, edx, edy, edz, inv_eu = chain_velocity(c, ex, ey, ez, bx, by, bz, twist)
     wx, wy, wz = twist[3], twist[4], twist[5]
     dwx, dwy, dwz = accel[3], accel[4], accel[5]
     wbx, wby, wbz = wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx
     aBx = accel[0] + (dwy * bz - dwz * by) + (wy * wbz - wz * wby)
     aBy = accel[1] + (dwz * bx - dwx * bz) + (wz * wbx - wx * wbz)
     aBz = accel[2] + (dwx * by - dwy * bx) + (wx * wby - wy * wbx)
-    lamdd = ((ex * aBx + ey * aBy + ez * aBz + edx * edx + edy * edy + edz * edz)
-             / (ex * c[UX] + ey * c[UY] + ez * c[UZ]))
+    lamdd = (ex * aBx + ey * aBy + ez * aBz + edx * edx + edy * edy + edz * edz) * inv_eu
     return lamd, lamdd, edx, edy, edz, aBx - lamdd * c[UX], aBy - lamdd * c[UY], aBz - lamdd * c[UZ]
 
 
@@ -122,9 +122,9 @@ def jinv_rows(kc: np.ndarray, wc: np.ndarray, M: np.ndarray) -> None:
     for i in range(6):
         c, w = kc[i], wc[i]
         ex, ey, ez, bx, by, bz = w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ]
-        eu = ex * c[UX] + ey * c[UY] + ez * c[UZ]
-        M[i, 0], M[i, 1], M[i, 2] = ex / eu, ey / eu, ez / eu
-        M[i, 3], M[i, 4], M[i, 5] = (by * ez - bz * ey) / eu, (bz * ex - bx * ez) / eu, (bx * ey - by * ex) / eu
+        k = 1.0 / (ex * c[UX] + ey * c[UY] + ez * c[UZ])
+        M[i, 0], M[i, 1], M[i, 2] = ex * k, ey * k, ez * k
+        M[i, 3], M[i, 4], M[i, 5] = (by * ez - bz * ey) * k, (bz * ex - bx * ez) * k, (bx * ey - by * ex) * k
 
 
 @kernel
@@ -137,8 +137,8 @@ def chains_rates(kc: np.ndarray, wc: np.ndarray, twist: np.ndarray, accel: np.nd
             (w[W_LAMD], w[W_LAMDD], w[W_EDX], w[W_EDY], w[W_EDZ], w[W_EDDX], w[W_EDDY],
              w[W_EDDZ]) = chain_rates(c, e_b[0], e_b[1], e_b[2], e_b[3], e_b[4], e_b[5], twist, accel)
         else:
-            w[W_LAMD], w[W_EDX], w[W_EDY], w[W_EDZ] = chain_velocity(c, e_b[0], e_b[1], e_b[2], e_b[3], e_b[4],
-                                                                     e_b[5], twist)
+            w[W_LAMD], w[W_EDX], w[W_EDY], w[W_EDZ], _ = chain_velocity(c, e_b[0], e_b[1], e_b[2], e_b[3], e_b[4],
+                                                                        e_b[5], twist)
 
 
 @kernel

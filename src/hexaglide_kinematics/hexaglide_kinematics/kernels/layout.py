@@ -18,7 +18,8 @@ HX, HY, HZ = 18, 19, 20             # leg direction n_i at home
 LAM_MIN, LAM_MAX = 21, 22           # stroke
 RF = 23                             # rail frame rows u_i, e_y', e_z' (9 entries, row-major)
 CO = 32                             # carriage reference offset from the U-joint centre, base frame (3)
-NCHAIN = 35
+INV_LEN, INV_LEN2 = 35, 36          # 1 / l_i, 1 / l_i^2 (multiplications instead of divisions in the kernels)
+NCHAIN = 37
 
 # --------------------------------------------------------------------- constant vector
 GX, GY, GZ = 0, 1, 2                # gravity

@@ -12,9 +12,9 @@ import numpy as np
 
 from ..jit import kernel
 from .geometry import jinv_rows, pose_ik
-from .layout import (AX, AY, AZ, HX, HY, HZ, LAM_MAX, LAM_MIN, LEN, M_COND, M_DIST, M_HIGH, M_LOW, M_PJ, M_REACH,
-                     M_UJ, MAX_COND, MIN_LEG_DIST, NMARGINS, PJ_MAX, UJ_MAX, UX, UY, UZ, V_COND, V_DIST, V_DISC,
-                     V_LAM, V_PJ, V_UJ, W_DISC, W_EX, W_EY, W_EZ, W_LAM)
+from .layout import (AX, AY, AZ, HX, HY, HZ, INV_LEN, LAM_MAX, LAM_MIN, M_COND, M_DIST, M_HIGH, M_LOW, M_PJ,
+                     M_REACH, M_UJ, MAX_COND, MIN_LEG_DIST, NMARGINS, PJ_MAX, UJ_MAX, UX, UY, UZ, V_COND, V_DIST,
+                     V_DISC, V_LAM, V_PJ, V_UJ, W_DISC, W_EX, W_EY, W_EZ, W_LAM)
 from .linalg import gram_extreme_eigenvalues
 
 
@@ -64,7 +64,7 @@ def limit_values(kc: np.ndarray, pose: np.ndarray, ws: np.ndarray, v: np.ndarray
     R = pose_ik(kc, pose, ws[0])
     for i in range(6):
         c, w = kc[i], ws[0, i]
-        inv_l = 1.0 / c[LEN]
+        inv_l = c[INV_LEN]
         nx, ny, nz = w[W_EX] * inv_l, w[W_EY] * inv_l, w[W_EZ] * inv_l
         v[V_LAM + i] = w[W_LAM]
         v[V_DISC + i] = w[W_DISC]
