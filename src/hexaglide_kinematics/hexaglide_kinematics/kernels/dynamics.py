@@ -14,28 +14,36 @@ import numpy as np
 from ..jit import kernel
 from .bodies import body_wrench, leg_normal_force
 from .fk import fk_pose
-from .geometry import chain_ik, chain_rates, chains_rates, jinv_rows, pose_ik, rotation
+from .geometry import chain_accel, chain_ik, chain_velocity, chains_rates, jinv_rows, pose_ik, rotation
 from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, INV_LEN, INV_LEN2, LEG_J, LEG_M, LEG_S, MERLET_K,
                      PAYLOAD, RF, SL_M, UX, UY, UZ, W_BX, W_BY, W_BZ, W_DISC, W_EDDX, W_EDDY, W_EDDZ, W_EDX, W_EDY,
                      W_EDZ, W_EX, W_EY, W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
-                     W_NZ, W_Q)
+                     W_IEU, W_NZ, W_Q)
 from .linalg import solve
 
 
 @kernel
 def _platform_system(kc: np.ndarray, kg: np.ndarray, R: tuple, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
-                     wrench: np.ndarray, ws: np.ndarray, col: int) -> None:
+                     wrench: np.ndarray, ws: np.ndarray, col: int, fresh: bool) -> None:
     """One pass over the chains (IK, rates, leg normal forces) and the platform's equations for the axial forces:
     sum_i t_i [n_i; b_i x n_i] = wrench - (T_1 S-dd + T_2) - sum_i [f_Bi,perp; b_i x f_Bi,perp], the matrix into
     ws[1][:, :6], the right-hand side into column 6 + ``col``. Per chain into ws[0]: lambda, e, b, rates, n,
-    f_B,perp, the leg load, and (column W_Q + ``col``) tau_i without its axial-force share."""
+    f_B,perp, the leg load, and (column W_Q + ``col``) tau_i without its axial-force share. ``fresh`` False:
+    IK and velocities of the same pose and twist are already in ws[0] (another acceleration, affine_terms)."""
     gx, gy, gz = kg[GX], kg[GY], kg[GZ]
     M = ws[1]
     Fx = Fy = Fz = Mx = My = Mz = 0.0
     for i in range(6):
         c, w = kc[i], ws[0, i]
-        lam, ex, ey, ez, bx, by, bz, disc = chain_ik(c, R, pose[0], pose[1], pose[2])
-        lamd, lamdd, edx, edy, edz, qx, qy, qz = chain_rates(c, ex, ey, ez, bx, by, bz, twist, accel)
+        if fresh:
+            lam, ex, ey, ez, bx, by, bz, disc = chain_ik(c, R, pose[0], pose[1], pose[2])
+            lamd, edx, edy, edz, inv_eu = chain_velocity(c, ex, ey, ez, bx, by, bz, twist)
+            w[W_LAM], w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ] = lam, ex, ey, ez, bx, by, bz
+            w[W_DISC], w[W_LAMD], w[W_EDX], w[W_EDY], w[W_EDZ], w[W_IEU] = disc, lamd, edx, edy, edz, inv_eu
+        else:
+            ex, ey, ez, bx, by, bz = w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ]
+            edx, edy, edz, inv_eu = w[W_EDX], w[W_EDY], w[W_EDZ], w[W_IEU]
+        lamdd, qx, qy, qz = chain_accel(c, ex, ey, ez, bx, by, bz, edx, edy, edz, inv_eu, twist, accel)
         fx, fy, fz, Lx, Ly, Lz = leg_normal_force(c, ex, ey, ez, qx, qy, qz, lamdd, gx, gy, gz)
         inv_l = c[INV_LEN]
         nx, ny, nz = ex * inv_l, ey * inv_l, ez * inv_l
@@ -47,9 +55,7 @@ def _platform_system(kc: np.ndarray, kg: np.ndarray, R: tuple, pose: np.ndarray,
         Mx += by * fz - bz * fy
         My += bz * fx - bx * fz
         Mz += bx * fy - by * fx
-        w[W_LAM], w[W_EX], w[W_EY], w[W_EZ], w[W_BX], w[W_BY], w[W_BZ] = lam, ex, ey, ez, bx, by, bz
-        w[W_DISC] = disc
-        w[W_LAMD], w[W_LAMDD], w[W_NX], w[W_NY], w[W_NZ] = lamd, lamdd, nx, ny, nz
+        w[W_LAMDD], w[W_NX], w[W_NY], w[W_NZ] = lamdd, nx, ny, nz
         w[W_FX], w[W_FY], w[W_FZ], w[W_LX], w[W_LY], w[W_LZ] = fx, fy, fz, Lx, Ly, Lz
         w[W_Q + col] = (c[SL_M] * (lamdd - c[G_U]) + (Lx - fx) * c[UX] + (Ly - fy) * c[UY] + (Lz - fz) * c[UZ])
     W = body_wrench(R, twist, accel, kg, BODY, gx, gy, gz)
@@ -67,7 +73,7 @@ def tau_full(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarray
     """Actuating forces tau_i along the rails of the full model: tau_i = m_s (lamdd - g.u) + (slider -> leg force
     at A_i0).u with that force = m_l (a_c - g) - f_B,perp - t_i n_i. The axial forces t_i stay in ws[1][:, 6]."""
     R = rotation(pose[3], pose[4], pose[5])
-    _platform_system(kc, kg, R, pose, twist, accel, wrench, ws, 0)
+    _platform_system(kc, kg, R, pose, twist, accel, wrench, ws, 0, True)
     ok = solve(ws[1], 1)
     for i in range(6):
         c, w = kc[i], ws[0, i]
@@ -157,7 +163,7 @@ def affine_terms(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.nda
             acc[j - 1] = 1.0
         if j > 1:
             acc[j - 2] = 0.0
-        _platform_system(kc, kg, R, pose, twist, acc, wrench, ws, j)
+        _platform_system(kc, kg, R, pose, twist, acc, wrench, ws, j, j == 0)
     ok = solve(ws[1], 7)
     for i in range(6):
         w, c = ws[0, i], kc[i]

@@ -83,12 +83,11 @@ def chain_velocity(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by
 
 
 @kernel
-def chain_rates(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist: np.ndarray,
-                accel: np.ndarray) -> tuple:
-    """Slider velocity and acceleration from |e|^2 = l^2 differentiated twice (eq. 2.18, 2.19 in closed form):
-    lamdd = (e.a_B + |e-dot|^2) / e.u with a_B of B_i (eq. 3.16), which equals J^-1 S-dd + d(J^-1)/dt S-d.
-    Returns (lamd, lamdd, edx, edy, edz, eddx, eddy, eddz)."""
-    lamd, edx, edy, edz, inv_eu = chain_velocity(c, ex, ey, ez, bx, by, bz, twist)
+def chain_accel(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, edx: float,
+                edy: float, edz: float, inv_eu: float, twist: np.ndarray, accel: np.ndarray) -> tuple:
+    """Slider acceleration from |e|^2 = l^2 differentiated twice (eq. 2.19 in closed form): lamdd =
+    (e.a_B + |e-dot|^2) / e.u with a_B of B_i (eq. 3.16), which equals J^-1 S-dd + d(J^-1)/dt S-d; e-ddot =
+    a_B - lamdd u. Takes e-dot and 1 / e.u of :func:`chain_velocity`. Returns (lamdd, eddx, eddy, eddz)."""
     wx, wy, wz = twist[3], twist[4], twist[5]
     dwx, dwy, dwz = accel[3], accel[4], accel[5]
     wbx, wby, wbz = wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx
@@ -96,7 +95,17 @@ def chain_rates(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: f
     aBy = accel[1] + (dwz * bx - dwx * bz) + (wz * wbx - wx * wbz)
     aBz = accel[2] + (dwx * by - dwy * bx) + (wx * wby - wy * wbx)
     lamdd = (ex * aBx + ey * aBy + ez * aBz + edx * edx + edy * edy + edz * edz) * inv_eu
-    return lamd, lamdd, edx, edy, edz, aBx - lamdd * c[UX], aBy - lamdd * c[UY], aBz - lamdd * c[UZ]
+    return lamdd, aBx - lamdd * c[UX], aBy - lamdd * c[UY], aBz - lamdd * c[UZ]
+
+
+@kernel
+def chain_rates(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist: np.ndarray,
+                accel: np.ndarray) -> tuple:
+    """Slider velocity and acceleration (eq. 2.18, 2.19): :func:`chain_velocity` then :func:`chain_accel`.
+    Returns (lamd, lamdd, edx, edy, edz, eddx, eddy, eddz)."""
+    lamd, edx, edy, edz, inv_eu = chain_velocity(c, ex, ey, ez, bx, by, bz, twist)
+    lamdd, qx, qy, qz = chain_accel(c, ex, ey, ez, bx, by, bz, edx, edy, edz, inv_eu, twist, accel)
+    return lamd, lamdd, edx, edy, edz, qx, qy, qz
 
 
 @kernel

@@ -40,7 +40,8 @@ W_FX, W_FY, W_FZ = 16, 17, 18               # force of the platform on the leg n
 W_LX, W_LY, W_LZ = 19, 20, 21               # leg load m_l (a_c - g)
 W_NX, W_NY, W_NZ = 22, 23, 24               # leg unit vector n_i
 W_Q = 25                                    # 7 columns: tau part without the axial leg force (affine terms)
-NWORK = 32                                  # columns of every ws[k]
+W_IEU = 32                                  # 1 / (e . u)
+NWORK = 33                                  # columns of every ws[k]
 
 # --------------------------------------------------------------------- limit values and margins per pose
 # values: lambda (6), discriminant (6), U-joint angle (6), platform-joint angle (6), leg distances (15), cond (1)
