@@ -44,6 +44,7 @@ setup(
             'controller = hexaglide_hil.control.controller_node:main',
             'sea_state = hexaglide_hil.sea.sea_state_node:main',
             'sea_model = hexaglide_hil.sea.sea_model_node:main',
+            'sea_loop_analysis = hexaglide_hil.sea.loop_analysis:main',
             'recorder = hexaglide_hil.recording.recorder_node:main',
             'replay = hexaglide_hil.recording.replay:main',
             'report = hexaglide_hil.recording.report:main',

@@ -122,6 +122,20 @@ class FloaterParams:
         """A copy with some fields replaced (tests, studies)."""
         return replace(self, **kw)
 
+    def with_added_damping(self, zeta) -> "FloaterParams":
+        """A copy with linear damping added per DoF, ``zeta`` (6,) as a fraction of critical at the DoF's coupled
+        natural frequency: ``B_jj += 2 zeta_j omega_j (M + A_inf)_jj`` (the emulator's stabilization,
+        docs/sea_model.md; DoFs without a finite natural period get none)."""
+        z = np.asarray(zeta, dtype=float).reshape(6)
+        if not np.any(z):
+            return self
+        periods, _ = self.natural_periods_coupled()
+        b = self.damping_linear.copy()
+        for j in range(6):
+            if z[j] > 0 and math.isfinite(periods[j]):
+                b[j, j] += 2.0 * z[j] * (2 * math.pi / periods[j]) * self.inertia_total[j, j]
+        return replace(self, damping_linear=b)
+
     @property
     def stiffness(self) -> np.ndarray:
         return self.hydrostatic + self.mooring

@@ -28,8 +28,10 @@ from hexaglide_kinematics.configio import ConfigError, Section
 
 from . import waves
 from .floater import FloaterModel, FloaterParams, load_floater
+from .loop_supervisor import LoopSupervisor, SupervisorConfig
 
-__all__ = ["SeaModelConfig", "SeaModel", "LagEstimator", "SetpointBatch", "floater_to_tcp", "smoothstep5"]
+__all__ = ["SeaModelConfig", "SeaModel", "LagEstimator", "SetpointBatch", "floater_to_tcp", "smoothstep5", "butterworth2",
+           "load_sea_params", "load_sea_config"]
 
 
 # ----------------------------------------------------------------------------------------------- config
@@ -57,20 +59,49 @@ class SeaModelConfig:
     aero_gain: float = 1.0
     aero_ramp_time: float = 20.0             # [s] model scale: cosine ramp-in of the measured aero wrench
     aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
-    aero_filter_hz: float = 1.5              # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off)
+    aero_filter_hz: Any = 5.0                # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off);
+                                             # a number or 6 per DoF (surge .. yaw)
     horizon: float = 0.1                     # [s] span of the published future points
     points: int = 6                          # number of trajectory points (>= 1)
     delay_mode: str = "auto"                 # auto | fixed | off
     delay_fixed: float = 0.02                # [s] used when delay_mode == fixed (and as the auto start value)
     delay_max: float = 0.2                   # [s] bound of the compensated delay
+    delay_offset: float = 0.0                # [s] added to the measured (auto) delay: calibration against the offline truth
+    aero_extrapolation: bool = False         # prediction extrapolates the low-passed aero input linearly (else held)
+    extrapolation_hz: float = 1.0            # first-order low-pass of that slope [Hz] (0: none)
     max_offset: np.ndarray = field(default_factory=lambda: np.array([0.40, 0.30, 0.15, 0.26, 0.26, 0.26]))
     divergence_factor: float = 2.0           # model offset beyond factor * max_offset (or NaN) -> safe stop
-    safe_stop_hold: float = 0.3              # [s] hold before the ramp to the mean pose
+    safe_stop_brake: float = 0.5             # [s] shortest jerk-limited brake from the motion to rest
+    stop_jerk: tuple = (2.0, 5.0)            # [m/s^3, rad/s^3] jerk bound of that brake (TCP)
+    stop_accel: tuple = (2.0, 2.0)           # [m/s^2, rad/s^2] acceleration bound of that brake (TCP)
+    safe_stop_hold: float = 0.3              # [s] hold at rest after the brake, then
     safe_stop_time: float = 4.0              # [s] quintic ramp to the mean pose
+    # added linear damping of the emulator, fraction of critical per DoF (docs/sea_model.md: the lateral DoFs,
+    # undriven in head seas, carry 0.3-0.4 % of their own and set the loop's margins)
+    stabilization_damping: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.02, 0.0, 0.02, 0.0, 0.02]))
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
 
     @property
     def dt(self) -> float:
         return 1.0 / self.rate
+
+    def filter_cutoffs(self) -> np.ndarray:
+        """(6,) cutoff of the aero low-pass per DoF [Hz] (0: that DoF unfiltered)."""
+        fc = np.asarray(self.aero_filter_hz, dtype=float)
+        return np.full(6, float(fc)) if fc.ndim == 0 else fc.reshape(6).copy()
+
+    def filter_text(self) -> str:
+        """The aero low-pass cutoff(s) as text, e.g. '3' or '[3, 3, 3, 0.5, 3, 3]' [Hz]."""
+        fc = self.filter_cutoffs()
+        return f"{fc[0]:g}" if np.all(fc == fc[0]) else "[" + ", ".join(f"{v:g}" for v in fc) + "]"
+
+    @property
+    def filter_delay(self) -> float:
+        """Low-frequency group delay sqrt(2) / (2 pi f_c) of the aero low-pass in the wave-driven DoFs (surge, heave,
+        pitch; the largest of them) [s]: the part of the loop delay the prediction compensates."""
+        fc = self.filter_cutoffs()[[0, 2, 4]]
+        fc = fc[fc > 0]
+        return float(math.sqrt(2.0) / (2.0 * math.pi * fc.min())) if fc.size else 0.0
 
     @property
     def dt_full(self) -> float:
@@ -101,12 +132,14 @@ class SeaModelConfig:
             "waves.f_max": ("wave_f_max", "pos"), "waves.ramp_time": ("wave_ramp_time", "nonneg"),
             "aero.enabled": ("aero_enabled", "bool"), "aero.gain": ("aero_gain", "nonneg"),
             "aero.ramp_time": ("aero_ramp_time", "nonneg"), "aero.timeout": ("aero_timeout", "pos"),
-            "aero.filter_hz": ("aero_filter_hz", "nonneg"),
             "prediction.horizon": ("horizon", "nonneg"), "prediction.points": ("points", "count"),
             "prediction.delay_mode": ("delay_mode", "delay"), "prediction.delay_fixed": ("delay_fixed", "nonneg"),
-            "prediction.delay_max": ("delay_max", "nonneg"),
+            "prediction.delay_max": ("delay_max", "nonneg"), "prediction.delay_offset": ("delay_offset", "real"),
+            "prediction.aero_extrapolation": ("aero_extrapolation", "bool"),
+            "prediction.extrapolation_hz": ("extrapolation_hz", "nonneg"),
             "limits.divergence_factor": ("divergence_factor", "gt1"),
             "limits.safe_stop_hold": ("safe_stop_hold", "nonneg"), "limits.safe_stop_time": ("safe_stop_time", "pos"),
+            "limits.safe_stop_brake": ("safe_stop_brake", "pos"),
         }
         for key, (attr, kind) in mapping.items():
             if key not in flat:
@@ -125,11 +158,22 @@ class SeaModelConfig:
                 val = s.integer(key, min=1, max=100000)
             elif kind == "pos":
                 val = s.number(key, min=0.0, min_exclusive=True)
+            elif kind == "real":
+                val = s.number(key)
             elif kind == "gt1":
                 val = s.number(key, min=1.0, min_exclusive=True)
             else:
                 val = s.number(key, min=0.0)
             setattr(d, attr, val)
+        if "aero.filter_hz" in flat:
+            raw = flat["aero.filter_hz"]
+            if isinstance(raw, (list, tuple)):
+                d.aero_filter_hz = np.array(s.vector("aero.filter_hz", 6))
+                if np.any(d.aero_filter_hz < 0):
+                    raise ConfigError(f"{where}: aero.filter_hz: expected a number >= 0 or 6 of them [Hz], got "
+                                      f"{list(raw)}")
+            else:
+                d.aero_filter_hz = s.number("aero.filter_hz", min=0.0)
         if "mean_pose" in flat:
             d.mean_pose = np.array(s.vector("mean_pose", 6))
         if "limits.max_offset" in flat:
@@ -138,6 +182,21 @@ class SeaModelConfig:
                 raise ConfigError(f"{where}: limits.max_offset: expected 6 numbers > 0 (m, m, m, rad, rad, rad), "
                                   f"got {mo.tolist()}")
             d.max_offset = mo
+        for key, attr, unit in (("limits.stop_jerk", "stop_jerk", "m/s^3, rad/s^3"),
+                                ("limits.stop_accel", "stop_accel", "m/s^2, rad/s^2")):
+            if key in flat:
+                v = s.vector(key, 2)
+                if min(v) <= 0:
+                    raise ConfigError(f"{where}: {key}: expected [{unit}] > 0, got {v}")
+                setattr(d, attr, (float(v[0]), float(v[1])))
+        if "stabilization.damping_ratio" in flat:
+            z = np.array(s.vector("stabilization.damping_ratio", 6))
+            if np.any(z < 0) or np.any(z > 1):
+                raise ConfigError(f"{where}: stabilization.damping_ratio: expected 6 fractions of critical damping in "
+                                  f"[0, 1], got {z.tolist()}")
+            d.stabilization_damping = z
+        d.supervisor = SupervisorConfig.from_mapping({k: v for k, v in flat.items() if k.startswith("supervisor.")},
+                                                     where)
         if d.rate < 200.0 - 1e-9:
             raise ConfigError(f"{where}: rate: expected a number >= 200 Hz (fixed-step model rate), got {d.rate}")
         if d.wave_f_max <= d.wave_f_min:
@@ -148,6 +207,32 @@ class SeaModelConfig:
         return d
 
 
+def load_sea_params(name: str = "sea_model.yaml", overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The flattened ``sea_model.ros__parameters`` of a config file (dotted keys), with ``overrides`` applied."""
+    from hexaglide_kinematics.configio import load_yaml
+    data, path = load_yaml(name)
+    node = data.get("sea_model", data)
+    params = node.get("ros__parameters", node) if isinstance(node, dict) else None
+    if not isinstance(params, dict):
+        raise ConfigError(f"{path.name}: sea_model.ros__parameters: expected a mapping")
+    flat: dict[str, Any] = {}
+
+    def walk(d: Mapping[str, Any], prefix: str) -> None:
+        for k, v in d.items():
+            if isinstance(v, Mapping):
+                walk(v, f"{prefix}{k}.")
+            else:
+                flat[f"{prefix}{k}"] = v
+    walk(params, "")
+    flat.update(overrides or {})
+    return flat
+
+
+def load_sea_config(name: str = "sea_model.yaml", overrides: Mapping[str, Any] | None = None) -> SeaModelConfig:
+    """SeaModelConfig from a config file (node-only keys are ignored), e.g. for the offline tools."""
+    return SeaModelConfig.from_mapping(load_sea_params(name, overrides), where=name)
+
+
 # ----------------------------------------------------------------------------------------------- helpers
 def _ramp(t: float, t_ramp: float) -> float:
     """Scalar cosine ramp, same as waves.cosine_ramp (fast path for the per-step code)."""
@@ -156,6 +241,20 @@ def _ramp(t: float, t_ramp: float) -> float:
     if t <= 0.0:
         return 0.0
     return 0.5 * (1.0 - math.cos(math.pi * t / t_ramp))
+
+
+def butterworth2(fc: np.ndarray, fs: float) -> tuple[np.ndarray, ...]:
+    """2nd-order Butterworth low-pass per channel (bilinear transform, prewarped): (b0, b1, b2, a1, a2), each like
+    ``fc``; a channel with fc = 0 passes unfiltered (b0 = 1, the rest 0)."""
+    fc = np.asarray(fc, dtype=float)
+    on = fc > 0
+    k = np.tan(math.pi * np.where(on, fc, 1.0) / fs)
+    q = math.sqrt(2.0)
+    norm = 1.0 / (1.0 + q * k + k * k)
+    b0 = np.where(on, k * k * norm, 1.0)
+    a1 = np.where(on, 2.0 * (k * k - 1.0) * norm, 0.0)
+    a2 = np.where(on, (1.0 - q * k + k * k) * norm, 0.0)
+    return b0, np.where(on, 2 * b0, 0.0), np.where(on, b0, 0.0), a1, a2
 
 
 def smoothstep5(s):
@@ -266,14 +365,34 @@ class SeaModel:
     """Real-time floater model and setpoint generator (module doc). Time ``t`` is model-scale seconds."""
 
     def __init__(self, cfg: SeaModelConfig | None = None, floater: FloaterParams | None = None,
-                 workspace_check: Callable[[np.ndarray], np.ndarray] | None = None, check_every: int = 5):
+                 workspace_check: Callable[[np.ndarray], np.ndarray] | None = None, check_every: int = 5,
+                 force_check: Callable[[np.ndarray, np.ndarray, np.ndarray], float] | None = None,
+                 force_check_every: int = 1):
         """``workspace_check(poses (K, 6)) -> ok (K,) bool`` is e.g. ``lambda p: robot.check(p).ok``. At start the
         clamp box ``max_offset`` is validated with it on a 3^6 grid (and shrunk until every grid pose passes);
-        published points are checked every ``check_every``-th call and whenever the box clamp engaged."""
+        published points are checked every ``check_every``-th call and whenever the box clamp engaged.
+        ``force_check(pose, twist, accel) -> peak slider force / drives.max_force`` of the first published point
+        (every ``force_check_every``-th call) feeds the loop supervisor's force guard."""
         self.cfg = cfg or SeaModelConfig()
         c = self.cfg
         self.params = floater or load_floater(c.floater)
-        self.model = FloaterModel(self.params, c.dt_full, radiation=c.radiation)
+        # the model integrates the floater plus the emulator's stabilization damping (exact, in the linear part)
+        self.model = FloaterModel(self.params.with_added_damping(c.stabilization_damping), c.dt_full,
+                                  radiation=c.radiation)
+        self.supervisor = LoopSupervisor(c.supervisor, self.params, c.dt_full, c.scale, c.stabilization_damping) \
+            if c.supervisor.enabled else None
+        self.force_check = force_check
+        self.force_check_every = max(1, int(force_check_every))
+        self._n_force_calls = 0
+        self.last_twist = np.zeros(6)
+        self.last_accel = np.zeros(6)
+        self._brake: tuple | None = None       # (T_b, p0, v0, a0, c3, c4, c5, p1) of the jerk-limited stop
+        self._last_stamp = 0.0                 # stamp of the last running batch (the brake starts there)
+        self.aero_rate = np.zeros(6)           # d/dt of the aero input (full scale), for the prediction
+        self._f_aero_prev = np.zeros(6)
+        self._aero_fresh_prev = False
+        fr = c.extrapolation_hz
+        self._k_rate = 1.0 - math.exp(-2 * math.pi * fr * c.dt) if fr > 0 else 1.0    # low-pass of that slope
         self.workspace_check = workspace_check
         self.n = c.scale
         self._build_waves()
@@ -411,23 +530,20 @@ class SeaModel:
         force -> model acceleration -> setpoint acceleration -> balance; the filter bounds that loop gain at high
         frequency. Its low-frequency group delay sqrt(2) / (2 pi f_c) is added to the compensated delay.
         """
-        fc = self.cfg.aero_filter_hz
+        fc = self.cfg.filter_cutoffs()
         self._filt = None
         self.filter_delay = 0.0
-        if fc <= 0:
+        if not np.any(fc > 0):
             return
         fs = self.cfg.rate
-        if fc >= 0.45 * fs:
-            raise ConfigError(f"aero.filter_hz: expected a number < 0.45 x rate = {0.45 * fs:g} Hz, got {fc}")
-        k = math.tan(math.pi * fc / fs)
-        q = math.sqrt(2.0)
-        norm = 1.0 / (1.0 + q * k + k * k)
-        b0 = k * k * norm
-        self._filt = (b0, 2 * b0, b0, 2.0 * (k * k - 1.0) * norm, (1.0 - q * k + k * k) * norm)
+        if np.any(fc >= 0.45 * fs):
+            raise ConfigError(f"aero.filter_hz: expected numbers < 0.45 x rate = {0.45 * fs:g} Hz, got "
+                              f"{fc.tolist() if np.ptp(fc) else float(fc[0])}")
+        self._filt = butterworth2(fc, fs)
         self._fx = np.zeros((2, 6))    # past inputs
         self._fy = np.zeros((2, 6))    # past outputs
         self._fy_init = False
-        self.filter_delay = q / (2 * math.pi * fc)
+        self.filter_delay = self.cfg.filter_delay
 
     def _filter_aero(self, u: np.ndarray) -> np.ndarray:
         if self._filt is None:
@@ -458,11 +574,37 @@ class SeaModel:
         dtf = self.cfg.dt_full
         if self._filt is not None and self.aero_t is not None:
             self.aero_filtered = self._filter_aero(self.aero_model)
-        f = self._excitation_step(float(self.t_full + 0.5 * dtf)) + self.aero_full()
+        f_aero = self.aero_full()
+        # slope of the (low-passed) aero input for the prediction's first-order extrapolation (0 across a gap)
+        fresh = not self.aero_stale and self._filt is not None
+        raw = (f_aero - self._f_aero_prev) / dtf if fresh and self._aero_fresh_prev else np.zeros(6)
+        self.aero_rate = self.aero_rate + self._k_rate * (raw - self.aero_rate) if fresh else np.zeros(6)
+        self._f_aero_prev = f_aero
+        self._aero_fresh_prev = fresh
+        sup = self.supervisor
+        v0 = self.model.state[6:12].copy()
+        f = self._excitation_step(float(self.t_full + 0.5 * dtf)) + f_aero
+        if sup is not None:
+            f = f + sup.damping_force(v0)
         self.model.step(f)
         self.t += self.cfg.dt
         self.steps += 1
+        if sup is not None:
+            v1 = self.model.state[6:12]
+            sup.observe(v1, (v1 - v0) / dtf, f_aero, armed=self._supervisor_armed())
+            if sup.stop_reason:
+                self._safe_stop(sup.stop_reason)
         self._check_divergence()
+
+    def _supervisor_armed(self) -> bool:
+        """The energy watch decides once the waves and the aero input are ramped in and settled."""
+        c = self.cfg
+        settle = c.supervisor.settle_time
+        if self.t_full < c.wave_ramp_time or self.t < waves.froude_scale(c.wave_ramp_time, "time", self.n) + settle:
+            return False
+        if self._aero_t0 is not None and self.t < self._aero_t0 + c.aero_ramp_time + settle:
+            return False
+        return True
 
     def advance_to(self, t: float, max_steps: int = 1000) -> int:
         """Step until model time reaches ``t`` (at most ``max_steps``); returns the number of steps taken."""
@@ -486,11 +628,48 @@ class SeaModel:
                             f"(divergence_factor x limits.max_offset)")
 
     def _safe_stop(self, reason: str) -> None:
+        """Stop feeding motion: a jerk-limited brake from the last published state (pose, twist, accel of the first
+        point, which the rig is executing) to rest, a hold, then a quintic ramp to the mean pose."""
         if self.mode == "running":
             self.mode = "safe_stop"
             self.diverged_reason = reason
-            self._stop_t0 = self.t
-            self._stop_pose = self.last_pose.copy()
+            self._stop_t0 = self._last_stamp
+            self._brake = self._plan_brake(self.last_pose, self.last_twist, self.last_accel)
+            self._stop_pose = self._brake[7].copy()
+
+    def _plan_brake(self, p0: np.ndarray, v0: np.ndarray, a0: np.ndarray) -> tuple:
+        """Quintic per DoF from (p0, v0, a0) to rest at p1 = p0 + v0 T / 2 + a0 T^2 / 12 (the end the motion
+        reaches without reversing). T: the shortest of safe_stop_brake x 1.25^k (at most 4 x safe_stop_brake) whose
+        jerk stays within stop_jerk and acceleration within stop_accel; the one with the least excess otherwise
+        (a stop is never stretched into a long excursion). The start acceleration is limited to stop_accel (a
+        diverging model's), p1 kept inside the clamp box. Twist/accel are taken as the pose's derivatives (small
+        angles)."""
+        c = self.cfg
+        jlim = np.array([c.stop_jerk[0]] * 3 + [c.stop_jerk[1]] * 3)
+        alim = np.array([c.stop_accel[0]] * 3 + [c.stop_accel[1]] * 3)
+        v0 = np.where(np.isfinite(v0), v0, 0.0)
+        a0 = np.clip(np.where(np.isfinite(a0), a0, 0.0), -alim, alim)
+        lo, hi = c.mean_pose - c.max_offset, c.mean_pose + c.max_offset
+        best = None
+        tb = c.safe_stop_brake
+        s01 = np.linspace(0.0, 1.0, 41)[:, None]
+        while tb <= 4.0 * c.safe_stop_brake * (1 + 1e-9):
+            p1 = np.clip(p0 + v0 * tb / 2 + a0 * tb * tb / 12, np.minimum(lo, p0), np.maximum(hi, p0))
+            d = p1 - p0
+            c3 = (20 * d - 12 * v0 * tb - 3 * a0 * tb ** 2) / (2 * tb ** 3)
+            c4 = (-30 * d + 16 * v0 * tb + 3 * a0 * tb ** 2) / (2 * tb ** 4)
+            c5 = (12 * d - 6 * v0 * tb - a0 * tb ** 2) / (2 * tb ** 5)
+            t = s01 * tb
+            jerk = 6 * c3 + 24 * c4 * t + 60 * c5 * t * t
+            acc = a0 + 6 * c3 * t + 12 * c4 * t ** 2 + 20 * c5 * t ** 3
+            excess = max(float(np.max(np.abs(jerk) / jlim)), float(np.max(np.abs(acc) / alim)))
+            cand = (tb, p0.copy(), v0.copy(), a0.copy(), c3, c4, c5, p1)
+            if best is None or excess < best[0]:
+                best = (excess, cand)
+            if excess <= 1.0 + 1e-9:
+                return cand
+            tb *= 1.25
+        return best[1]
 
     def trigger_safe_stop(self, reason: str) -> None:
         """External request (e.g. the node lost its inputs for good)."""
@@ -503,9 +682,15 @@ class SeaModel:
         self.mode = "running"
         self.diverged_reason = ""
         self.last_pose = self.cfg.mean_pose.copy()
+        self.last_twist = np.zeros(6)
+        self.last_accel = np.zeros(6)
+        self._brake = None
+        self._last_stamp = 0.0
         self.aero_t = None
         self._aero_t0 = None
         self._init_aero_filter()
+        if self.supervisor is not None:
+            self.supervisor.reset()
 
     # ------------------------------------------------------------------ outputs
     def floater_accel(self, state: np.ndarray, t_model: float) -> np.ndarray:
@@ -523,9 +708,13 @@ class SeaModel:
         aero = self.aero_full()
         tf0 = self.t_full
         if n_max > 0:
-            exc = self.excitation(tf0 + (np.arange(n_max) + 0.5) * dtf) + aero
+            tk = (np.arange(n_max) + 0.5) * dtf
+            exc = self.excitation(tf0 + tk) + aero
+            if self.cfg.aero_extrapolation:
+                exc = exc + np.outer(tk, self.aero_rate)
+            damped = self.supervisor is not None and bool(np.any(self.supervisor.zeta_sup))
             for k in range(n_max):
-                st = self.model.step_state(st, exc[k])
+                st = self.model.step_state(st, exc[k] + self.supervisor.damping_force(st[6:12]) if damped else exc[k])
                 states.append(st)
         states = np.array(states)
         s = np.clip((times - self.t) / dt, 0.0, len(states) - 1)
@@ -539,8 +728,12 @@ class SeaModel:
         states = self.predict_states(times)
         tf = waves.froude_scale(np.asarray(times, dtype=float), "time", self.n, inverse=True)
         force = self.excitation(tf) + self.aero_full()
+        if self.cfg.aero_extrapolation:
+            force = force + np.outer(np.asarray(tf) - self.t_full, self.aero_rate)
         m = self.model
         v = states[:, 6:12]
+        if self.supervisor is not None and np.any(self.supervisor.zeta_sup):
+            force = force + self.supervisor.damping_force(v)
         if np.any(m.p.damping_quadratic != 0):
             force = force - m.p.damping_quadratic * v * np.abs(v)
         acc = states @ m.f_cont[6:12].T + force @ m.m_inv.T
@@ -565,17 +758,41 @@ class SeaModel:
         if clamped:
             self.clamp_count += 1
         self.last_pose = poses[0].copy()
-        return SetpointBatch(t_ref, offs, poses, twists, accels, delay, clamped, reason, self.mode)
+        self.last_twist = twists[0].copy()
+        self.last_accel = accels[0].copy()
+        self._last_stamp = t_ref
+        if self.force_check is not None and self.supervisor is not None:
+            self._n_force_calls += 1
+            if self._n_force_calls % self.force_check_every == 0:
+                self.supervisor.observe_forces(float(self.force_check(poses[0], twists[0], accels[0])))
+                if self.supervisor.stop_reason:
+                    self._safe_stop(self.supervisor.stop_reason)
+        return SetpointBatch(t_ref, offs, poses, twists, accels, delay, clamped, reason, "running")
 
     def _stop_ramp(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The safe-stop stream at stamp times: brake (jerk-limited), hold, quintic ramp to the mean pose."""
         c = self.cfg
-        tau = times - self._stop_t0 - c.safe_stop_hold
-        s, sd, sdd = smoothstep5(tau / c.safe_stop_time)
-        d = c.mean_pose - self._stop_pose
-        poses = self._stop_pose + np.outer(s, d)
-        twists = np.outer(sd / c.safe_stop_time, d)
-        accels = np.outer(sdd / c.safe_stop_time ** 2, d)
-        if np.all(tau >= c.safe_stop_time):
+        tau = np.asarray(times, dtype=float) - self._stop_t0
+        tb = 0.0
+        poses = np.empty((tau.size, 6))
+        twists = np.zeros((tau.size, 6))
+        accels = np.zeros((tau.size, 6))
+        if self._brake is not None:
+            tb, p0, v0, a0, c3, c4, c5, _ = self._brake
+            b = tau < tb
+            if np.any(b):
+                t = np.clip(tau[b], 0.0, None)[:, None]
+                poses[b] = p0 + v0 * t + a0 * t ** 2 / 2 + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
+                twists[b] = v0 + a0 * t + 3 * c3 * t ** 2 + 4 * c4 * t ** 3 + 5 * c5 * t ** 4
+                accels[b] = a0 + 6 * c3 * t + 12 * c4 * t ** 2 + 20 * c5 * t ** 3
+        r = tau >= tb
+        if np.any(r):
+            s, sd, sdd = smoothstep5((tau[r] - tb - c.safe_stop_hold) / c.safe_stop_time)
+            d = c.mean_pose - self._stop_pose
+            poses[r] = self._stop_pose + np.outer(s, d)
+            twists[r] = np.outer(sd / c.safe_stop_time, d)
+            accels[r] = np.outer(sdd / c.safe_stop_time ** 2, d)
+        if np.all(tau >= tb + c.safe_stop_hold + c.safe_stop_time):
             self.mode = "stopped"
         return poses, twists, accels
 
@@ -621,4 +838,7 @@ class SeaModel:
             "steps": str(self.steps), "delay_compensation": f"{self.delay:.4f}",
             "aero_stale": str(self.aero_stale), "clamp_count": str(self.clamp_count),
             "surge_m_full": f"{x[0]:.4g}", "heave_m_full": f"{x[2]:.4g}", "pitch_deg": f"{math.degrees(x[4]):.4g}",
+            "roll_deg": f"{math.degrees(x[3]):.4g}",
+            "stabilization_damping_pct": " ".join(f"{100 * z:.2f}" for z in self.cfg.stabilization_damping),
+            **(self.supervisor.status() if self.supervisor is not None else {"supervisor_state": "off"}),
         }

@@ -45,8 +45,10 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from hexaglide_kinematics.configio import ConfigError, load_yaml
 
 from .floater import DOF_NAMES
-from .inertial_compensation import InertialCompensator, StateHistory
-from .sea_model import LagEstimator, SeaModel, SeaModelConfig
+from .inertial_compensation import (InertialCompensator, RigidPayload, StateHistory, WrenchTimingEstimator,
+                                    inertial_loop_gain, load_payload_overlay)
+from .loop_supervisor import LoopStatus
+from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_config, load_sea_params
 from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
 
 SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"
@@ -64,26 +66,24 @@ _NODE_DEFAULTS: dict[str, Any] = {
     "compensation.servo_lag": "auto",
     "compensation.tracking_tolerance": 0.003, "compensation.tracking_tolerance_rot": 0.005,
     "compensation.measured_pose_topic": "/hexaglide/platform/pose",
+    "compensation.payload_overlay": "", "compensation.timing_window": 4.0, "compensation.timing_max": 0.1,
+    "supervisor.force_limit": 0.0, "supervisor.force_check_every": 2, "supervisor.delay_margin_check": True,
 }
-
-
-def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
+# node-only supervisor keys (the rest of supervisor.* belongs to SeaModelConfig)
+_NODE_SUPERVISOR = ("supervisor.force_limit", "supervisor.force_check_every", "supervisor.delay_margin_check")
 
 
 def _file_defaults(name: str) -> dict[str, Any]:
-    data, path = load_yaml(name)
-    node = data.get("sea_model", data)
-    params = node.get("ros__parameters", node) if isinstance(node, dict) else None
-    if not isinstance(params, dict):
-        raise ConfigError(f"{path.name}: sea_model.ros__parameters: expected a mapping")
-    return _flatten(params)
+    return load_sea_params(name)
+
+
+def _drives_max_force() -> float:
+    """drives.max_force of config/drives.yaml [N] (the slider force clamp the supervisor keeps away from)."""
+    try:
+        data, _ = load_yaml("drives.yaml")
+        return float(data["drives"]["max_force"])
+    except (ConfigError, KeyError, TypeError, ValueError):
+        return 1000.0
 
 
 def wrench_from_msg(msg: WrenchStamped) -> np.ndarray:
@@ -118,39 +118,52 @@ class SeaModelNode(Node):
         self.cfg = SeaModelConfig.from_mapping({k: v for k, v in values.items() if k not in _NODE_DEFAULTS
                                                 and not k.startswith("compensation.")}, where=cfg_file)
         self.frame_id = str(values["frame_id"])
-        self.robot = None
-        check = None
-        try:
-            from hexaglide_kinematics import load_robot
-            self.robot = load_robot(values["robot_config"] or None)
-            if values["workspace_check"]:
-                check = lambda poses: self.robot.check(poses).ok  # noqa: E731
-        except ConfigError:
-            raise
-        self.sea = SeaModel(self.cfg, workspace_check=check, check_every=int(values["workspace_check_every"]))
-        self.comp = InertialCompensator.from_robot(self.robot) if (self.robot is not None and
-                                                                   values["compensation.inertial"]) else None
-        self.loop_gain = float("nan")
-        if self.robot is not None:
-            from .inertial_compensation import inertial_loop_gain, payload_mass_matrix
-            mp = payload_mass_matrix(self.robot.balance_wrench, self.cfg.mean_pose)
-            self.loop_gain = inertial_loop_gain(mp, self.sea.params.inertia_total, self.cfg.scale)
+        from hexaglide_kinematics import load_robot
+        self.robot = load_robot(values["robot_config"] or None)
+        check = (lambda poses: self.robot.check(poses).ok) if values["workspace_check"] else None  # noqa: E731
+        self.max_force = float(values["supervisor.force_limit"]) or _drives_max_force()
+        self.sea = SeaModel(self.cfg, workspace_check=check, check_every=int(values["workspace_check_every"]),
+                            force_check=self._force_ratio, force_check_every=int(values["supervisor.force_check_every"]))
+        # the payload the compensation subtracts: an identified overlay when given, else the robot config's
+        overlay = str(values["compensation.payload_overlay"])
+        robot_payload = RigidPayload.from_robot(self.robot)
+        self.payload = load_payload_overlay(overlay, gravity=robot_payload.gravity) if overlay else robot_payload
+        self.comp = InertialCompensator.from_payload(self.payload) if values["compensation.inertial"] else None
+        self.loop_gain = inertial_loop_gain(self.payload.mass_matrix(), self.sea.params.inertia_total, self.cfg.scale)
+        self.loop_status = LoopStatus()
+        self.loop_why = "no balance wrench yet"
         self.cmd_hist = StateHistory(span=2.0)
         self.sp_hist = StateHistory(span=2.0)
         self.meas_hist = StateHistory(span=2.0)
         self.n_not_tracking = 0
         self._last_tracked_aero: np.ndarray | None = None
         self.lag = LagEstimator(max_lag=self.cfg.delay_max)
-        # lag of the measured platform pose behind the controller's command (servo + measurement)
+        # lag of the measured platform pose behind the controller's command (servo + measurement): the fallback of
+        # the compensation shift until the balance itself tells (wrench timing)
         self.servo_lag_est = LagEstimator(max_lag=0.1, window=3.0)
         self.servo_lag = 0.0
         sl = str(values["compensation.servo_lag"])
-        if sl != "auto":
+        self.servo_lag_auto = sl == "auto"
+        if not self.servo_lag_auto:
             try:
                 self.servo_lag = float(sl)
             except ValueError:
                 raise ConfigError(f"{cfg_file}: compensation.servo_lag: expected 'auto' or a number of seconds, "
                                   f"got {sl!r}") from None
+        # measured timing of the balance samples: against the controller's command stream (the compensation's
+        # shift) and against this node's published stream (the rig's lag, for the prediction)
+        tw, tmax = float(values["compensation.timing_window"]), float(values["compensation.timing_max"])
+        self.timing_cmd = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
+        self.timing_pub = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
+        self.pub_hist_t = None
+        self._apply_delays: deque = deque(maxlen=101)
+        self._wrench_dt: deque = deque(maxlen=101)
+        self._last_wrench_stamp: float | None = None
+        self.loop_delay = float("nan")
+        self.delay_margin = float("nan")        # frozen-estimate delay margin of the loop analysis (factor)
+        self.nominal_loop_delay = float("nan")
+        if values["supervisor.delay_margin_check"]:
+            self._analyse_margin()
         self.wrench_age = float("nan")
         self.n_wrench = 0
         self.n_wrench_rejected = 0
@@ -195,7 +208,26 @@ class SeaModelNode(Node):
             + ", ".join(f"{n} {t / math.sqrt(self.cfg.scale):.2f} s"
                         for n, t in zip(DOF_NAMES, p.natural_periods_coupled()[0]) if math.isfinite(t))
             + f"; inertial loop gain {self.loop_gain:.2f} (payload vs scaled floater inertia; aero low-pass "
-            f"{self.cfg.aero_filter_hz:g} Hz); {values['aero.wrench_topic']} -> {SETPOINT_TOPIC}")
+            f"{self.cfg.filter_text()} Hz); payload {self.payload.describe()}; loop delay margin "
+            f"{self.delay_margin:.2f}x of {1e3 * self.nominal_loop_delay:.1f} ms; "
+            f"{values['aero.wrench_topic']} -> {SETPOINT_TOPIC}")
+
+    def _force_ratio(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> float:
+        """Peak slider force the rig needs for a published point (full model with the payload) / max_force."""
+        tau = self.robot.inverse_dynamics(pose, twist, accel, model="full")
+        return float(np.max(np.abs(tau))) / self.max_force
+
+    def _analyse_margin(self) -> None:
+        """Delay margin of this configuration from the linear loop analysis (docs/sea_model.md), once at start:
+        the measured loop delay is checked against it at run time."""
+        try:
+            from .loop_analysis import LoopPlant, default_timing, delay_margin
+            plant = LoopPlant.build(self.cfg, floater=self.sea.params, robot=self.robot)
+            timing = default_timing("rig", self.cfg, publish_rate=float(self.values["publish_rate"]))
+            self.nominal_loop_delay = timing.loop_delay
+            self.delay_margin = delay_margin(plant, timing, frozen=True)
+        except Exception as e:  # the check is an aid; a failure must not stop the node
+            self.get_logger().warn(f"loop analysis at start failed ({e}); no delay-margin check")
 
     # ------------------------------------------------------------------ time
     def model_time(self, ns: int | None = None) -> float:
@@ -216,7 +248,13 @@ class SeaModelNode(Node):
             stamp_ns, age = now_ns, 0.0
         self._ages.append(age)
         self.wrench_age = float(np.median(self._ages))      # robust to executor stalls
-        self._pending.append((self.model_time(stamp_ns), w, msg.header))
+        t_w = self.model_time(stamp_ns)
+        if self._last_wrench_stamp is not None and t_w > self._last_wrench_stamp:
+            self._wrench_dt.append(t_w - self._last_wrench_stamp)
+        self._last_wrench_stamp = t_w
+        self.timing_cmd.add_wrench(t_w, w)
+        self.timing_pub.add_wrench(t_w, w)
+        self._pending.append((t_w, w, msg.header))
         self._process_pending(self.model_time(now_ns))
 
     def _process_pending(self, t_now: float, force: bool = False) -> None:
@@ -278,6 +316,7 @@ class SeaModelNode(Node):
         if self.sea.set_aero(aero, t_now):
             if not self.comp_source.startswith("held"):
                 self._last_tracked_aero = aero
+            self._apply_delays.append(t_now - t_w)
             self.n_wrench += 1
             self.last_aero = aero
             out = WrenchStamped()
@@ -305,6 +344,7 @@ class SeaModelNode(Node):
         t_c = self.model_time(stamp_ns) + float(t_off[0])
         self.cmd_hist.add(t_c, poses[0], twists[0], accels[0])
         self.servo_lag_est.add_setpoint(t_c, poses[0])
+        self.timing_cmd.add_reference(t_c, poses[0], twists[0], accels[0])
         if self._pending:
             self._process_pending(self.model_time())
 
@@ -320,18 +360,40 @@ class SeaModelNode(Node):
         self.meas_hist.add(t, pose, np.zeros(6), np.zeros(6))
 
     def update_delay(self) -> None:
-        if self.values["compensation.servo_lag"] == "auto":
-            lag = self.servo_lag_est.update()
-            if lag is not None:
-                self.servo_lag = lag
-        if self.cfg.delay_mode != "auto":
-            return
+        """Once a second: the measured timing (docs/sea_model.md "Delay compensation").
+
+        * compensation shift (``servo_lag: auto``): the balance timing against the controller's command stream
+          (WrenchTimingEstimator), the pose-based servo lag until that is determined;
+        * prediction (``delay_mode: auto``): rig lag behind the published stream (balance timing against it) +
+          the wrench's measured delay to the model input (transport + wait for the command) + half the wrench
+          interval (hold) + the aero filter's delay; the pose-based lag + wrench age until the balance tells.
+        """
+        pose_lag = self.servo_lag_est.update()
+        w_lag = self.timing_cmd.update() if self.comp is not None else None
+        if self.servo_lag_auto:
+            if w_lag is not None:
+                self.servo_lag = w_lag
+            elif pose_lag is not None:
+                self.servo_lag = pose_lag
+        rig_lag = self.timing_pub.update()
+        apply = float(np.median(self._apply_delays)) if self._apply_delays else math.nan
+        hold = 0.5 * float(np.median(self._wrench_dt)) if self._wrench_dt else 0.0
         lag = self.lag.update()
-        if lag is None:
+        if rig_lag is not None and math.isfinite(apply):
+            target = rig_lag + apply + hold + self.sea.filter_delay
+        elif lag is not None:
+            age = 0.0 if math.isnan(self.wrench_age) else max(self.wrench_age, 0.0)
+            target = lag + age + self.sea.filter_delay
+        else:
             return
-        age = 0.0 if math.isnan(self.wrench_age) else max(self.wrench_age, 0.0)
-        target = min(lag + age + self.sea.filter_delay, self.cfg.delay_max)
-        self.sea.delay = 0.7 * self.sea.delay + 0.3 * target
+        # the loop delay the analysis means: setpoint age at the controller (half a publish period + transport,
+        # not observable here) + balance timing behind the command + wrench to model input + hold
+        if math.isfinite(apply):
+            info = 0.5 * self.publish_period + 0.001
+            self.loop_delay = info + self.servo_lag + apply + hold
+        if self.cfg.delay_mode == "auto":
+            target = min(max(target + self.cfg.delay_offset, 0.0), self.cfg.delay_max)
+            self.sea.delay = 0.7 * self.sea.delay + 0.3 * target
 
     # ------------------------------------------------------------------ loop
     def on_tick(self) -> None:
@@ -344,11 +406,35 @@ class SeaModelNode(Node):
             self.overruns += 1
             self.sea.t = t
         self.publish_setpoints()
+        self._update_loop_status(t)
         dt = time.perf_counter() - t_start
         if n:
             self.step_time_max = max(self.step_time_max, dt)
             self.step_time_sum += dt
             self.step_count += n
+
+    def _update_loop_status(self, t: float) -> None:
+        """Closed = the measured aerodynamic wrench drives the model: running, fresh compensated samples, not held."""
+        sea = self.sea
+        if sea.mode != "running":
+            why = f"safe stop: {sea.diverged_reason}"
+        elif not self.cfg.aero_enabled:
+            why = "aero input disabled (aero.enabled false)"
+        elif self.n_wrench == 0 and self._last_tracked_aero is None:
+            why = "no balance wrench yet"
+        elif sea.aero_stale:
+            why = f"balance wrench stale (none for aero.timeout {self.cfg.aero_timeout:g} s)"
+        elif self.comp_source.startswith("held"):
+            why = f"compensation {self.comp_source}"
+        else:
+            why = ""
+        self.loop_why = why
+        if self.loop_status.update(t, not why, why):
+            if why:
+                self.get_logger().warn(f"HIL loop open: {why}")
+            else:
+                self.get_logger().info("HIL loop closed: the measured aero wrench drives the sea model")
+            self.publish_diagnostics(None, periodic=False)
 
     def publish_setpoints(self) -> None:
         batch = self.sea.setpoints(t_ref=self.model_time())     # stamped with the wall clock at publish time
@@ -358,6 +444,7 @@ class SeaModelNode(Node):
         t_target = batch.t + (batch.delay if batch.mode == "running" else 0.0)
         self.sp_hist.add(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
         self.lag.add_setpoint(batch.t, batch.poses[0])
+        self.timing_pub.add_reference(batch.t, batch.poses[0], batch.twists[0], batch.accels[0])
         new_clamp = batch.clamped and batch.clamp_reason != self._last_clamp_reason
         if batch.clamped:
             self._last_clamp_reason = batch.clamp_reason
@@ -367,7 +454,7 @@ class SeaModelNode(Node):
                 self.get_logger().error(f"sea_model safe stop: {self.sea.diverged_reason}")
             elif batch.clamped:
                 self.get_logger().warn(f"setpoint clamped: {batch.clamp_reason}")
-            self.publish_diagnostics(batch)
+            self.publish_diagnostics(batch, periodic=False)
         self._n_pub += 1
         if self._n_pub % self._state_every:
             return
@@ -386,6 +473,10 @@ class SeaModelNode(Node):
         self.t0_ns = self.get_clock().now().nanoseconds
         self.cmd_hist.clear()
         self.sp_hist.clear()
+        self.timing_cmd.clear()
+        self.timing_pub.clear()
+        self._last_wrench_stamp = None
+        self.loop_status._t = None        # model time restarts at 0; the closed/open account goes on
         response.success = True
         response.message = "sea model restarted from rest at the mean pose"
         return response
@@ -396,30 +487,56 @@ class SeaModelNode(Node):
         response.message = "safe stop: hold, then ramp to the mean pose"
         return response
 
-    def publish_diagnostics(self, batch=None) -> None:
+    def publish_diagnostics(self, batch=None, periodic: bool = True) -> None:
+        """``hexaglide/sea_model`` on /diagnostics: ERROR at a safe stop, WARN while the supervisor damps, the
+        setpoints are clamped, the wrench is stale or the loop delay leaves half its margin; the keys
+        (docs/sea_model.md "Diagnostics") include the loop account the session summary reads."""
         st = DiagnosticStatus()
         st.name = DIAG_NAME
         st.hardware_id = "hexaglide"
         mode = self.sea.mode
+        sup = self.sea.supervisor
+        margin_ok = not (math.isfinite(self.delay_margin) and math.isfinite(self.loop_delay)
+                         and self.loop_delay > 0.5 * self.delay_margin * self.nominal_loop_delay)
         if mode != "running":
             st.level = DiagnosticStatus.ERROR
             st.message = f"safe stop ({mode}): {self.sea.diverged_reason}"
+        elif sup is not None and sup.state == "damping":
+            st.level = DiagnosticStatus.WARN
+            st.message = sup.reason
         elif self.sea.clamp_count > 0:
             st.level = DiagnosticStatus.WARN
             st.message = f"setpoints clamped: {self._last_clamp_reason}"
         elif self.cfg.aero_enabled and self.sea.aero_stale:
             st.level = DiagnosticStatus.WARN
             st.message = "no fresh balance wrench: aerodynamic input 0"
+        elif not margin_ok:
+            st.level = DiagnosticStatus.WARN
+            st.message = (f"measured loop delay {1e3 * self.loop_delay:.1f} ms beyond half the analysed limit "
+                          f"{1e3 * self.delay_margin * self.nominal_loop_delay:.1f} ms (delay margin below 2x)")
+        elif sup is not None and sup.reason:
+            st.level = DiagnosticStatus.WARN
+            st.message = sup.reason
         else:
             st.level = DiagnosticStatus.OK
-            st.message = "running"
+            st.message = "running, loop closed" if self.loop_status.state == "closed" else \
+                f"running, loop open: {self.loop_why}"
         kv = dict(self.sea.status())
+        kv.update(self.loop_status.status())
         kv.update({
+            "loop_open_now": self.loop_why,
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
             "aero_clipped": str(self.n_aero_clipped), "aero_samples_held": str(self.n_not_tracking),
             "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.comp_source,
+            "payload_source": self.payload.source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
             "servo_lag_s": f"{self.servo_lag:.4f}",
+            "wrench_timing_s": "n/a" if self.timing_cmd.lag is None else f"{self.timing_cmd.lag:.4f}",
+            "wrench_timing_residual": f"{self.timing_cmd.residual:.3f}",
+            "rig_lag_s": "n/a" if self.timing_pub.lag is None else f"{self.timing_pub.lag:.4f}",
+            "wrench_apply_delay_s": f"{np.median(self._apply_delays):.4f}" if self._apply_delays else "n/a",
+            "loop_delay_s": f"{self.loop_delay:.4f}",
+            "loop_delay_limit_s": f"{self.delay_margin * self.nominal_loop_delay:.4f}",
             "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",
             "aero_filter_delay_s": f"{self.sea.filter_delay:.4f}",
             "tick_compute_mean_us": f"{1e6 * self.step_time_sum / max(self.step_count, 1):.1f}",
@@ -431,14 +548,74 @@ class SeaModelNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
         self.pub_diag.publish(arr)
-        if batch is None:   # periodic report: clamp count per period
+        if periodic:   # periodic report: clamp count per period
             if self.sea.clamp_count == 0:
                 self._last_clamp_reason = ""
             self.sea.clamp_count = 0
 
 
+def offline_main(argv: list[str]) -> int:
+    """``sea_model --offline``: the offline truth (no ROS, no rig): the same sea, floater and rotor-thrust model in
+    numpy; prints surge, heave and pitch std, spectral peak and mean offset (model scale, rig TCP) and, with
+    ``--compare``, the table against a HIL session's platform motion."""
+    import argparse
+    import json
+
+    import yaml
+
+    from .loop_sim import OfflineTruth, compare_motion
+    ap = argparse.ArgumentParser(prog="sea_model --offline", description=offline_main.__doc__.split("\n")[0])
+    ap.add_argument("--offline", action="store_true", required=True)
+    ap.add_argument("--config", default="sea_model.yaml", help="sea model parameters (config/sea_model.yaml)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a parameter, e.g. waves.hs=6 (repeatable)")
+    ap.add_argument("--aero-params", default="{}", help="RotorThrustModel parameters as JSON (as mock_drives' "
+                    "aero_params); 'none' = no aerodynamic load")
+    ap.add_argument("--duration", type=float, default=600.0, help="model-scale seconds (default 600)")
+    ap.add_argument("--skip", type=float, default=60.0, help="seconds left out of the statistics (ramp-ins)")
+    ap.add_argument("--json", default="", help="write the statistics (and the comparison) to this file")
+    ap.add_argument("--compare", default="", help="CSV of a HIL session's platform motion: t, x, y, z, roll, "
+                    "pitch, yaw per line (model scale, rad); prints the comparison table")
+    a = ap.parse_args(argv)
+    try:
+        overrides = {k.strip(): yaml.safe_load(v) for k, _, v in (item.partition("=") for item in a.set)}
+        cfg = load_sea_config(a.config, overrides)
+        aero = False
+        if a.aero_params.strip().lower() != "none":
+            from hexaglide_drivers.aero_model import RotorThrustModel
+            aero = RotorThrustModel.from_params(json.loads(a.aero_params))
+        res = OfflineTruth(cfg, aero=aero).run(a.duration)
+        stats = res.stats(skip=a.skip)
+    except (ConfigError, ValueError) as e:
+        print(f"sea_model --offline: {e}", file=sys.stderr)
+        return 2
+    print(f"offline truth: {cfg.floater} 1:{cfg.scale:g}, waves {cfg.wave_kind} Hs {cfg.wave_hs:g} m Tp "
+          f"{cfg.wave_tp:g} s seed {cfg.wave_seed}, rotor thrust {'on' if aero is not False else 'off'}, "
+          f"{a.duration:g} s (statistics after {a.skip:g} s), model scale, rig TCP about mean_pose:")
+    print("\n".join(stats.lines()))
+    out = {"offline": {"std": stats.std, "peak_hz": stats.peak_hz, "mean": stats.mean, "duration": stats.duration}}
+    code = 0
+    if a.compare:
+        data = np.loadtxt(a.compare, delimiter=",", ndmin=2)
+        if data.shape[1] < 7:
+            print(f"sea_model --offline: {a.compare}: expected 7 columns t, x, y, z, roll, pitch, yaw", file=sys.stderr)
+            return 2
+        tab = compare_motion(stats, data[:, 0], data[:, 1:7], cfg.mean_pose, skip=a.skip)
+        print("\n".join(tab.lines()))
+        out["comparison"] = tab.rows()
+        out["passed"] = tab.passed()
+        code = 0 if tab.passed() else 1
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=2)
+    return code
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
+    argv = list(sys.argv[1:] if args is None else args)
+    if "--offline" in argv:
+        return offline_main(argv)
+    rclpy.init(args=sys.argv if args is None else args)
     node = None
     try:
         node = SeaModelNode()
