@@ -173,3 +173,17 @@ def test_cache_stamp_covers_every_kernel_source(tmp_path):
     (src / "layout.py").write_text((src / "layout.py").read_text() + "\n# edited\n")
     assert source_stamp(src) != stamp
     assert kernel_status()["compiled"] in (True, False)
+
+
+def test_compiled_rotations_equal_the_rotation_module():
+    """kernels/geometry.py writes R = Rz Ry Rx, its inverse and Rodrigues out for one pose; they are the
+    hexaglide_kinematics.rotations functions (the one rotation convention of the project)."""
+    from hexaglide_kinematics import rotations as rot
+    from hexaglide_kinematics.kernels import geometry as kg
+    rng = np.random.default_rng(4)
+    for rpy, v in zip(rng.uniform(-1.4, 1.4, (200, 3)), rng.normal(0.0, 0.3, (200, 3))):
+        R = np.array(kg.rotation(*rpy)).reshape(3, 3)
+        np.testing.assert_allclose(R, rot.rpy_to_matrix(rpy), atol=1e-15)
+        np.testing.assert_allclose(kg.rpy_of(tuple(R.ravel())), rot.matrix_to_rpy(R), atol=1e-14)
+        E = np.array(kg.rotvec_rotation(tuple(np.eye(3).ravel()), *v)).reshape(3, 3)
+        np.testing.assert_allclose(E, rot.rotvec_to_matrix(v), atol=1e-15)
