@@ -49,10 +49,11 @@ def _apt_install(log: list[str]) -> bool:
                              env={**os.environ, 'DEBIAN_FRONTEND': 'noninteractive'})
         log.append('\n'.join(res.stdout.strip().splitlines()[-5:]))
         return res
-    res = run(['apt-get', 'install', '-y', '--no-install-recommends', 'chromium'], 1200)
+    # (bounded so a test that installs stays inside pytest's 600 s timeout; ~1 min here for ~150 MB)
+    res = run(['apt-get', 'install', '-y', 'chromium'], 400)
     if res.returncode != 0 and re.search(r'Unable to locate|has no installation candidate', res.stdout):
-        run(['apt-get', 'update'], 600)
-        res = run(['apt-get', 'install', '-y', '--no-install-recommends', 'chromium'], 1200)
+        run(['apt-get', 'update'], 120)
+        res = run(['apt-get', 'install', '-y', 'chromium'], 400)
     return res.returncode == 0
 
 
