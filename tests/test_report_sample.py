@@ -1,5 +1,6 @@
 """The shipped sample bag (bags/sample_hil_session): small, valid for independent tools, and the installed `report`
-turns it into plots and a Markdown summary."""
+turns it into plots, a Markdown summary (with the campaign table and the balance wrench on the sea's time) and an HTML
+page."""
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,7 @@ from hexaglide_hil.recording import bag_check
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / 'bags' / 'sample_hil_session'
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
-PLOTS = ('pose.png', 'tracking_error.png', 'sliders.png', 'drive_states.png', 'cycle_timing.png')
+PLOTS = ('pose.png', 'tracking_error.png', 'sliders.png', 'drive_states.png', 'cycle_timing.png', 'balance_wrench.png')
 
 
 def test_report_sample_bag_is_small_and_valid():
@@ -33,8 +34,13 @@ def test_report_runs_on_sample_bag(proc_manager, tmp_path):
         data = (out / png).read_bytes()
         assert data.startswith(PNG_MAGIC) and len(data) > 5000, png
     md = (out / 'summary.md').read_text()
-    for section in ('## Tracking error', '## Sliders', '## Real-time loop', '## Faults', '## Topics'):
+    for section in ('## Campaign', '## Tracking error', '## Sliders', '## Real-time loop', '## Balance wrench',
+                    '## Faults', '## Topics'):
         assert section in md
+    assert 'sea time 0 at bag time' in md and 'sea clock on /diagnostics' in md       # the sea_state's clock
+    assert '| sea state (/diagnostics) | JONSWAP Hs = 6 m' in md                       # old bag: no custom_data
+    html = (out / 'index.html').read_text()
+    assert '<table>' in html and all(f'src="{png}"' in html for png in PLOTS)
     rows = [line for line in md.splitlines() if line.startswith(('| x |', '| y |', '| z |', '| rot_'))]
     assert len(rows) == 6 and all('mm' in r or 'deg' in r for r in rows)
     assert sum(line.startswith('| slider_') for line in md.splitlines()) == 6
