@@ -424,6 +424,21 @@ def delay_margin(plant: LoopPlant, timing: LoopTiming, inertia_error: float = 0.
     return _bisect(stable, lo, hi, iters=14)
 
 
+def delay_margin_low(plant: LoopPlant, timing: LoopTiming, inertia_error: float = 0.0) -> float:
+    """Factor on the true loop delays *below* which the loop is unstable with the compensation's timing and the
+    prediction frozen (a compensation that subtracts a command later than the balance saw removes damping);
+    0 when it stays stable down to a tenth."""
+    fd = plant.filter_delay
+
+    def stable(f: float) -> bool:
+        return spectral_radius(plant, timing.scaled(f, fd, True), inertia_error) < 1.0
+    if not stable(1.0):
+        return math.inf
+    if stable(0.1):
+        return 0.0
+    return 1.0 / _bisect(lambda g: stable(1.0 / g), 1.0, 10.0, iters=14)
+
+
 def error_range(plant: LoopPlant, timing: LoopTiming, limit: float = 2.0) -> tuple[float, float]:
     """(eps_min, eps_max): the payload compensation errors between which the loop is stable (+-limit: none found)."""
     stable = lambda e: spectral_radius(plant, timing, e) < 1.0   # noqa: E731
@@ -455,6 +470,7 @@ class LoopResult:
     gain_margin: float
     delay_margin_frozen: float
     delay_margin_measured: float
+    delay_margin_low: float
     error_range: tuple[float, float]
     error_range_2x: tuple[float, float]
     poles: list[Pole]
@@ -472,7 +488,8 @@ class LoopResult:
                f"inertial loop gain {self.inertial_loop_gain:.2f}; spectral radius {self.radius:.6f} "
                f"({'stable' if self.stable else 'UNSTABLE'})",
                f"gain margin {self.gain_margin:.2f}x; delay margin {self.delay_margin_frozen:.2f}x (estimates frozen), "
-               f"{self.delay_margin_measured:.2f}x (measured)",
+               f"{self.delay_margin_measured:.2f}x (measured); a true delay below {self.delay_margin_low:.2f}x of the "
+               f"frozen estimate is unstable",
                f"stable payload compensation error: {100 * self.error_range[0]:+.1f} % .. "
                f"{100 * self.error_range[1]:+.1f} %; at 2x delay (frozen) {100 * self.error_range_2x[0]:+.1f} % .. "
                f"{100 * self.error_range_2x[1]:+.1f} %",
@@ -492,13 +509,14 @@ def analyse(plant: LoopPlant, timing: LoopTiming, inertia_error: float = 0.0) ->
         gain_margin=gain_margin(plant, t, inertia_error),
         delay_margin_frozen=delay_margin(plant, timing, inertia_error, frozen=True),
         delay_margin_measured=delay_margin(plant, timing, inertia_error, frozen=False),
+        delay_margin_low=delay_margin_low(plant, timing, inertia_error),
         error_range=error_range(plant, t), error_range_2x=error_range(plant, t2),
         poles=poles(plant, t, inertia_error), inertial_loop_gain=plant.inertial_loop_gain())
 
 
 # ----------------------------------------------------------------------------------------------- CLI
 def _plot(path: str, plant: LoopPlant, timing: LoopTiming, errors, factors, frozen_map, measured_map,
-          marks: dict[str, tuple[float, float]]) -> None:
+          marks: dict[str, tuple[float, float]], profile: str = "") -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -509,6 +527,11 @@ def _plot(path: str, plant: LoopPlant, timing: LoopTiming, errors, factors, froz
                      colors=["#d8f0d8", "#f4c8c8"], extend="both")
     ax.contour(e, d, frozen_map, levels=[1.0], colors="k", linewidths=1.8)
     ax.contour(e, d, measured_map, levels=[1.0], colors="tab:blue", linewidths=1.4, linestyles="--")
+    d0 = 1e3 * timing.resolved(plant.filter_delay).loop_delay
+    ax.axhline(2 * d0, color="gray", lw=0.8, ls=":")
+    ax.axhline(0.5 * d0, color="gray", lw=0.8, ls=":")
+    ax.axvline(-10, color="gray", lw=0.8, ls=":")
+    ax.axvline(10, color="gray", lw=0.8, ls=":")
     for label, (ee, ff) in marks.items():
         ax.plot(100 * ee, 1e3 * timing.resolved(plant.filter_delay).loop_delay * ff, "o" if "default" in label else "x",
                 color="k", ms=7)
@@ -516,8 +539,9 @@ def _plot(path: str, plant: LoopPlant, timing: LoopTiming, errors, factors, froz
                     textcoords="offset points", xytext=(6, 4), fontsize=8)
     ax.set_xlabel("payload compensation error eps [%] (compensated = (1 + eps) x true)")
     ax.set_ylabel("true loop delay [ms, model scale]")
-    ax.set_title(f"HIL loop safe region (green): 1:{plant.cfg.scale:g}, aero low-pass {plant.cfg.filter_text()} Hz\n"
-                 "black: boundary with compensation timing/prediction frozen; blue dashed: measured", fontsize=9)
+    ax.set_title(f"HIL loop safe region (green, compensation timing/prediction frozen; blue dashed: measured)\n"
+                 f"1:{plant.cfg.scale:g}, aero low-pass {plant.cfg.filter_text()} Hz, {profile} timing; dotted: "
+                 f"+-10 % payload error, 0.5x and 2x the loop delay", fontsize=9)
     del cs
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -553,18 +577,19 @@ def main(argv: list[str] | None = None) -> int:
     for line in res.lines():
         print("  " + line)
     if a.map or a.plot:
-        errors = np.linspace(-0.5, 0.5, 21)
-        factors = np.linspace(0.25, 4.0, 16)
+        errors = np.linspace(-0.5, 0.5, 41)
+        factors = np.concatenate([np.linspace(0.2, 1.0, 9), np.linspace(1.25, 4.0, 12)])
         fm = safe_region(plant, timing, errors, factors, frozen=True)
         mm = safe_region(plant, timing, errors, factors, frozen=False)
         print("safe region (spectral radius < 1 marked '.', unstable '#'), rows: delay factor, columns: eps "
               f"{100 * errors[0]:+.0f} .. {100 * errors[-1]:+.0f} %")
         for i, f in enumerate(factors):
-            print(f"  {f:5.2f}x frozen   " + "".join("." if r < 1 else "#" for r in fm[i])
-                  + "   measured " + "".join("." if r < 1 else "#" for r in mm[i]))
+            print(f"  {f:5.2f}x frozen   " + "".join("." if r < 1 else "#" for r in fm[i][::2])
+                  + "   measured " + "".join("." if r < 1 else "#" for r in mm[i][::2]))
         if a.plot:
             _plot(a.plot, plant, timing, errors, factors, fm, mm,
-                  {"default": (a.error, 1.0), "+20 %, 2x delay": (0.2, 2.0)})
+                  {"default": (a.error, 1.0), "+20 %, 2x delay": (0.2, 2.0), "-20 %, 2x delay": (-0.2, 2.0)},
+                  profile=a.profile)
             print(f"plot: {a.plot}")
     if a.check and not (res.gain_margin >= 2.0 and res.delay_margin_frozen >= 2.0):
         print("margins below 2x", file=sys.stderr)
