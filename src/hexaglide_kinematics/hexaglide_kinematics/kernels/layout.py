@@ -18,7 +18,8 @@ HX, HY, HZ = 18, 19, 20             # leg direction n_i at home
 LAM_MIN, LAM_MAX = 21, 22           # stroke
 RF = 23                             # rail frame rows u_i, e_y', e_z' (9 entries, row-major)
 CO = 32                             # carriage reference offset from the U-joint centre, base frame (3)
-NCHAIN = 35
+INV_LEN, INV_LEN2 = 35, 36          # 1 / l_i, 1 / l_i^2 (multiplications instead of divisions in the kernels)
+NCHAIN = 37
 
 # --------------------------------------------------------------------- constant vector
 GX, GY, GZ = 0, 1, 2                # gravity
@@ -39,7 +40,8 @@ W_FX, W_FY, W_FZ = 16, 17, 18               # force of the platform on the leg n
 W_LX, W_LY, W_LZ = 19, 20, 21               # leg load m_l (a_c - g)
 W_NX, W_NY, W_NZ = 22, 23, 24               # leg unit vector n_i
 W_Q = 25                                    # 7 columns: tau part without the axial leg force (affine terms)
-NWORK = 32                                  # columns of every ws[k]
+W_IEU = 32                                  # 1 / (e . u)
+NWORK = 33                                  # columns of every ws[k]
 
 # --------------------------------------------------------------------- limit values and margins per pose
 # values: lambda (6), discriminant (6), U-joint angle (6), platform-joint angle (6), leg distances (15), cond (1)
