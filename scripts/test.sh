@@ -13,9 +13,11 @@ source "$ROOT/scripts/env.sh"
 
 echo "[test] $HEXAGLIDE_PY -m pytest -ra --durations=15 $*"
 set +e
+t0=$SECONDS
 "$HEXAGLIDE_PY" -m pytest -ra --durations=15 "$@"
 rc=$?
 set -e
+echo "[test] the suite took $((SECONDS - t0)) s (target: under 600 s on a quiet machine)"
 if [[ $rc -eq 5 ]]; then
     echo "[test] FAILED: pytest collected no tests (exit 5)" >&2
 elif [[ $rc -ne 0 ]]; then

@@ -20,12 +20,14 @@ def pytest_runtest_makereport(item, call):
         rep.sections.append((f"process log: {title}", text or "<empty>"))
 
 
-# Multi-process tests run real rclpy processes, the CAN hub and the mock drives with real-time deadlines (SYNC,
-# heartbeats, TPDO timeouts) on a 2-core machine. A process stalled by the OS scheduler for longer than a heartbeat
-# timeout fails such a test without any defect in the code. They are rerun up to twice (a real defect fails all three
-# runs); unit tests under src/*/test are never rerun. Reruns are listed in the run's summary (-ra).
+# Every test has a timeout (pytest-timeout; on expiry it prints the stack of every thread): 60 s for unit tests
+# (pytest.ini), 180 s for the multi-process tests under tests/. Nothing is rerun: a test that fails once has a
+# defect, in the code or in the test.
+MULTI_PROCESS_TIMEOUT = 180
+
+
 def pytest_collection_modifyitems(config, items):
     root = str(config.rootpath / "tests") + "/"
     for item in items:
-        if str(item.fspath).startswith(root):
-            item.add_marker(pytest.mark.flaky(reruns=2, reruns_delay=5))
+        if str(item.fspath).startswith(root) and item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(MULTI_PROCESS_TIMEOUT))

@@ -434,14 +434,19 @@ class DriveMaster:
         self._target = target
         self._armed = target == "enabled"
 
-    def halt(self, reason: str = "halt requested") -> None:
-        """Synchronized quick stop of all six (same cycle when running; SDO one after another otherwise)."""
+    def halt(self, reason: str = "halt requested", timeout: float = 2.0) -> None:
+        """Synchronized quick stop of all six (same cycle when running; SDO one after another otherwise).
+
+        Running: returns once the cycle that latched the halt has sent the quick-stop controlwords (its entry is
+        in :attr:`halt_log`), or after ``timeout``."""
         if self._running:
+            logged = len(self.halt_log)
+            already = self._halted
             self.request_halt(reason)
-            self._cycle_event.clear()
-            deadline = time.monotonic() + 1.0
-            while self._halt_request is not None and time.monotonic() < deadline:
-                self._cycle_event.wait(0.05)
+            deadline = time.monotonic() + timeout
+            while not already and len(self.halt_log) == logged and time.monotonic() < deadline:
+                self._cycle_event.wait(0.01)
+                self._cycle_event.clear()
         else:
             self._latch_halt(reason)
             try:

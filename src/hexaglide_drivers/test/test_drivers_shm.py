@@ -10,7 +10,6 @@ from hexaglide_drivers.rt_process import ParentWatch, RtChild
 from hexaglide_drivers.shm import Layout, SharedRegion, ShmError, pop_texts, push_text
 from hexaglide_drivers.transport import TransportError, check_multicast_group, only_loopback, open_bus
 
-pytestmark = pytest.mark.timeout(60)
 
 
 def _layout() -> Layout:

@@ -26,7 +26,6 @@ from hexaglide_hil.control.setpoints import SetpointValidator, pack_setpoint, se
 from hexaglide_hil.control.supervisor import Setpoint, Supervisor
 from hexaglide_kinematics import load_robot
 
-pytestmark = pytest.mark.timeout(120)
 logging.getLogger("canopen").setLevel(logging.WARNING)
 _chan = itertools.count()
 AMP, W = 0.02, 2 * np.pi * 0.5
