@@ -161,6 +161,7 @@ class DriveMaster:
         self.lost_detected_at: float | None = None     # monotonic time the last heartbeat loss was detected
         self.lost_last_heartbeat: float | None = None  # ... and the time of that drive's last heartbeat
         self.bus_error = ""                   # the last send/receive error of the transport ('' = healthy)
+        self._silent_cycles = 0               # consecutive cycles without any received frame
         # --- receive + background service (heartbeat producer / consumer while the cycle is not running)
         self._start_notifier()
         for ax, node in zip(self.axes, self.nodes):
@@ -202,8 +203,10 @@ class DriveMaster:
         """Every frame received since the last cycle: TPDOs into the axis buffers, the rest to canopen."""
         route = self._tpdo_route
         notify = self.network.notify
+        got = 0
         try:
             for msg in drain(self.bus):
+                got += 1
                 if msg.is_error_frame or msg.is_remote_frame:
                     continue
                 r = route.get(msg.arbitration_id)
@@ -215,6 +218,10 @@ class DriveMaster:
                     notify(msg.arbitration_id, msg.data, msg.timestamp)
         except (can.CanError, OSError) as e:
             self._bus_failed(f"receive: {e}")
+        # nothing at all for max_missed_tpdo cycles - not even the echo of our own frames: the transport is gone
+        self._silent_cycles = 0 if got else self._silent_cycles + 1
+        if self._silent_cycles == self.cfg.max_missed_tpdo:
+            self._bus_failed(f"no frame received for {self._silent_cycles} cycles")
 
     def _bus_failed(self, why: str) -> None:
         if not self.bus_error:
@@ -257,6 +264,29 @@ class DriveMaster:
                 log.error("fault: %s", text)
 
     # ------------------------------------------------------------------ configure / home (SDO, not running)
+    def reconnect(self) -> None:
+        """Close and reopen the CAN transport (after it failed); the drives must be configured again.
+
+        The new bus is opened first: if that fails (the interface is still gone) the error propagates and the old
+        one stays in place, so the call can simply be repeated."""
+        if self._running:
+            raise RuntimeError("reconnect() while run() is active")
+        if self._own_bus:
+            bus = open_bus(self.cfg.bus)
+            self._stop_notifier()
+            try:
+                self.bus.shutdown()
+            except Exception as e:  # noqa: BLE001 - the transport is gone anyway
+                log.debug("bus shutdown: %s", e)
+            self.bus = bus
+            self.network.bus = bus
+        else:
+            self._stop_notifier()
+        self._start_notifier()
+        self.configured = self.homed = False
+        self.bus_error = ""
+        log.info("CAN transport reopened: %s", self.cfg.bus.describe())
+
     def configure(self) -> BusBudget:
         """Budget check, NMT reset + boot-up wait, SDO configuration and PDO mapping, NMT start."""
         if self._running:
@@ -502,6 +532,7 @@ class DriveMaster:
         for ax in self.axes:
             ax.tpdo_seen = list(ax.tpdo_count)
             ax.missed_tpdo = 0
+        self._silent_cycles = 0
         self._prev_pos_inc[:] = self._pos_inc
         self._sent_target_inc[:] = self._pos_inc
         self._stop_notifier()

@@ -92,7 +92,12 @@ class Adapter:
     def wait_state(self, state: str, timeout: float = 30.0) -> None:
         t_end = time.monotonic() + timeout
         while self.status().get("state") != state:
-            assert time.monotonic() < t_end, f"state {self.status().get('state')} instead of {state}"
+            if time.monotonic() > t_end:
+                buf = np.zeros(ch.TEXT_CAPACITY)
+                raise AssertionError(f"state {self.status().get('state')} instead of {state}; "
+                                     f"setpoints {self.validator.supervisor.counters} "
+                                     f"({self.validator.supervisor.last_reason}); core: "
+                                     f"{ch.read_text(self.region['status_text'], buf)}")
             time.sleep(0.02)
 
     def close(self):

@@ -25,6 +25,7 @@ import sys
 import threading
 import time
 
+import can
 import numpy as np
 
 from hexaglide_drivers.config import load_drive_config, parse_overrides
@@ -32,6 +33,7 @@ from hexaglide_drivers.cycle import CycleCommand, CycleFeedback, DriveError
 from hexaglide_drivers.master import DriveMaster
 from hexaglide_drivers.rt_process import EXIT_PEER_LOST, ParentWatch, attach_child
 from hexaglide_drivers.shm import LEVELS, push_text
+from hexaglide_drivers.transport import TransportError
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import unflatten
@@ -77,6 +79,7 @@ class Core:
         self.job: _Job | None = None
         self.stop_event = threading.Event()
         self.home_request: int | None = None       # a home command that needs the cycle stopped (SDO homing)
+        self.reboot_request: int | None = None     # a recover after the CAN transport failed: re-boot the bus
         self.exit_code = EXIT_OK
         self.done_id, self.done_ok, self.done_msg = 0, True, ""
         self.boot_error = ""
@@ -141,7 +144,10 @@ class Core:
                 master.begin_request("enabled", True)
                 self.job = _Job(cid, "arm", "enabling")
         elif name == "recover":
-            if not fb.homed:
+            if master.bus_error:
+                self.reboot_request = cid        # the transport failed: reopen it, configure the drives again
+                self.stop_event.set()
+            elif not fb.homed:
                 self._finish(cid, False, "not homed: call home first")
             else:
                 master.begin_request("enabled", True)
@@ -266,23 +272,28 @@ class Core:
             time.sleep(0.02)
         return True
 
-    def boot(self, retry: float) -> bool:
-        """Configure the drives (retrying until they answer) and home absolute encoders; False when stopped."""
+    def _boot_once(self, reconnect: bool) -> None:
+        if reconnect:
+            self.master.reconnect()
+        self.master.configure()
+        self.boot_error = ""
+        if self.master.cfg.homing.method == "absolute":
+            self.home_now()
+
+    def boot(self, retry: float, reconnect: bool = False) -> bool:
+        """Configure the drives (retrying until they answer; ``reconnect``: reopen the transport first, until that
+        succeeds) and home absolute encoders; False when told to stop meanwhile."""
         self.phase = "booting"
         while True:
             self.boot_attempts += 1
             try:
-                self.master.configure()
-                break
-            except (DriveError, OSError) as e:
+                self._boot_once(reconnect)
+                return True
+            except (DriveError, OSError, can.CanError, TransportError) as e:
                 self.boot_error = f"drive boot failed: {e}"
                 log.warning("%s (retry in %.1f s)", self.boot_error, retry)
                 if not self.idle(retry):
                     return False
-        self.boot_error = ""
-        if self.master.cfg.homing.method == "absolute":
-            self.home_now()
-        return True
 
     def home_now(self) -> None:
         self.phase = "homing"
@@ -296,16 +307,38 @@ class Core:
             self._finish(self.home_request, ok, msg)
             self.home_request = None
 
-    def serve(self) -> int:
-        """Run the cycle until shutdown (stopping only to home over SDO); returns the exit code."""
+    def reboot_now(self, retry: float) -> bool:
+        """Recover after a transport failure: reopen the CAN transport and boot the drives again. The recover
+        command is answered after the first attempt; while the bus stays down the core keeps retrying."""
+        cid, self.reboot_request = self.reboot_request, None
+        self.phase = "booting"
+        log.warning("re-booting the CAN bus: %s", self.master.bus_error)
+        self.ctl.recover()
+        try:
+            self._boot_once(reconnect=True)
+        except (DriveError, OSError, can.CanError, TransportError) as e:
+            self._finish(cid, False, f"re-boot failed, retrying every {retry:g} s: {e}")
+            return self.boot(retry, reconnect=True)
+        self._finish(cid, self.master.homed, "bus re-booted, drives configured and homed: arm again"
+                     if self.master.homed else f"bus re-booted, homing failed: {self.boot_error}")
+        return True
+
+    def serve(self, retry: float = 1.0) -> int:
+        """Run the cycle until shutdown (stopping only to home over SDO or to re-boot a failed bus)."""
         while True:
             self.phase = "running"
             self.stop_event.clear()
             stats = self.master.run(self.cycle, self.stop_event, self.post_sync)
             log.info("cycle stopped: %d cycles, %d missed deadlines", stats["cycles"], stats["missed"])
-            if self.home_request is None or self.peer_lost:
+            if self.peer_lost or self.terminate:
                 break
-            self.home_now()
+            if self.reboot_request is not None:
+                if not self.reboot_now(retry):
+                    break
+            elif self.home_request is not None:
+                self.home_now()
+            else:
+                break
         self.phase = "stopped"
         self.write_status()
         self.write_text_status()
@@ -374,7 +407,7 @@ def main(argv: list[str] | None = None) -> int:
     code = EXIT_OK
     try:
         if core.boot(args.boot_retry):
-            code = core.serve()
+            code = core.serve(args.boot_retry)
         else:
             code = core.exit_code
     except Exception as e:  # noqa: BLE001 - say why the core stopped, then stop
