@@ -58,7 +58,7 @@ BASE_FRAME = "hexaglide_base"
 TRAJECTORY_TOPIC = "/hexaglide/setpoint/trajectory"
 POSE_TOPIC = "/hexaglide/setpoint/pose"
 
-__all__ = ["make_trajectory", "parse_trajectory", "make_pose_stamped", "pose_stamped_to_pose",
+__all__ = ["make_trajectory", "parse_trajectory", "make_pose_stamped", "pose_stamped_to_pose", "quaternion_problem",
            "pose_to_quat", "quat_to_pose_rpy", "stamp_to_ns", "ns_to_stamp", "duration_to_s", "s_to_duration",
            "PLATFORM_JOINT", "BASE_FRAME", "TRAJECTORY_TOPIC", "POSE_TOPIC"]
 
@@ -185,6 +185,20 @@ def parse_trajectory(msg: MultiDOFJointTrajectory, fill_missing: float = np.nan
         t[i] = duration_to_s(pt.time_from_start)
     P = np.concatenate([xyz, quat_to_pose_rpy(q)], axis=1)
     return stamp_to_ns(msg.header.stamp), msg.header.frame_id, t, P, V, A
+
+
+QUATERNION_TOLERANCE = 1e-3      # |norm - 1| a setpoint's quaternion may have (tf2 warns from 1e-2)
+
+
+def quaternion_problem(quats: Sequence[Quaternion]) -> str:
+    """'' when every quaternion is finite and of unit norm (within QUATERNION_TOLERANCE), else what is wrong."""
+    for i, q in enumerate(quats):
+        n = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+        if not math.isfinite(n):
+            return f"point {i}: non-finite quaternion"
+        if abs(n - 1.0) > QUATERNION_TOLERANCE:
+            return f"point {i}: quaternion norm {n:.6g}, expected 1 (+-{QUATERNION_TOLERANCE:g})"
+    return ""
 
 
 # ----------------------------------------------------------------------------------------------- pose stamped

@@ -62,6 +62,12 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 MISSED_WARN, MISSED_ERROR = 0.0005, 0.01        # missed-deadline fractions: WARN above 0.05 %, ERROR above 1 %
 
 
+def _type_name(msg_type: Any) -> str:
+    """ROS type name of a message class: geometry_msgs/msg/PoseStamped."""
+    module = msg_type.__module__.split(".")
+    return f"{module[0]}/{module[1]}/{msg_type.__name__}"
+
+
 def _kv(d: dict[str, Any]) -> list[KeyValue]:
     return [KeyValue(key=str(k), value=(f"{v:.6g}" if isinstance(v, float) else str(v))) for k, v in d.items()]
 
@@ -113,8 +119,13 @@ class ControllerNode(Node):
         self._auto = ["home"] * bool(self.p["auto_home"] or self.p["auto_arm"]) + ["arm"] * bool(self.p["auto_arm"])
 
         # depth 1: only the newest setpoint matters; a queue would only hand the cycle stale ones after a hiccup
-        self.create_subscription(MultiDOFJointTrajectory, names.SETPOINT_TRAJECTORY, self._on_trajectory, 1)
-        self.create_subscription(PoseStamped, names.SETPOINT_POSE, self._on_pose, 1)
+        self._setpoint_topics = {}
+        for msg_type, topic, cb in ((MultiDOFJointTrajectory, names.SETPOINT_TRAJECTORY, self._on_trajectory),
+                                    (PoseStamped, names.SETPOINT_POSE, self._on_pose)):
+            sub = self.create_subscription(msg_type, topic, cb, 1)
+            self._setpoint_topics[sub.topic_name] = _type_name(msg_type)
+        self._foreign: dict[str, str] = {}          # publisher (node) -> what is wrong with it
+        self.create_timer(1.0, self._check_publishers)
         self.create_subscription(Bool, names.ESTOP, self._on_estop_topic, 10)
         # the service coroutines wait for the core's reply in a group of their own, so the timer that resolves
         # the replies (default group) keeps running meanwhile
@@ -203,14 +214,21 @@ class ControllerNode(Node):
         self.core.region["setpoint"].write(pack_setpoint(v.setpoint, self.validator.feedforward, self._msg_id,
                                                          self._sp_buf))
 
+    def _refuse(self, reason: str) -> None:
+        self.supervisor._count("rejected")
+        self.supervisor.last_reason = reason
+        self._reject(reason)
+
     def _on_trajectory(self, msg: MultiDOFJointTrajectory, info: dict) -> None:
         received = time.time()
         try:
             stamp_ns, frame, offs, poses, twists, accels = spm.parse_trajectory(msg)
         except ValueError as exc:
-            self.supervisor._count("rejected")
-            self.supervisor.last_reason = str(exc)
-            self._reject(str(exc))
+            self._refuse(str(exc))
+            return
+        bad_quat = spm.quaternion_problem([pt.transforms[0].rotation for pt in msg.points])
+        if bad_quat:
+            self._refuse(bad_quat)
             return
         stamp = stamp_ns * 1e-9
         self._submit(Setpoint(stamp, frame, stamp + np.asarray(offs, dtype=float), np.asarray(poses, dtype=float),
@@ -219,11 +237,29 @@ class ControllerNode(Node):
 
     def _on_pose(self, msg: PoseStamped, info: dict) -> None:
         received = time.time()
+        bad_quat = spm.quaternion_problem([msg.pose.orientation])
+        if bad_quat:
+            self._refuse(bad_quat)
+            return
         stamp = spm.stamp_to_ns(msg.header.stamp) * 1e-9
         pose = np.asarray(spm.pose_stamped_to_pose(msg), dtype=float)
         twist, accel = self._pose_diff(stamp, pose)
         self._submit(Setpoint(stamp, msg.header.frame_id, np.array([stamp]), pose[None, :], twist[None, :],
                               accel[None, :], received, "pose", published=info["source_timestamp"] * 1e-9))
+
+    def _check_publishers(self) -> None:
+        """Who publishes on the setpoint topics: a publisher of another message type is reported (DDS never
+        matches it, so its messages cannot arrive)."""
+        found: dict[str, str] = {}
+        for topic, type_name in self._setpoint_topics.items():
+            for info in self.get_publishers_info_by_topic(topic):
+                who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                if info.topic_type != type_name:
+                    found[who] = f"a publisher of another message type on {topic} ({info.topic_type}, node {who})"
+        for who, text in found.items():
+            if self._foreign.get(who) != text:
+                self._refuse(text + ": ignored")
+        self._foreign = found
 
     # -------------------------------------------------------------------- records, replies, liveness
     def _drain(self) -> None:
