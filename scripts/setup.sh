@@ -48,6 +48,19 @@ colcon_build() {
     die "colcon build failed twice; full output above (log: $WS/log/latest_build)"
 }
 
+precompile_kernels() {
+    # $1: python. Fill the compiled-kernel cache of the installed physics core and mock plant (seconds when it is
+    # current), so no node compiles at start; a failure is reported, never fatal (the nodes compile at start then).
+    [[ "${HEXAGLIDE_SKIP_BUILD:-0}" == 1 ]] && return 0
+    local t0=$SECONDS
+    if (cd "$WS" && set +u && source install/setup.bash >/dev/null 2>&1 && set -u \
+            && "$1" -m hexaglide_drivers.plant >/dev/null 2>&1); then
+        say "compiled kernels ready in $((SECONDS - t0)) s"
+    else
+        say "warning: precompiling the kernels failed; the nodes compile them at start"
+    fi
+}
+
 # ---------------------------------------------------------------------------------------------------------------
 # System ROS 2 Jazzy (Ubuntu 24.04, Python 3.12): no venv.
 # ---------------------------------------------------------------------------------------------------------------
@@ -68,6 +81,7 @@ if [[ "${HEXAGLIDE_USE_SYSTEM_ROS:-0}" == 1 ]]; then
         exit 1
     fi
     colcon_build colcon
+    precompile_kernels python3
     exit 0
 fi
 if [[ -f "$ROS_DIR/setup.bash" ]]; then
@@ -115,3 +129,4 @@ fi
 # colcon must run under the venv's Python: installed executables get its shebang.
 export VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH"
 colcon_build "$VENV/bin/colcon"
+precompile_kernels "$VENV/bin/python"

@@ -663,6 +663,17 @@ class BusSpec:
         return f"BusSpec({self.interface} {self.channel}:{self.port})"
 
 
+def enter_netns(pid: int) -> None:
+    """Move the calling thread into the network namespace of process ``pid`` (threads it starts follow)."""
+    import ctypes
+    fd = os.open(f"/proc/{pid}/ns/net", os.O_RDONLY)
+    try:
+        if ctypes.CDLL(None, use_errno=True).setns(fd, 0x40000000) != 0:
+            raise OSError(ctypes.get_errno(), f"setns into the network namespace of pid {pid}")
+    finally:
+        os.close(fd)
+
+
 def private_network() -> bool:
     """True when this test run lives in its private network namespace (conftest.py at the repository root)."""
     return os.environ.get("HEXAGLIDE_TEST_NET") == "private"
@@ -694,9 +705,12 @@ class RosTestNode:
     ``rt.publisher``, ``rt.wait_for_subscribers``, ``rt.wait_for_publishers``, ``rt.call_service``.
     """
 
-    def __init__(self, name: str = "hexaglide_test_probe", domain_id: int | None = None):
+    def __init__(self, name: str = "hexaglide_test_probe", domain_id: int | None = None,
+                 netns_pid: int | None = None, discovery_range: str = "LOCALHOST"):
         self.name = name
         self.domain_id = current_domain() if domain_id is None else int(domain_id)
+        self.netns_pid = netns_pid          # live in the network namespace of this process (tests/netlab.py)
+        self.discovery_range = discovery_range
         self.context = None
         self.node = None
         self.executor = None
@@ -707,15 +721,37 @@ class RosTestNode:
         self._subs: dict[str, Any] = {}
 
     def __enter__(self) -> "RosTestNode":
+        if self.netns_pid is None:
+            self._start()
+            return self
+        # DDS sockets and threads belong to the namespace of the thread that creates them: create everything
+        # (and the spin thread) from a thread that joined the namespace first
+        error: list[BaseException] = []
+
+        def in_namespace() -> None:
+            try:
+                enter_netns(self.netns_pid)
+                self._start()
+            except BaseException as e:  # noqa: BLE001 - re-raised in the caller's thread
+                error.append(e)
+        th = threading.Thread(target=in_namespace, name=f"{self.name}-netns")
+        th.start()
+        th.join(60)
+        if error:
+            raise error[0]
+        return self
+
+    def _start(self) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
         # the rmw reads the discovery range from this process's environment at init
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.discovery_range
         os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         try:
             self.node = rclpy.create_node(self.name, context=self.context)
             self.executor = SingleThreadedExecutor(context=self.context)
@@ -726,7 +762,6 @@ class RosTestNode:
         self._running.set()
         self._thread = threading.Thread(target=self._spin, name=f"{self.name}-spin", daemon=True)
         self._thread.start()
-        return self
 
     def _spin(self) -> None:
         while self._running.is_set() and self.context.ok():

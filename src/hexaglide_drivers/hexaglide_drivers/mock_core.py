@@ -25,6 +25,7 @@ from hexaglide_kinematics.configio import ConfigError
 
 from .config import load_drive_config, parse_overrides
 from .mock_drives import FAULT_KINDS, MockDriveSet
+from .plant import precompile
 from .rt_process import EXIT_PEER_LOST, ParentWatch, attach_child
 from .shm import Layout
 
@@ -94,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.aero_model == "rotor_thrust":
             from .aero_model import RotorThrustModel
             aero = RotorThrustModel.from_params(json.loads(args.aero_params or "{}")).wrench
+        precompile()                 # every plant kernel compiled (or loaded) before the drives answer a SYNC
         drives = MockDriveSet(cfg, aero=aero, rt_priority=args.rt_priority)
     except (ConfigError, ValueError, OSError) as e:
         log.error("configuration error: %s", e)

@@ -4,8 +4,9 @@ Interfaces (``bus.interface`` in config/drives.yaml):
 
 - ``socketcan`` - the rig (``can0``), or ``vcan`` where the kernel has it;
 - ``udp_multicast`` - python-can's UDP multicast bus, *only* inside a private network namespace whose single link
-  is ``lo`` (the bring-up and the test harness create it, :mod:`hexaglide_drivers.netns`). Every process in the
-  namespace that joins the group sees every frame, as on a CAN bus; the kernel is the hub, no process relays;
+  is ``lo`` (the bring-up and the test harness create it, :mod:`hexaglide_drivers.netns`), or one where the group
+  is routed to ``lo``; the socket is pinned to ``lo`` as well (multicast interface and membership). Every process
+  in the namespace that joins the group sees every frame, as on a CAN bus; the kernel is the hub, no process relays;
 - ``remote`` - the python-can-remote websocket hub on 127.0.0.1 (``can_hub``), the fallback where namespaces are
   not permitted;
 - ``virtual`` - in-process python-can bus for unit tests.
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import ipaddress
 import socket
+import subprocess
 from typing import Any
 
 import can
@@ -54,13 +56,17 @@ def open_bus(cfg: BusConfig, **extra: Any) -> can.BusABC:
     kwargs.update(extra)
     if cfg.interface == "udp_multicast":
         check_multicast_group(cfg.channel)
-        if not only_loopback():
+        if not (only_loopback() or routed_to_loopback(cfg.channel)):
             raise TransportError(
                 "bus.interface udp_multicast: this process's network namespace has links other than lo "
-                f"({', '.join(n for _, n in socket.if_nameindex())}); the multicast group would leave the machine. "
-                "Run inside the session's private namespace (hil_session creates one) or use socketcan/remote.")
+                f"({', '.join(n for _, n in socket.if_nameindex())}) and the group {cfg.channel} is not routed to "
+                "lo; the multicast group could leave the machine. Run inside the session's private namespace "
+                "(hil_session creates one) or use socketcan/remote.")
         bus = can.Bus(**kwargs)
-        _grow_receive_buffer(bus)
+        sock = getattr(getattr(bus, "_multicast", None), "_socket", None)
+        if sock is not None:
+            _pin_to_loopback(sock, cfg.channel)
+            _grow_receive_buffer(sock)
         return bus
     try:
         return can.Bus(**kwargs)
@@ -68,10 +74,30 @@ def open_bus(cfg: BusConfig, **extra: Any) -> can.BusABC:
         raise TransportError(f"cannot open CAN bus {cfg.describe()}: {e}") from e
 
 
-def _grow_receive_buffer(bus: can.BusABC) -> None:
-    sock = getattr(getattr(bus, "_multicast", None), "_socket", None)
-    if sock is None:
+def routed_to_loopback(group: str) -> bool:
+    """True when the kernel routes ``group`` to ``lo`` in this namespace (``ip route get``)."""
+    try:
+        out = subprocess.run(["ip", "-o", "route", "get", group], capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return out.returncode == 0 and " dev lo " in f"{out.stdout} "
+
+
+def _pin_to_loopback(sock: socket.socket, group: str) -> None:
+    """Send and receive the group on ``lo`` only, whatever the routes say (IPv4)."""
+    if ipaddress.ip_address(group).version != 4:
         return
+    lo = socket.inet_aton("127.0.0.1")
+    grp = socket.inet_aton(group)
+    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, lo)
+    try:
+        sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, grp + lo)
+        sock.setsockopt(socket.IPPROTO_IP, socket.IP_DROP_MEMBERSHIP, grp + socket.inet_aton("0.0.0.0"))
+    except OSError:
+        pass                       # the membership python-can made is on lo already (a namespace with only lo)
+
+
+def _grow_receive_buffer(sock: socket.socket) -> None:
     for opt in (getattr(socket, "SO_RCVBUFFORCE", 33), socket.SO_RCVBUF):
         try:
             sock.setsockopt(socket.SOL_SOCKET, opt, UDP_RCVBUF_BYTES)

@@ -18,7 +18,7 @@ import numpy as np
 from hexaglide_drivers import cia402 as ds
 from hexaglide_drivers.shm import Layout, pop_texts, push_text
 
-from .controller import STATE_CODE, STATES, CycleRecord
+from .controller import STATE_CODE, STATES, CycleRecord  # noqa: F401  (re-exported for the adapter)
 from .setpoints import FEEDFORWARD_MODES, setpoint_capacity
 
 N = 6

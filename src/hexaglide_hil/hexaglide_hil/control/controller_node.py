@@ -39,7 +39,7 @@ from visualization_msgs.msg import MarkerArray
 
 from hexaglide_drivers.config import load_drive_config, parse_overrides
 from hexaglide_drivers.rt_process import RtChild
-from hexaglide_kinematics import load_robot
+from hexaglide_kinematics import load_robot, warmup
 from hexaglide_kinematics import names
 from hexaglide_kinematics import rotations as rot
 from hexaglide_kinematics.configio import ConfigError
@@ -86,6 +86,7 @@ class ControllerNode(Node):
             overrides["bus"] = {**overrides.get("bus", {}), **bus}
         self.dcfg = load_drive_config(self.p["drive_config"], overrides=overrides or None)
         self.robot = load_robot(self.cfg.robot_config, payload=self.cfg.include_payload)
+        warmup(self.robot)           # the first setpoint must not wait for a kernel to compile
         self.dt = float(self.dcfg.cycle_period)
         limits = self.cfg.slider_limits(self.robot)
         self.supervisor = Supervisor(self.robot, limits, self.cfg.supervisor, self.dt)
@@ -281,17 +282,26 @@ class ControllerNode(Node):
             self.timing.add(recs)
             self.tracking.add_forces(recs)
             self._last_rec = recs
+            self._publish_state_changes(recs)
         n, _ = core.region["status"].read(self._status_buf)
         if n == ch.STATUS_SIZE:
             self.status = ch.status_dict(self._status_buf)
-            state = self.status["state"]
-            text = self.text.get("reason", "")
-            if state != self._last_state:
-                self._last_state = state
-                self.pub_ctl_state.publish(String(data=f"{state}: {text}"))
             self._auto_step()
         if not core.alive():
             self._core_died()
+
+    def _publish_state_changes(self, recs: ch.Records) -> None:
+        """Every state the cycle went through (each record carries its cycle's state), on the latched topic."""
+        codes = recs.col("state")
+        changes = np.flatnonzero(np.diff(codes, prepend=-1.0 if not self._last_state else
+                                         float(ch.STATE_CODE[self._last_state])))
+        if changes.shape[0]:
+            self._read_text_status()
+        for k in changes:
+            state = ch.STATES[int(codes[k])]
+            reason = self.text.get("reason", "") if k == len(codes) - 1 else ""
+            self._last_state = state
+            self.pub_ctl_state.publish(String(data=f"{state}: {reason}" if reason else state))
 
     def _auto_step(self) -> None:
         """auto_home / auto_arm: one command at a time once the drives are configured."""
@@ -365,13 +375,16 @@ class ControllerNode(Node):
         lam = recs.rows[-1][ch.record_index("lam_meas")]
         self.pub_markers.publish(robot_markers(self.robot, lam, self._meas_pose, self.get_clock().now().to_msg()))
 
-    def _publish_diagnostics(self) -> None:
+    def _read_text_status(self) -> None:
         text = ch.read_text(self.core.region["status_text"], self._text_buf)
         if text:
             try:
                 self.text = json.loads(text)
             except ValueError:
                 pass
+
+    def _publish_diagnostics(self) -> None:
+        self._read_text_status()
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [self._diag_state(), self._diag_timing(), self._diag_setpoints(), self._diag_tracking()]

@@ -34,7 +34,7 @@ from hexaglide_drivers.master import DriveMaster
 from hexaglide_drivers.rt_process import EXIT_PEER_LOST, ParentWatch, attach_child
 from hexaglide_drivers.shm import LEVELS, push_text
 from hexaglide_drivers.transport import TransportError
-from hexaglide_kinematics import load_robot
+from hexaglide_kinematics import load_robot, warmup
 from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import unflatten
 
@@ -348,9 +348,7 @@ class Core:
 def warm_up(robot, ctl: Controller) -> None:
     """Run every physics call of the cycle once before arming (compiles the kernels; the first cycle then costs
     what the thousandth does)."""
-    warm = getattr(__import__("hexaglide_kinematics"), "warmup", None)
-    if callable(warm):
-        warm()
+    warmup(robot)
     pose = np.asarray(robot.home_pose, dtype=float)
     z = np.zeros(6)
     lam = robot.ik(pose)
