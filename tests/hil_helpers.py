@@ -12,6 +12,7 @@ from rosproc import params, wait_for
 
 W = 2 * np.pi * 0.7
 BASE = "hexaglide_base"
+TEST_NODE = "hexaglide_test_probe"          # the in-test node (RosTestNode) that publishes the setpoints
 
 
 def law1(robot, t, amp):
@@ -114,7 +115,8 @@ def start_rig(proc_manager, can_bus):
     # the test process publishes the setpoints beside its own rclpy node: a stream that arrives late on a loaded
     # machine is covered by its 300 ms preview (the setpoint supervision, not the cycle, is what it relaxes)
     ctl = proc_manager.start("hexaglide_hil", "controller", ros_args=params(
-        **can_bus.controller_params(), **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1}))
+        **can_bus.controller_params(), **{"supervisor.stall_timeout": 0.3, "supervisor.max_extrapolation": 0.1},
+        setpoint_publishers=[TEST_NODE]))
     return mock, ctl
 
 

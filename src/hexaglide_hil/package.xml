@@ -10,6 +10,7 @@
   <exec_depend>hexaglide_kinematics</exec_depend>
   <exec_depend>hexaglide_drivers</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-can</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -221,7 +221,8 @@ class DriveMaster:
         # nothing at all for max_missed_tpdo cycles - not even the echo of our own frames: the transport is gone
         self._silent_cycles = 0 if got else self._silent_cycles + 1
         if self._silent_cycles == self.cfg.max_missed_tpdo:
-            self._bus_failed(f"no frame received for {self._silent_cycles} cycles")
+            self._bus_failed(f"no frame received for {self._silent_cycles} cycles (the transport, or every drive, "
+                             f"is gone)")
 
     def _bus_failed(self, why: str) -> None:
         if not self.bus_error:

@@ -5,8 +5,8 @@ Interfaces (``bus.interface`` in config/drives.yaml):
 - ``socketcan`` - the rig (``can0``), or ``vcan`` where the kernel has it;
 - ``udp_multicast`` - python-can's UDP multicast bus, *only* inside a private network namespace whose single link
   is ``lo`` (the bring-up and the test harness create it, :mod:`hexaglide_drivers.netns`), or one where the group
-  is routed to ``lo``; the socket is pinned to ``lo`` as well (multicast interface and membership). Every process
-  in the namespace that joins the group sees every frame, as on a CAN bus; the kernel is the hub, no process relays;
+  is routed to ``lo`` (a test host with a link to another private namespace). Every process in the namespace
+  that joins the group sees every frame, as on a CAN bus; the kernel is the hub, no process relays;
 - ``remote`` - the python-can-remote websocket hub on 127.0.0.1 (``can_hub``), the fallback where namespaces are
   not permitted;
 - ``virtual`` - in-process python-can bus for unit tests.
@@ -65,7 +65,6 @@ def open_bus(cfg: BusConfig, **extra: Any) -> can.BusABC:
         bus = can.Bus(**kwargs)
         sock = getattr(getattr(bus, "_multicast", None), "_socket", None)
         if sock is not None:
-            _pin_to_loopback(sock, cfg.channel)
             _grow_receive_buffer(sock)
         return bus
     try:
@@ -81,20 +80,6 @@ def routed_to_loopback(group: str) -> bool:
     except (OSError, subprocess.TimeoutExpired):
         return False
     return out.returncode == 0 and " dev lo " in f"{out.stdout} "
-
-
-def _pin_to_loopback(sock: socket.socket, group: str) -> None:
-    """Send and receive the group on ``lo`` only, whatever the routes say (IPv4)."""
-    if ipaddress.ip_address(group).version != 4:
-        return
-    lo = socket.inet_aton("127.0.0.1")
-    grp = socket.inet_aton(group)
-    sock.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, lo)
-    try:
-        sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, grp + lo)
-        sock.setsockopt(socket.IPPROTO_IP, socket.IP_DROP_MEMBERSHIP, grp + socket.inet_aton("0.0.0.0"))
-    except OSError:
-        pass                       # the membership python-can made is on lo already (a namespace with only lo)
 
 
 def _grow_receive_buffer(sock: socket.socket) -> None:

@@ -126,6 +126,7 @@ class ControllerNode(Node):
             sub = self.create_subscription(msg_type, topic, cb, 1)
             self._setpoint_topics[sub.topic_name] = _type_name(msg_type)
         self._foreign: dict[str, str] = {}          # publisher (node) -> what is wrong with it
+        self._strangers: list[str] = []             # nodes publishing setpoints that are not allowed to
         self.create_timer(1.0, self._check_publishers)
         self.create_subscription(Bool, names.ESTOP, self._on_estop_topic, 10)
         # the service coroutines wait for the core's reply in a group of their own, so the timer that resolves
@@ -206,6 +207,12 @@ class ControllerNode(Node):
             self.get_logger().warning(f"setpoint rejected: {reason}")
 
     def _submit(self, sp: Setpoint) -> None:
+        if self._strangers:
+            self._refuse(f"refused while {', '.join(self._strangers)} publishes setpoints (not allowed)")
+            return
+        if self.status.get("state", "disarmed") in ("disarmed", "parked", "estop", "fault"):
+            self.supervisor._count("ignored_not_armed")     # only an armed rig takes setpoints
+            return
         v = self.validator.validate(sp)
         if not v.ok:
             if not v.reason.startswith(("ignored", "skipped")):
@@ -248,19 +255,31 @@ class ControllerNode(Node):
         self._submit(Setpoint(stamp, msg.header.frame_id, np.array([stamp]), pose[None, :], twist[None, :],
                               accel[None, :], received, "pose", published=info["source_timestamp"] * 1e-9))
 
+    def _allowed(self, namespace: str, name: str) -> bool:
+        allow = self.p["setpoint_publishers"]
+        full = f"{namespace.rstrip('/')}/{name}"
+        return "*" in allow or name in allow or full in allow
+
     def _check_publishers(self) -> None:
-        """Who publishes on the setpoint topics: a publisher of another message type is reported (DDS never
-        matches it, so its messages cannot arrive)."""
+        """Who publishes on the setpoint topics. A publisher of another message type is reported (DDS never
+        matches it, so its messages cannot arrive). A node outside ``setpoint_publishers`` makes every setpoint be
+        refused while it publishes: the rig stops jerk-limited and holds (default deny; see docs/faults.md)."""
         found: dict[str, str] = {}
+        strangers = []
         for topic, type_name in self._setpoint_topics.items():
             for info in self.get_publishers_info_by_topic(topic):
                 who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
                 if info.topic_type != type_name:
                     found[who] = f"a publisher of another message type on {topic} ({info.topic_type}, node {who})"
+                elif not self._allowed(info.node_namespace, info.node_name):
+                    strangers.append(who)
+                    found[who] = f"setpoints from {who} on {topic}: not an allowed setpoint publisher"
         for who, text in found.items():
             if self._foreign.get(who) != text:
                 self._refuse(text + ": ignored")
+                self.get_logger().error(text)
         self._foreign = found
+        self._strangers = sorted(set(strangers))
 
     # -------------------------------------------------------------------- records, replies, liveness
     def _drain(self) -> None:
@@ -435,10 +454,13 @@ class ControllerNode(Node):
         values = {f"setpoints_{k}": v for k, v in c.items()}
         values["last_rejection"] = self.supervisor.last_reason
         values.update({f"core_{k}": v for k, v in self.text.get("supervisor", {}).items()})
-        level = WARN if rejected and time.monotonic() - self._last_reject_log < 5.0 else OK
-        return self._status("setpoints", "hexaglide controller", level,
-                            f"{c.get('accepted', 0)} accepted, {rejected} rejected"
-                            + (f" (last: {self.supervisor.last_reason})" if rejected else ""), values)
+        values["refused_publishers"] = ", ".join(self._strangers) or "none"
+        level = ERROR if self._strangers else (
+            WARN if rejected and time.monotonic() - self._last_reject_log < 5.0 else OK)
+        msg = (f"refusing every setpoint: not allowed to publish: {', '.join(self._strangers)}" if self._strangers
+               else f"{c.get('accepted', 0)} accepted, {rejected} rejected"
+               + (f" (last: {self.supervisor.last_reason})" if rejected else ""))
+        return self._status("setpoints", "hexaglide controller", level, msg, values)
 
     def _diag_tracking(self) -> DiagnosticStatus:
         tr = self.tracking.summary()

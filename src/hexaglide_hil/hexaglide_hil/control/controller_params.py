@@ -87,4 +87,7 @@ NODE_PARAMS = (
           (0.1, 60.0)),
     Param("service_timeout", 30.0, "[s] a service answers 'no answer from the core' after this long", (1.0, 600.0)),
     Param("frame_prefix", "", "prefix of the TF frames of this rig (two rigs on one DDS domain)"),
+    Param("setpoint_publishers", ["sea_state", "sea_model", "replay"],
+          "nodes allowed to publish setpoints (a name, or /namespace/name); while any other node publishes on the "
+          "setpoint topics every setpoint is refused (DDS gives no publisher per message here); ['*'] = any"),
 )
