@@ -118,11 +118,13 @@ def plant_steps(robot, cycles: int) -> list[float]:
     return out[1:]
 
 
-def first_vs_thousandth() -> dict:
-    """In a fresh process after warmup(): the first control cycle (ik .. inverse dynamics) and the thousandth."""
+def first_vs_thousandth(warm: bool = True) -> dict:
+    """In a fresh process, with or without warmup(): the first control cycles (ik .. inverse dynamics) and the
+    thousandth."""
     from hexaglide_kinematics import load_robot, warmup
     robot = load_robot()
-    warmup(robot)
+    if warm:
+        warmup(robot)
     pose, twist, accel = law1(robot, 1000)
     lam = robot.ik(pose)
     t = []
@@ -135,7 +137,7 @@ def first_vs_thousandth() -> dict:
         robot.fk_solve(lam[k], pose[k - 1])
         robot.inverse_dynamics(p, tw, ac)
         t.append((time.perf_counter_ns() - t0) / 1e3)
-    return {"first": t[0], "thousandth": t[999], "median": float(np.median(t))}
+    return {"first": t[0], "second": t[1], "thousandth": t[999], "median": float(np.median(t))}
 
 
 def startup(cache: str) -> dict:
@@ -193,6 +195,7 @@ def main() -> int:
     args = ap.parse_args()
     if args.worker:
         res = {"measure": lambda: measure(args.cycles, args.batch), "first": first_vs_thousandth,
+               "first_cold": lambda: first_vs_thousandth(False),
                "startup": lambda: startup(os.environ.get("NUMBA_CACHE_DIR", ""))}[args.worker]()
         Path(args.json).write_text(json.dumps(res))
         return 0
@@ -216,9 +219,10 @@ def main() -> int:
     print(f"  {'batch inverse dynamics':30s} {new['batch_per_s']:10.0f} poses/s on one core{b_old}  target >= "
           f"{BATCH_TARGET:.0f}: {'met' if new['batch_per_s'] >= BATCH_TARGET else 'MISSED'}")
     print(row("mock plant step (250 Hz, 4 sub)", new["plant"], old["plant"] if old else None, target=TARGETS["plant"]))
-    f = worker("first", SRC, [])
-    print(f"  first cycle after warmup(): {f['first']:.1f} us; thousandth {f['thousandth']:.1f} us; median of 1000 "
-          f"{f['median']:.1f} us")
+    f, f0 = worker("first", SRC, []), worker("first_cold", SRC, [])
+    print(f"  fresh process, first cycle after warmup(): {f['first']:.1f} us, second {f['second']:.1f} us, "
+          f"thousandth {f['thousandth']:.1f} us (median of 1000: {f['median']:.1f} us); without warmup() the first "
+          f"cycle takes {f0['first'] / 1e3:.1f} ms (kernels loaded from the cache on first use)")
     if not args.no_startup:
         with tempfile.TemporaryDirectory() as cache:
             cold = worker("startup", SRC, [], {"NUMBA_CACHE_DIR": cache})

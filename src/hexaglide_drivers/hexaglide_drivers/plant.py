@@ -75,7 +75,7 @@ class PlantParams:
         m = Section(cfg.mock, where, "mock")
         if m.has("mechanism_refresh"):
             warnings.warn(f"{where}: mock.mechanism_refresh is obsolete and ignored: the plant evaluates the exact "
-                          f"forward dynamics every sub-step", DeprecationWarning, stacklevel=2)
+                          f"forward dynamics every sub-step", FutureWarning, stacklevel=2)
         sv, mo, be, fr = m.section("servo"), m.section("motor"), m.section("belt"), m.section("friction")
         sc = cfg.scaling
         red = (2.0 * math.pi / sc.feed_constant) ** 2      # pulley-side rotary inertia -> slider mass
