@@ -101,3 +101,10 @@ def test_end_stop_clamps_and_counts():
     assert plant.end_stop_hits == 1
     np.testing.assert_array_equal(plant.lam, plant.lam_max)
     np.testing.assert_array_equal(plant.lamd, 0.0)
+
+
+def test_obsolete_mechanism_refresh_key_warns():
+    import pytest
+    with pytest.warns(FutureWarning, match="mechanism_refresh is obsolete"):
+        plant, _ = _plant(mechanism_refresh=0.02)
+    assert plant.full
