@@ -90,8 +90,9 @@ def recorded_bag(path: Path) -> tuple[dict[str, list[int]], dict[str, str]]:
 
 
 class Receiver:
-    """Subscriptions to the played topics and /clock; keeps (source timestamp [ns]) per message and
-    (source timestamp, bag time) per clock tick."""
+    """Subscriptions to the played topics and /clock; keeps the source timestamp [ns] per message and (source
+    timestamp, bag time) per clock tick, moved onto the steady clock with the wall-to-steady offset read in the
+    callback (this machine's wall clock is slewed and can step; replay schedules on the steady clock)."""
 
     def __init__(self, node, types: dict[str, str]):
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -106,13 +107,15 @@ class Receiver:
 
     def _cb(self, topic):
         def cb(msg, info):
+            off = time.monotonic_ns() - time.time_ns()
             with self.lock:
-                self.msgs[topic].append(int(info['source_timestamp']))
+                self.msgs[topic].append(int(info['source_timestamp']) + off)
         return cb
 
     def _on_clock(self, msg, info):
+        off = time.monotonic_ns() - time.time_ns()
         with self.lock:
-            self.clock.append((int(info['source_timestamp']), msg.clock.sec * 1_000_000_000 + msg.clock.nanosec))
+            self.clock.append((int(info['source_timestamp']) + off, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec))
 
 
 def stats(x_ms: np.ndarray) -> str:

@@ -92,7 +92,9 @@ def bags(tmp_path_factory):
 
 class Arrivals:
     """Subscriptions on a RosTestNode recording (source timestamp [s] set by the replaying publisher's middleware,
-    message), so the test's own executor delays do not enter the timing check."""
+    message), so the test's own executor delays do not enter the timing check. The source timestamp (wall clock) is
+    moved onto the steady clock with the wall-to-steady offset read in the callback: this machine's wall clock is
+    slewed (measured 0.5 %) and was seen to step by seconds, the steady clock is what replay schedules on."""
 
     def __init__(self, rt, topics, msg_type=PoseStamped, best_effort=()):
         self.lock = threading.Lock()
@@ -103,8 +105,9 @@ class Arrivals:
 
     def _cb(self, topic):
         def cb(msg, info):
+            steady_minus_wall = time.monotonic() - time.time()
             with self.lock:
-                self.got[topic].append((info['source_timestamp'] / 1e9, msg))
+                self.got[topic].append((info['source_timestamp'] / 1e9 + steady_minus_wall, msg))
         return cb
 
     def wait(self, topic, n, timeout=60.0):
@@ -325,7 +328,11 @@ def test_replay_qos_override_file_and_exact_topics(proc_manager, bags, tmp_path)
         p = _replay(proc_manager, bags['own'], '--topics', SP, STATE, MEAS, '--exclude-topics', STATE,
                     '--qos-profile-overrides-path', over, '--start-offset', 0.5, '--playback-duration', 0.3)
         rt.wait_for_publishers(SP)
-        info = [i for i in rt.node.get_publishers_info_by_topic(SP) if i.node_name == 'replay']
+        info = []
+        end = time.monotonic() + 20                  # (the node name arrives with the ROS graph, after DDS discovery)
+        while not info and time.monotonic() < end:
+            info = [i for i in rt.node.get_publishers_info_by_topic(SP) if i.node_name == 'replay']
+            time.sleep(0.05)
         assert info and info[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
         # (depth is not in the discovery data; deadline is)
         assert info[0].qos_profile.durability.name == 'TRANSIENT_LOCAL'
