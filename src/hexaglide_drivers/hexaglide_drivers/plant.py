@@ -107,12 +107,12 @@ class PlantParams:
         return p
 
 
-@kernel
+@kernel(inline=True)
 def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
 
 
-@kernel
+@kernel(inline=True)
 def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 

@@ -83,13 +83,19 @@ if numba is not None:
         _impl_class = _KernelCacheImpl
 
 
-def kernel(fn: F) -> F:
-    """Compile ``fn`` with numba (nopython, numpy error model: x/0 gives inf/nan like numpy), cached on disk."""
+def kernel(fn: F | None = None, *, inline: bool = False):
+    """Compile ``fn`` with numba, cached on disk: nopython, numpy error model (x/0 gives inf/nan like numpy), FMA
+    contraction allowed (results differ from the plain-Python path by rounding only, ~1e-16 relative); no other
+    fast-math, so NaN and inf keep their meaning. ``@kernel(inline=True)``: a small helper that numba inlines into
+    every caller (per-chain terms of the hot loops)."""
+    if fn is None:
+        return lambda f: kernel(f, inline=inline)
     if numba is None:
         _say_once("numba is not installed: the physics-core kernels run as plain Python (about 100x slower); "
                   "pip install numba (requirements.lock)")
         return fn
-    disp = numba.njit(cache=False, error_model="numpy")(fn)
+    disp = numba.njit(cache=False, error_model="numpy", fastmath={"contract"},
+                      inline="always" if inline else "never")(fn)
     if not isinstance(disp, Dispatcher):          # NUMBA_DISABLE_JIT=1: numba returned fn itself
         return disp
     try:

@@ -7,7 +7,7 @@ from ..jit import kernel
 from .layout import INV_LEN2, LEG_J, LEG_M, LEG_S, UX, UY, UZ
 
 
-@kernel
+@kernel(inline=True)
 def leg_normal_force(c: np.ndarray, ex: float, ey: float, ez: float, qx: float, qy: float, qz: float, lamdd: float,
                      gx: float, gy: float, gz: float) -> tuple:
     """Newton-Euler of one leg about its U-joint centre -> the platform's force on the leg normal to it at B_i.
@@ -26,7 +26,7 @@ def leg_normal_force(c: np.ndarray, ex: float, ey: float, ez: float, qx: float, 
     return (My * ez - Mz * ey) * il2, (Mz * ex - Mx * ez) * il2, (Mx * ey - My * ex) * il2, Lx, Ly, Lz
 
 
-@kernel
+@kernel(inline=True)
 def body_wrench(R: tuple, twist: np.ndarray, accel: np.ndarray, kg: np.ndarray, o: int, gx: float, gy: float,
                 gz: float) -> tuple:
     """Wrench about the TCP that moves a rigid body (eq. 3.10-3.15: T_1 X-dd + T_2), base frame.

@@ -16,7 +16,7 @@ from . import limits as kl
 from .layout import W_BX, W_DISC, W_EX, W_LAM, W_LAMD, W_LAMDD
 
 
-@kernel
+@kernel(inline=True)
 def _row(a: np.ndarray, i: int):
     return a[i] if a.shape[0] > 1 else a[0]
 

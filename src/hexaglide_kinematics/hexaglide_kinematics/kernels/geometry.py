@@ -15,13 +15,13 @@ from .layout import (AX, AY, AZ, BPX, BPY, BPZ, BRANCH, LEN2, UX, UY, UZ, W_BX, 
                      W_EDDY, W_EDDZ, W_EDX, W_EDY, W_EDZ, W_EX, W_EY, W_EZ, W_LAM, W_LAMD, W_LAMDD)
 
 
-@kernel
+@kernel(inline=True)
 def safe_sqrt(x: float) -> float:
     """sqrt that gives NaN for a negative argument (a leg that cannot reach) in both execution paths."""
     return math.sqrt(x) if x >= 0.0 else math.nan
 
 
-@kernel
+@kernel(inline=True)
 def rotation(roll: float, pitch: float, yaw: float) -> tuple:
     """Row-major R = Rz(yaw) Ry(pitch) Rx(roll) about the fixed axes (App. B)."""
     ca, sa, cb, sb = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
@@ -55,7 +55,7 @@ def rotvec_rotation(R: tuple, dwx: float, dwy: float, dwz: float) -> tuple:
             e6 * R[0] + e7 * R[3] + e8 * R[6], e6 * R[1] + e7 * R[4] + e8 * R[7], e6 * R[2] + e7 * R[5] + e8 * R[8])
 
 
-@kernel
+@kernel(inline=True)
 def chain_ik(c: np.ndarray, R: tuple, px: float, py: float, pz: float) -> tuple:
     """IK of one chain (c = its chain-table row): eq. 2.4 d = p + R b' - a, eq. 2.8 for any rail direction
     (lambda = d.u + h sqrt(l^2 - |d|^2 + (d.u)^2)), eq. 2.16 e = l n = d - lambda u.
@@ -70,7 +70,7 @@ def chain_ik(c: np.ndarray, R: tuple, px: float, py: float, pz: float) -> tuple:
     return lam, dx - lam * c[UX], dy - lam * c[UY], dz - lam * c[UZ], bx, by, bz, disc
 
 
-@kernel
+@kernel(inline=True)
 def chain_velocity(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float,
                    twist: np.ndarray) -> tuple:
     """Slider velocity lamd = e.v_B / e.u (eq. 2.18, the row of J^-1 times S-dot) and e-dot = v_B - lamd u.
@@ -82,7 +82,7 @@ def chain_velocity(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by
     return lamd, vBx - lamd * c[UX], vBy - lamd * c[UY], vBz - lamd * c[UZ], inv_eu
 
 
-@kernel
+@kernel(inline=True)
 def chain_accel(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, edx: float,
                 edy: float, edz: float, inv_eu: float, twist: np.ndarray, accel: np.ndarray) -> tuple:
     """Slider acceleration from |e|^2 = l^2 differentiated twice (eq. 2.19 in closed form): lamdd =
@@ -98,7 +98,7 @@ def chain_accel(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: f
     return lamdd, aBx - lamdd * c[UX], aBy - lamdd * c[UY], aBz - lamdd * c[UZ]
 
 
-@kernel
+@kernel(inline=True)
 def chain_rates(c: np.ndarray, ex: float, ey: float, ez: float, bx: float, by: float, bz: float, twist: np.ndarray,
                 accel: np.ndarray) -> tuple:
     """Slider velocity and acceleration (eq. 2.18, 2.19): :func:`chain_velocity` then :func:`chain_accel`.

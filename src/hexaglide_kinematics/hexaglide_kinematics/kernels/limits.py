@@ -18,19 +18,19 @@ from .layout import (AX, AY, AZ, HX, HY, HZ, INV_LEN, LAM_MAX, LAM_MIN, M_COND, 
 from .linalg import gram_extreme_eigenvalues
 
 
-@kernel
+@kernel(inline=True)
 def angle_between(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> float:
     """Angle between unit vectors, accurate near 0: atan2(|a x b|, a.b)."""
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
 
 
-@kernel
+@kernel(inline=True)
 def _clip01(x: float) -> float:
     return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)      # NaN stays NaN (as np.clip)
 
 
-@kernel
+@kernel(inline=True)
 def segment_distance(p1x: np.ndarray, p1y: np.ndarray, p1z: np.ndarray, q1x: np.ndarray, q1y: np.ndarray,
                      q1z: np.ndarray, p2x: np.ndarray, p2y: np.ndarray, p2z: np.ndarray, q2x: np.ndarray,
                      q2y: np.ndarray, q2z: np.ndarray) -> float:

@@ -21,13 +21,13 @@ NQ = 11                 # lamd, lamdd, tau, F_Ay, F_Az, T_Ax, T_Ay, T_Az, U_forc
 MARGIN_SPANS = ((M_REACH, 6), (M_LOW, 6), (M_HIGH, 6), (M_UJ, 6), (M_PJ, 6), (M_DIST, 15), (M_COND, 1))
 
 
-@kernel
+@kernel(inline=True)
 def _more(v: float, best: float) -> bool:
     """v replaces the running maximum ``best`` (NaN: nothing seen yet)."""
     return v == v and (best != best or v > best)
 
 
-@kernel
+@kernel(inline=True)
 def _less(v: float, best: float) -> bool:
     return v == v and (best != best or v < best)
 
