@@ -27,15 +27,53 @@ SYSTEM_ROS_PIP_PKGS=(numpy==2.4.6 PyYAML==6.0.3 ruckig==0.19.4 python-can==4.6.1
                      canopen==2.4.1 rosbags==0.11.9 mcap==1.6.0 mcap-ros2-support-fast==0.8.0 matplotlib==3.11.2
                      tqdm==4.70.1 pytest==9.2.0 pytest-timeout==2.4.0)
 
+# Interface packages the project needs that a PyPI ROS 2 install lacks (no wheel exists): their definitions live in
+# src/vendor/<pkg> (same definitions as the upstream packages, so the type hashes are Jazzy's) and are built into
+# ros2_ws/install only when no prefix of the system provides the package (docs/setup.md).
+VENDORED_INTERFACES=(tf2_msgs canopen_interfaces)
+
+vendored_base_paths() {
+    # $@: prefixes the system provides (venv root or /opt/ros/jazzy + AMENT_PREFIX_PATH); prints colcon base paths
+    local pkg prefix found
+    for pkg in "${VENDORED_INTERFACES[@]}"; do
+        found=0
+        for prefix in "$@"; do
+            [[ -n "$prefix" && "$prefix" != "$WS/install"* ]] || continue
+            [[ -e "$prefix/share/ament_index/resource_index/packages/$pkg" ]] && { found=1; break; }
+        done
+        if ((found)); then
+            say "$pkg: provided by $prefix (not built)" >&2
+        else
+            echo "$ROOT/src/vendor/$pkg"
+        fi
+    done
+}
+
+fix_wheel_cmake_paths() {
+    # The ROS wheels' *.cmake files carry the build host's Python and numpy include paths; point them at this venv
+    # (idempotent; only files that still hold the build host's paths are rewritten).
+    local py_inc np_inc files
+    py_inc="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
+    np_inc="$("$VENV/bin/python" -c 'import numpy; print(numpy.get_include())')"
+    mapfile -t files < <(grep -rl --include='*.cmake' '/opt/python/cp311-cp311' "$VENV/share" 2>/dev/null || true)
+    ((${#files[@]})) || return 0
+    sed -i -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$np_inc#g" \
+           -e "s#/opt/python/cp311-cp311/include/python3.11#$py_inc#g" "${files[@]}"
+    say "rewrote the build host's include paths in ${#files[@]} cmake files of the ROS wheels"
+}
+
 colcon_build() {
-    # $1: colcon executable. Several people may build in one tree at once: retry a failed build once.
+    # $1: colcon executable, then the extra base paths (vendored interfaces). Several people may build in one tree
+    # at once: retry a failed build once.
+    local colcon="$1"; shift
     [[ "${HEXAGLIDE_SKIP_BUILD:-0}" == 1 ]] && { say "colcon build skipped (HEXAGLIDE_SKIP_BUILD=1)"; return 0; }
-    say "colcon build in ros2_ws ..."
+    say "colcon build in ros2_ws ${*:+(with ${*##*/})} ..."
     local t0=$SECONDS logf
     logf="$(mktemp "${TMPDIR:-/tmp}/hexaglide_colcon.XXXXXX")"
     local attempt
     for attempt in 1 2; do
-        if (cd "$WS" && "$1" build --event-handlers console_cohesion- summary+ >"$logf" 2>&1); then
+        if (cd "$WS" && "$colcon" build --base-paths src "$@" --event-handlers console_cohesion- summary+ \
+                >"$logf" 2>&1); then
             grep -E "^Summary|packages? finished" "$logf" | sed 's/^/[setup]   /' || true
             rm -f "$logf"
             say "colcon build done in $((SECONDS - t0)) s -> ros2_ws/install"
@@ -67,7 +105,9 @@ if [[ "${HEXAGLIDE_USE_SYSTEM_ROS:-0}" == 1 ]]; then
         echo "        python3 -m pip install --user --break-system-packages ${SYSTEM_ROS_PIP_PKGS[*]}" >&2
         exit 1
     fi
-    colcon_build colcon
+    IFS=: read -r -a sys_prefixes <<<"${AMENT_PREFIX_PATH:-$ROS_DIR}"
+    mapfile -t extra < <(vendored_base_paths "$ROS_DIR" "${sys_prefixes[@]}")
+    colcon_build colcon "${extra[@]}"
     exit 0
 fi
 if [[ -f "$ROS_DIR/setup.bash" ]]; then
@@ -114,4 +154,8 @@ fi
 
 # colcon must run under the venv's Python: installed executables get its shebang.
 export VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH"
-colcon_build "$VENV/bin/colcon"
+fix_wheel_cmake_paths
+mapfile -t extra < <(vendored_base_paths "$VENV")
+# ament_cmake packages (the vendored interfaces) find the wheels' share/, lib/, include/ at the venv root
+export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
+colcon_build "$VENV/bin/colcon" "${extra[@]}"
