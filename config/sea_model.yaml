@@ -87,14 +87,15 @@ sea_model:
       engage: 0.003             # first added when the loop takes more than this
       release_margin: 0.01      # released once the DoF decays with this much to spare
       source_margin: 0.005      # the aero input is the source: it supplies this much more than the DoF dissipates
-      growth: 4.0               # ... and the DoF's band energy grew x this within
-      growth_span: 2.0          # this many averaging windows, span after span (sustain): damping engages
+      growth: 4.0               # ... and the DoF's band energy grew x this in each of the last two spans of
+      growth_span: 2.0          # this many averaging windows, not decelerating (sustain): damping engages
       sustain: 0.6
       growth_stop: 16.0         # growing x this with the damping at max_damping -> jerk-limited stop
       window_periods: 3.0       # energy-flow averaging window in natural periods of the DoF
       max_window: 15.0          # [s] cap of that window
       settle_time: 10.0         # [s] after the wave and aero ramp-ins before the energy watch decides
-      min_amplitude: [0.001, 0.002]   # [m, rad] model scale: a DoF moving less is not judged
+      min_amplitude: [0.002, 0.004]   # [m, rad] model scale: a DoF moving less is not judged (the balance noise
+                                      # drives the lightly damped lateral modes to ~1 mm / 3-5 mrad)
       force_warn: 0.6           # predicted peak slider force / max force beyond this -> WARN
       force_stop: 0.75          # ... beyond this -> jerk-limited stop (before the drives' force clamp)
       force_limit: 0.0          # [N] slider force clamp; 0 = config/drives.yaml drives.max_force

@@ -203,10 +203,10 @@ def test_injected_payload_error_and_doubled_delay_the_supervisor_damps(oc4, robo
     damp = [(t, e) for t, e in rec.events if e.startswith("supervisor damping")]
     assert damp and "pumped energy" in damp[0][1]
     assert force.max() < 800.0                      # below 80 % of drives.max_force
-    t0 = damp[0][0]
-    assert roll[rec.t > 80.0].max() < 0.5 * roll[(rec.t > t0 - 10) & (rec.t < t0 + 10)].max()
+    last = roll[rec.t > 80.0].max()
+    assert last < 0.5 * roll.max()                  # decaying again after the damping engaged
     rec_u, _, roll_u = _injected_loop(oc4, robot, 0.2, 2.0, False, 90.0)
-    assert roll_u[rec_u.t > 70.0].max() > 3.0 * roll[rec.t > 70.0].max()
+    assert roll_u[rec_u.t > 80.0].max() > 3.0 * last
 
 
 @pytest.mark.parametrize("supervised", [True, False])

@@ -8,8 +8,9 @@
 * :class:`HilLoopSim` -- the sea model inside a stand-in rig with the loop's timing (docs/sea_model.md): published
   batches every ``1 / publish_rate``, a controller sampling them ``command_lead`` ahead on its SYNC grid after a
   transport delay, a rig following the command ``servo_lag`` late, a balance measuring thrust + payload inertia and
-  weight ``balance_delay`` before its stamp at ``wrench_rate``, the compensation with a (possibly wrong) payload and
-  a command shift, the wrench entering the model ``wrench_transport`` after its stamp. Slider forces of the rig's
+  weight ``balance_delay`` before its stamp at ``wrench_rate`` (plus seeded noise), the compensation with a
+  (possibly wrong) payload and a command shift waiting for the 50 Hz command stream as the node does, the wrench
+  entering the model ``wrench_transport`` after its stamp, the node's timing estimators once a second. Slider forces of the rig's
   motion (``robot.inverse_dynamics``, thrust included) are recorded for the force-clamp checks.
 * :func:`motion_stats`, :func:`compare_motion` -- surge, heave and pitch standard deviation, spectral peak frequency
   and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline

@@ -11,8 +11,8 @@ frequency (so that the mean thrust's work on a slow drift does not count):
   ``c / (2 M omega)``. Judged only while the DoF moves more than ``min_amplitude`` and ``settle_time`` after the
   wave and aero ramp-ins.
 * **damps** when the loop pumps the DoF: the aero input supplies more than the DoF dissipates
-  (``zeta_loop < -(zeta_own + source_margin)``) *and* the DoF's band energy grew by ``growth`` within
-  ``growth_span`` windows, span after span (``sustain``). Energy flow alone cannot tell an external force from a
+  (``zeta_loop < -(zeta_own + source_margin)``) *and* the DoF's band energy grew by ``growth`` in each of the last
+  two spans of ``growth_span`` windows, not decelerating (``sustain``). Energy flow alone cannot tell an external force from a
   feedback (a stationary forced response takes in what it dissipates, a forced build-up takes in more); the
   sustained exponential growth can: a forced build-up decelerates, an unstable mode does not. It then adds damping
   ``zeta_sup`` to that DoF (a force ``-2 zeta_sup omega_n M v`` in the model), raised at ``damping_rate`` per second
@@ -55,14 +55,14 @@ class SupervisorConfig:
     engage: float = 0.003              # damping is first added when the loop takes more than this beyond the target
     source_margin: float = 0.005       # the aero input is the source when it supplies this much more than the DoF
                                        # dissipates (zeta_loop < -(own + margin))
-    growth: float = 4.0                # damping engages when the DoF's band energy grew by this factor over
-    growth_span: float = 2.0           # this many averaging windows while the aero input was the source
+    growth: float = 4.0                # damping engages when the DoF's band energy grew by this factor in each of the
+    growth_span: float = 2.0           # last two spans of this many averaging windows, the aero input the source
     growth_stop: float = 16.0          # ... and the motion is stopped when it grows this much with the damping at max
     sustain: float = 0.6               # growth counts as sustained when this span's factor >= sustain x the last's
     settle_time: float = 10.0          # [s] after the ramp-ins (waves, aero) before the energy watch decides
     window_periods: float = 3.0        # averaging window of the energy flow, in natural periods of the DoF
     max_window: float = 15.0           # [s] cap of that window (model scale)
-    min_amplitude: tuple[float, float] = (0.001, 0.002)   # [m, rad] model scale: below, no decision
+    min_amplitude: tuple[float, float] = (0.002, 0.004)   # [m, rad] model scale: below, no decision
     force_stop: float = 0.75           # predicted slider force / drives.max_force beyond this -> stop
     force_warn: float = 0.6            # ... beyond this -> WARN
 
@@ -219,7 +219,7 @@ class LoopSupervisor:
             g = self.growth[j]
             # sustained: an instability grows exponentially (the same factor span after span); the build-up of a
             # forced response from rest decelerates as it approaches its level
-            sustained = g >= c.growth and g >= c.sustain * self.growth_prev[j]
+            sustained = g >= c.growth and self.growth_prev[j] >= c.growth and g >= c.sustain * self.growth_prev[j]
             if self.zeta_sup[j] == 0.0:
                 if source[j] and sustained and need[j] > c.engage:
                     self.n_damp_events += 1
@@ -278,6 +278,7 @@ class LoopSupervisor:
             "predicted_force_ratio_max": f"{self.force_ratio_max:.3f}",
             "supervisor_damping_events": str(self.n_damp_events),
             "supervisor_energy_growth": " ".join(f"{g:.2f}" for g in self.growth),
+            "supervisor_energy_growth_prev": " ".join(f"{g:.2f}" for g in self.growth_prev),
         }
 
 
@@ -316,6 +317,10 @@ class LoopStatus:
             self.last_change_t = t
             self.state = new
         return changed
+
+    def restart_clock(self) -> None:
+        """The model time restarts (sea model reset): the account goes on from the next update."""
+        self._t = None
 
     def status(self) -> dict[str, str]:
         total = self.closed_s + self.open_s

@@ -155,7 +155,6 @@ class SeaModelNode(Node):
         tw, tmax = float(values["compensation.timing_window"]), float(values["compensation.timing_max"])
         self.timing_cmd = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
         self.timing_pub = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
-        self.pub_hist_t = None
         self._apply_delays: deque = deque(maxlen=101)
         self._wrench_dt: deque = deque(maxlen=101)
         self._last_wrench_stamp: float | None = None
@@ -476,7 +475,7 @@ class SeaModelNode(Node):
         self.timing_cmd.clear()
         self.timing_pub.clear()
         self._last_wrench_stamp = None
-        self.loop_status._t = None        # model time restarts at 0; the closed/open account goes on
+        self.loop_status.restart_clock()   # model time restarts at 0; the closed/open account goes on
         response.success = True
         response.message = "sea model restarted from rest at the mean pose"
         return response
