@@ -50,6 +50,7 @@ setup(
             'report = hexaglide_hil.recording.report:main',
             'reindex = hexaglide_hil.recording.reindex:main',
             'hil_session = hexaglide_hil.bringup.hil_session:main',
+            'robot_state = hexaglide_hil.control.robot_state:main',
         ],
     },
 )

@@ -43,6 +43,7 @@ setup(
         'console_scripts': [
             'design_study = hexaglide_kinematics.design_study:main',
             'ik_solver = hexaglide_kinematics.ik_node:main',
+            'hexaglide_urdf = hexaglide_kinematics.description:main',
         ],
     },
 )
