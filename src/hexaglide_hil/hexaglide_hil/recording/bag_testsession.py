@@ -26,7 +26,7 @@ from typing import Any, Optional
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from builtin_interfaces.msg import Time
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -43,7 +43,7 @@ CYCLE_TOPICS = {
     '/hexaglide/sliders/state': JointState,
     '/hexaglide/sliders/command': JointState,
     '/hexaglide/sliders/feedforward': JointState,
-    '/hexaglide/tracking_error': TwistStamped,
+    '/hexaglide/tracking_error': PoseStamped,
     '/hexaglide/balance/wrench': WrenchStamped,
 }
 BEST_EFFORT = {'/hexaglide/balance/wrench'}
@@ -105,6 +105,19 @@ def motion(n: int, rate: float, seed: int = 1, rest: float = 0.0, delay: int = 2
     out['force'] = out['tau_ff'] + rng.normal(0, 2.0, out['tau_ff'].shape)
     return out
 
+
+
+def _relative(p_ref, q_ref, p_meas, q_meas):
+    """(position, quaternion x y z w) of the measured pose in the reference frame: R_ref^T (p_m - p_r), q_ref^-1 q_m."""
+    def qmul(a, b):
+        ax, ay, az, aw = a
+        bx, by, bz, bw = b
+        return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                         aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])
+    qi = np.array([-q_ref[0], -q_ref[1], -q_ref[2], q_ref[3]]) / float(np.dot(q_ref, q_ref))
+    d = np.asarray(p_meas, float) - np.asarray(p_ref, float)
+    v = qmul(qmul(qi, np.array([d[0], d[1], d[2], 0.0])), np.asarray(q_ref, float))
+    return v[:3], qmul(qi, np.asarray(q_meas, float))
 
 class SessionPublisher:
     """Publishes precomputed cycles on a node; catches up when the timer is late so counts are exact."""
@@ -188,11 +201,12 @@ class SessionPublisher:
                             effort=[float(v) for v in eff])
             js.header.stamp = now
             self._send(topic, js)
-        te = TwistStamped()
-        te.header.stamp, te.header.frame_id = now, 'hexaglide_base'
-        e = meas - sp                   # measured - commanded, as the controller publishes it
-        te.twist.linear.x, te.twist.linear.y, te.twist.linear.z = (float(v) for v in e[:3])
-        te.twist.angular.x, te.twist.angular.y, te.twist.angular.z = (float(v) for v in e[3:])
+        te = PoseStamped()              # the measured TCP pose in the commanded TCP frame, as the controller sends it
+        te.header.stamp, te.header.frame_id = now, 'hexaglide_platform_reference'
+        pos, quat = _relative(sp[:3], qc, meas[:3], qm)
+        te.pose.position.x, te.pose.position.y, te.pose.position.z = (float(v) for v in pos)
+        te.pose.orientation.x, te.pose.orientation.y, te.pose.orientation.z, te.pose.orientation.w = (
+            float(v) for v in quat)
         self._send('/hexaglide/tracking_error', te)
         wr = WrenchStamped()
         wr.header.stamp, wr.header.frame_id = now, 'hexaglide_platform'
@@ -206,7 +220,7 @@ class SessionPublisher:
     def _diagnostics(self, k: int, now: Any) -> None:
         arr = DiagnosticArray()
         arr.header.stamp = now
-        timing = DiagnosticStatus(level=DiagnosticStatus.OK, name='hexaglide/controller/timing',
+        timing = DiagnosticStatus(level=DiagnosticStatus.OK, name='controller: timing',
                                   message='cycle timing', hardware_id='bag_testsession')
         timing.values = [KeyValue(key='cycles', value=str(k)), KeyValue(key='missed_deadlines', value=str(self.missed)),
                          KeyValue(key='period_p50_ms', value=f'{1e3 / self.rate:.3f}'),

@@ -11,7 +11,7 @@ import numpy as np
 
 from .report_metrics import sea_time
 from .session_data import (DOF, ERR_DOF, EXPECTED, SLIDERS, STATE_ORDER, T_ERR, T_STATE, T_WRENCH, TIMING_STATUS,
-                           WRENCH_DOF, Limits, Session)
+                           TRACKING_STATUS, WRENCH_DOF, Limits, Session)
 
 #: campaign keys shown first, in this order (then any other custom_data key)
 CAMPAIGN_ROWS = ('note', 'session', 'started_utc', 'git_revision', 'robot_config', 'robot_config_hash',
@@ -29,7 +29,7 @@ def _summarize(s: Session, lim: Limits) -> dict[str, Any]:
     out: dict[str, Any] = {'duration_s': s.duration, 'missing': list(s.missing), 'wrong_type': list(s.wrong_type)}
     if s.error is not None:
         e = s.error[1]
-        # the controller stamps its state into header.frame_id: judge tracking only while 'tracking'
+        # judge tracking only while the controller was 'tracking' (controller/state, or the old header.frame_id)
         if s.error_source == T_ERR and 'tracking' in s.error_states:
             e = e[np.array([st == 'tracking' for st in s.error_states])]
             out['error_samples'] = f'{len(e)} samples while the controller was tracking'
@@ -89,13 +89,15 @@ def write_markdown(s: Session, summ: dict[str, Any], lim: Limits, out: Path, plo
                     f'- bag: `{s.bag}`, duration {s.duration:.1f} s, {sum(c for _, c in s.topics.values())} messages '
                     f'on {len(s.topics)} topics',
                     f'- setpoint from `{s.setpoint_source or "none"}`, tracking error '
-                    f'{"from `" + s.error_source + "`" if s.error_source == T_ERR else (s.error_source or "not available")}',
+                    f'{"from `" + s.error_source + "`" if s.error_source == T_ERR else (s.error_source or "not available")}'
+                    + (f' (the measured TCP pose in `{s.error_frame}`: position error in the commanded TCP frame, '
+                       f'rotation vector of R_cmd^T R_meas)' if s.error_frame else ''),
                     f'- limits: {lim.source}' + ('' if lim.f_max is not None else '; no force limit known '
                                                  '(pass --force-limit)'), '']
     L += ['## Campaign', ''] + campaign_table([s]) + ['']
     if s.missing or s.wrong_type:
         L += ['## Missing topics', '']
-        L += [f'- `{t}` ({EXPECTED[t]}) not in the bag' for t in s.missing]
+        L += [f'- `{t}` ({EXPECTED[t] if isinstance(EXPECTED[t], str) else " or ".join(EXPECTED[t])}) not in the bag' for t in s.missing]
         L += [f'- {w}' for w in s.wrong_type]
         L.append('')
     L += ['## Tracking error', '']
@@ -125,10 +127,14 @@ def write_markdown(s: Session, summ: dict[str, Any], lim: Limits, out: Path, plo
     L += ['', '## Real-time loop', '']
     L.append(f'- cycles: {summ["cycles"] if summ["cycles"] is not None else "unknown"}; missed deadlines: '
              f'{summ["missed_deadlines"] if summ["missed_deadlines"] is not None else "unknown"} '
-             f'(from `{TIMING_STATUS}` on /diagnostics, {len(s.timing)} samples)')
+             f'(from `{s.timing_status or TIMING_STATUS}` on /diagnostics, {len(s.timing)} samples)')
     if s.timing:
         last = s.timing[-1][1]
         L.append('- last timing values: ' + ', '.join(f'{k}={v}' for k, v in last.items()))
+    if s.controller_tracking:
+        kv = s.controller_tracking
+        L.append(f'- the controller\'s own tracking statistics (`{TRACKING_STATUS}`, last of the session, since its '
+                 f'last statistics reset): ' + ', '.join(f'{k}={kv[k]}' for k in kv if k.startswith(('rms_', 'samples'))))
     L += ['', '## Balance wrench', '']
     if s.wrench is not None:
         st = sea_time(s)
@@ -292,7 +298,7 @@ def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
     if plotted:
         a2.legend(fontsize=7)
         a2.set_xlabel('t [s]')
-        a2.set_title(f'{TIMING_STATUS} (/diagnostics)', fontsize=9)
+        a2.set_title(f'{s.timing_status or TIMING_STATUS} (/diagnostics)', fontsize=9)
     else:
         _note(a2, f'no {TIMING_STATUS} values')
     a1.grid(alpha=0.3)

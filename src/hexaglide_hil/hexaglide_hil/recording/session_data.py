@@ -23,9 +23,16 @@ T_FF = '/hexaglide/sliders/feedforward'
 T_ERR = '/hexaglide/tracking_error'
 T_DIAG = '/diagnostics'
 T_WRENCH = '/hexaglide/balance/wrench'
-TIMING_STATUS = 'hexaglide/controller/timing'
-#: also accepted: the diagnostic_updater-style name ("<node>: <task>", issue 13)
-TIMING_STATUS_NAMES = (TIMING_STATUS, 'controller: timing')
+T_CTL_STATE = '/hexaglide/controller/state'       # std_msgs/String "<state>: <reason>", latched (optional)
+TIMING_STATUS = 'controller: timing'
+#: the controller's timing status, named "<node>: <task>" (diagnostic_updater), or as bags before issue 13 named it
+TIMING_STATUS_NAMES = (TIMING_STATUS, 'hexaglide/controller/timing')
+TRACKING_STATUS = 'controller: tracking'          # the controller's own RMS / max per DoF and peak forces
+STATE_STATUS_NAMES = ('controller: state', 'hexaglide/controller')   # key 'state': the controller state
+#: tracking_error: PoseStamped (the measured TCP pose in ERROR_FRAME, the delay-aligned commanded TCP pose) or, in
+#: bags before issue 13, TwistStamped (linear = position error, angular = rotation vector, header.frame_id = state)
+ERROR_TYPES = ('geometry_msgs/msg/PoseStamped', 'geometry_msgs/msg/TwistStamped')
+ERROR_FRAME = 'hexaglide_platform_reference'
 #: /diagnostics keys holding the sea's own time [s] (sea_state: t_motion_s; sea_model: model_time) and the key and
 #: value that say the sea is running
 SEA_TIME_KEYS = ('t_motion_s', 'model_time')
@@ -37,7 +44,7 @@ EXPECTED = {
     T_STATE: 'sensor_msgs/msg/JointState',
     T_CMD: 'sensor_msgs/msg/JointState',
     T_FF: 'sensor_msgs/msg/JointState',
-    T_ERR: 'geometry_msgs/msg/TwistStamped',
+    T_ERR: ERROR_TYPES,
     T_DIAG: 'diagnostic_msgs/msg/DiagnosticArray',
     T_WRENCH: 'geometry_msgs/msg/WrenchStamped',
 }
@@ -107,7 +114,10 @@ class Session:
     setpoint_source: str = ''
     error: Optional[tuple[np.ndarray, np.ndarray]] = None          # t, (N,6) lin [m], rotvec [rad]
     error_source: str = ''
-    error_states: list[str] = field(default_factory=list)          # header.frame_id = controller state
+    error_states: list[str] = field(default_factory=list)          # the controller state at each error sample
+    error_frame: str = ''                                           # PoseStamped error: its frame ('' = old bag)
+    controller_tracking: dict[str, str] = field(default_factory=dict)   # last 'controller: tracking' values
+    timing_status: str = ''                                         # name of the timing status found
     state: Optional[Joint] = None
     command: Optional[Joint] = None
     feedforward: Optional[Joint] = None
@@ -194,16 +204,20 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
                     topics=topics, campaign=read_campaign(bag), label=bag.stem if bag.is_file() else bag.name)
         wanted = []
         for topic, mtype in EXPECTED.items():
+            types = (mtype,) if isinstance(mtype, str) else mtype
             if topic not in conns:
                 s.missing.append(topic)
-            elif conns[topic].msgtype != mtype:
-                s.wrong_type.append(f'{topic} is {conns[topic].msgtype}, expected {mtype}')
+            elif conns[topic].msgtype not in types:
+                s.wrong_type.append(f'{topic} is {conns[topic].msgtype}, expected {" or ".join(types)}')
             else:
                 wanted.append(conns[topic])
+        if T_CTL_STATE in conns and conns[T_CTL_STATE].msgtype == 'std_msgs/msg/String':
+            wanted.append(conns[T_CTL_STATE])
         wanted_all = [c for c in reader.connections if c.topic in {w.topic for w in wanted}]
         total = sum(c.msgcount for c in wanted_all)
         t0 = reader.start_time
         pose, sp_pose, sp_traj, err, wrench = [], [], [], [], []
+        states: list[tuple[float, str]] = []          # (t, controller state) from controller/state or diagnostics
         js: dict[str, list] = {T_STATE: [], T_CMD: [], T_FF: []}
         bar = tqdm(total=total, unit='msg', desc='report', disable=(not progress) if progress is not None else None,
                    file=sys.stderr, mininterval=0.5)
@@ -223,11 +237,19 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
                 p = type('P', (), {})()
                 p.position, p.orientation = tr.translation, tr.rotation
                 sp_traj.append([_time(msg.header, log_ns, t0) + tfs, *_pose6(p)])
+            elif topic == T_ERR and conn.msgtype == ERROR_TYPES[0]:
+                p, q = msg.pose.position, msg.pose.orientation
+                rv = matrix_to_rotvec(quat_to_matrix(np.array([q.x, q.y, q.z, q.w])))
+                err.append([_time(msg.header, log_ns, t0), p.x, p.y, p.z, *rv])
+                s.error_states.append('')
+                s.error_frame = s.error_frame or msg.header.frame_id
             elif topic == T_ERR:
                 tw = msg.twist
                 err.append([_time(msg.header, log_ns, t0), tw.linear.x, tw.linear.y, tw.linear.z,
                             tw.angular.x, tw.angular.y, tw.angular.z])
                 s.error_states.append(msg.header.frame_id)
+            elif topic == T_CTL_STATE:
+                states.append(((log_ns - t0) / 1e9, msg.data.split(':', 1)[0].strip()))
             elif topic in js:
                 js[topic].append((_time(msg.header, log_ns, t0), list(msg.name), msg.position, msg.velocity,
                                   msg.effort))
@@ -241,8 +263,13 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
                 for st in msg.status:
                     kv = {v.key: v.value for v in st.values}
                     _sea_clock(s, t_stamp, kv)
-                    if st.name in TIMING_STATUS_NAMES or st.name.endswith('/' + TIMING_STATUS):
+                    if st.name in TIMING_STATUS_NAMES or st.name.endswith('/' + TIMING_STATUS_NAMES[1]):
                         s.timing.append((t, kv))
+                        s.timing_status = s.timing_status or st.name
+                    elif st.name == TRACKING_STATUS:
+                        s.controller_tracking = kv
+                    if st.name in STATE_STATUS_NAMES and kv.get('state'):
+                        states.append((t, kv['state']))
                     m = re.search(r'slider_([1-6])', st.name)
                     state = kv.get('state') or kv.get('cia402_state')
                     if m and state:
@@ -269,11 +296,23 @@ def load_session(bag: str | Path, progress: Optional[bool] = None) -> Session:
         order = np.argsort(np.asarray(err)[:, 0], kind='stable')
         s.error_states = [s.error_states[i] for i in order]
         s.error, s.error_source = arr(err), T_ERR
+        if s.error_frame:                      # PoseStamped error: the state from controller/state (or diagnostics)
+            s.error_states = states_at(s.error[0], states)
     elif s.pose is not None and s.setpoint is not None:
         s.error, s.error_source = computed_error(s.setpoint, s.pose), f'computed: {T_POSE} - {s.setpoint_source}'
     s.state, s.command, s.feedforward = _joint(js[T_STATE]), _joint(js[T_CMD]), _joint(js[T_FF])
     s.wrench = arr(wrench)
     return s
+
+
+def states_at(t: np.ndarray, states: list[tuple[float, str]]) -> list[str]:
+    """The controller state in force at each time of ``t`` ('' before the first known state)."""
+    if not states:
+        return [''] * len(t)
+    states = sorted(states, key=lambda x: x[0])
+    ts = np.array([x[0] for x in states])
+    idx = np.searchsorted(ts, np.asarray(t, float), side='right') - 1
+    return [states[i][1] if i >= 0 else '' for i in idx]
 
 
 def _sea_clock(s: Session, t: float, kv: dict[str, str]) -> None:
