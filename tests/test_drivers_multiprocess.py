@@ -138,7 +138,7 @@ def test_boot_enable_csp_sinusoid_and_balance_wrench(bus):
         assert moved > 1.5 * amp, f"slider_1 moved only {moved * 1e3:.1f} mm"
         # the balance carries the payload (tower + rotor 10 kg in hexaglide.yaml): about -98 N along z at rest
         fz = np.array([m.wrench.force.z for m in wr])
-        assert all(m.header.frame_id == "hexaglide_base" for m in wr)
+        assert all(m.header.frame_id == "hexaglide_platform" for m in wr)      # moment about the TCP, platform axes
         assert np.all(np.abs(fz + 98.1) < 30.0), fz
     finally:
         master.shutdown()

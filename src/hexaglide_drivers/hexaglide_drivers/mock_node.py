@@ -3,7 +3,10 @@
 The drives' firmware and plant run in a child process without rclpy (:mod:`hexaglide_drivers.mock_core`), so the
 thread that answers the SYNCs never shares an interpreter with this node's executor. This node reads the plant
 snapshot from shared memory and publishes the 6-axis balance wrench (geometry_msgs/WrenchStamped,
-``balance/wrench``: force/moment the payload exerts on the platform, about the TCP, in ``wrench_frame``), the true
+``balance/wrench``: force/moment the payload exerts on the platform, as ROS defines a WrenchStamped: moment about the
+origin of ``header.frame_id`` = ``wrench_frame``, i.e. about the TCP in the platform axes for ``hexaglide_platform``
+(what a 6-axis balance between platform and payload measures; the default), about the base origin in base axes for
+``hexaglide_base``), the true
 carriage state (sensor_msgs/JointState, ``mock/joint_states``: lambda [m], lambda-dot [m/s], rail force tau [N]) and
 ``/diagnostics``. Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
 emcy [code], overcurrent, glitch [m], silent, stop_heartbeat, clear [slider]). If the firmware process dies the
@@ -44,8 +47,8 @@ PARAMS = (
     Param("aero_model", "none", "rotor load on the payload", choices=("none", "rotor_thrust")),
     Param("aero_params", "{}", "JSON parameters of the aero model"),
     Param("wrench_rate", 100.0, "balance wrench publish rate [Hz]", (0.1, 1000.0)),
-    Param("wrench_frame", "hexaglide_base", "frame of the balance wrench",
-          choices=("hexaglide_base", "hexaglide_platform")),
+    Param("wrench_frame", "hexaglide_platform", "frame of the balance wrench: its origin is the point the moment is "
+          "about (hexaglide_platform = the TCP, platform axes)", choices=("hexaglide_base", "hexaglide_platform")),
     Param("joint_state_rate", 50.0, "true carriage state publish rate [Hz]", (0.1, 1000.0)),
     Param("diagnostics_rate", 1.0, "diagnostics publish rate [Hz]", (0.01, 100.0)),
     Param("inject_fault", "", "fault injection '<kind> <slider 1..6> [value]'", read_only=False),
@@ -153,6 +156,9 @@ class MockDrivesNode(Node):
             return
         w = self.robot.balance_wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"] if self.aero else None,
                                       frame=self.frame)
+        if self.frame == "base":       # about the base origin (the frame's origin), not the TCP
+            w = np.array(w, dtype=float)
+            w[3:6] += np.cross(np.asarray(s["pose"][:3], dtype=float), w[0:3])
         msg = WrenchStamped()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.p["wrench_frame"]
