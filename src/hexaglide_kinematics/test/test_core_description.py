@@ -111,3 +111,17 @@ def test_cli_writes_the_urdf_and_rejects_a_bad_config(tmp_path, capsys):
     assert desc.main(["--config", str(tmp_path / "missing.yaml")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("hexaglide_urdf: ") and err.count("\n") == 1
+
+
+def test_tcp_wrench_in_base_from_either_frame(robot):
+    from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
+
+    pose = robot.home_pose + np.array([0.1, -0.05, 0.02, 0.05, -0.04, 0.1])
+    acc = np.array([0.3, -0.2, 0.5, 0.1, 0.2, -0.1])
+    w_base = robot.balance_wrench(pose, np.zeros(6), acc, frame="base")          # about the TCP, base axes
+    w_plat = robot.balance_wrench(pose, np.zeros(6), acc, frame="platform")      # about the TCP, platform axes
+    np.testing.assert_allclose(tcp_wrench_in_base("hexaglide_platform", w_plat, pose), w_base, atol=1e-9)
+    about_origin = np.concatenate([w_base[:3], w_base[3:] + np.cross(pose[:3], w_base[:3])])
+    np.testing.assert_allclose(tcp_wrench_in_base("hexaglide_base", about_origin, pose), w_base, atol=1e-9)
+    with pytest.raises(ValueError, match="world"):
+        tcp_wrench_in_base("world", w_base, pose)
