@@ -4,25 +4,26 @@ Every node of the three packages declares its parameters as :class:`Param` specs
 read-only), takes its defaults from its ``<node>: ros__parameters:`` section in config/ (so the installed YAML is
 the single source of truth) and lets ROS overrides (``-p``, ``--params-file``) win, as rclpy does. Parameters that
 cannot change at runtime are read-only: rclpy refuses a change with a reason. :func:`run_node` is every node's
-``main``: init -> spin -> shutdown, with SIGINT/SIGTERM handled and the node's exit code returned.
+``main``: init -> spin -> shutdown, with SIGINT/SIGTERM handled and the node's exit code returned; ``--help``
+prints the node's purpose and parameter table (name, default, range, read-only, description) and exits 0.
 """
 from __future__ import annotations
 
 import signal
 import sys
+import types
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .configio import ConfigError, load_yaml
-
-#: every node's namespace unless ``__ns:=`` remaps it; topic names are relative to it (two rigs, one domain)
-DEFAULT_NAMESPACE = "hexaglide"
+from .names import DEFAULT_NAMESPACE  # noqa: F401 - every node's namespace unless __ns:= remaps it (names.py)
 
 
 @dataclass(frozen=True)
@@ -107,7 +108,14 @@ def declare_params(node: Node, params: Iterable[Param], yaml: dict | None = None
             continue
         if isinstance(default, (list, tuple)):
             default = [float(x) for x in default] if all(isinstance(x, (int, float)) for x in default) else default
-        value = node.declare_parameter(p.name, default, p.descriptor()).value
+        try:
+            value = node.declare_parameter(p.name, default, p.descriptor()).value
+        except InvalidParameterTypeException as exc:     # e.g. -p rate:=100 for a double: name the expected type
+            raise ConfigError(f"parameter {p.name}: expected a {type(default).__name__} like {default!r} "
+                              f"({exc})") from None
+        except InvalidParameterValueException as exc:    # outside the descriptor's range
+            raise ConfigError(f"parameter {p.name}: expected a value in [{p.range[0]}, {p.range[1]}] "
+                              f"({exc})" if p.range else f"parameter {p.name}: {exc}") from None
         if p.choices and value not in p.choices:
             raise ConfigError(f"parameter {p.name}: expected one of {list(p.choices)}, got {value!r}")
         if p.range is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -136,12 +144,73 @@ def reject_unless(node: Node, handlers: dict[str, Callable[[Any], str]]) -> None
     node.add_on_set_parameters_callback(on_set)
 
 
+def _range_text(p: Param) -> str:
+    if p.choices:
+        return " | ".join(p.choices)
+    if p.range is not None:
+        return f"[{p.range[0]:g}, {p.range[1]:g}]"
+    return ""
+
+
+def params_table(params: Sequence[Param]) -> list[tuple[str, str, str, str, str]]:
+    """(name, default, range, read-only or 'runtime', description) per parameter (help text, docs)."""
+    return [(p.name, repr(p.default), _range_text(p), "read-only" if p.read_only else "runtime", p.description)
+            for p in params]
+
+
+def _module_params(factory: Callable[[], Node]) -> list[Param]:
+    """Every Param of the tuples visible in the factory's module (its own and the ones it imports)."""
+    mod = sys.modules.get(getattr(factory, "__module__", ""), None)
+    out: list[Param] = []
+    for value in vars(mod).values() if isinstance(mod, types.ModuleType) else ():
+        if isinstance(value, tuple) and value and all(isinstance(v, Param) for v in value):
+            out += [v for v in value if v not in out]
+    return out
+
+
+def help_text(name: str, doc: str, params: Sequence[Param]) -> str:
+    """``<exe> --help``: the first paragraph of the node's docstring and its parameter table."""
+    first = (doc or "").strip().split("\n\n")[0].strip()
+    rows = params_table(params)
+    w = max([len(r[0]) for r in rows] + [4])
+    lines = [f"usage: {name} [--help] [--ros-args -p name:=value ... | --params-file FILE | -r from:=to]", "",
+             first, "", f"Node namespace: /{DEFAULT_NAMESPACE} (remap with --ros-args -r __ns:=/other); "
+             "docs/ros_interfaces.md lists its topics, services and frames.", ""]
+    if rows:
+        lines.append("parameters (name, default, range, when it can change, meaning):")
+        lines += [f"  {r[0]:<{w}}  {r[1]:<14} {r[2]:<18} {r[3]:<9} {r[4]}" for r in rows]
+    return "\n".join(lines)
+
+
+def own_arguments(argv: Sequence[str]) -> list[str]:
+    """The arguments before ``--ros-args`` (rclpy takes the rest), without the program name."""
+    argv = list(argv[1:])
+    return argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: str = "",
-             executor_factory: Callable[[], Any] = SingleThreadedExecutor) -> int:
+             executor_factory: Callable[[], Any] = SingleThreadedExecutor,
+             params: Sequence[Param] | None = None) -> int:
     """init -> construct -> spin -> shutdown. SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs
     before the node is destroyed. Returns ``node.exit_code`` (when set) or 0; a ConfigError exits 2 with its
-    message and no traceback."""
-    rclpy.init(args=args)
+    message and no traceback. ``--help`` prints :func:`help_text` (``params``, default: every Param tuple of the
+    factory's module) and exits 0; any other argument before ``--ros-args`` is refused (exit 2)."""
+    argv = sys.argv if args is None else [name or "node", *args]
+    own = own_arguments(argv)
+    prog = name or "node"
+    if any(a in ("-h", "--help") for a in own):
+        doc = sys.modules[factory.__module__].__doc__ if factory.__module__ in sys.modules else factory.__doc__
+        print(help_text(prog, doc or factory.__doc__ or "", _module_params(factory) if params is None else params))
+        return 0
+    if own:
+        print(f"{prog}: unexpected argument {own[0]!r}: parameters go after --ros-args (-p name:=value); "
+              f"see {prog} --help", file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=argv)
+    except RuntimeError as exc:          # rcl's argument parser: e.g. a -p value that is not YAML
+        print(f"{prog}: bad --ros-args ({str(exc).split(', at ')[0]})", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:
