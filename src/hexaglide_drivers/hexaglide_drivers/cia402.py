@@ -1,18 +1,24 @@
-"""CiA 402 drive profile constants: statusword decoding, controlword commands, EMCY error codes.
+"""CiA 402 drive profile constants: objects, states, statusword decoding, controlword commands, the device state
+table with its option codes (quick stop 0x605A, fault reaction 0x605E, abort connection 0x6007), EMCY error codes.
 
-Shared by the master (which sequences the controlword in its cycle) and the mock slaves (which run the
-device state machine). Values from CiA 402 / IEC 61800-7-201 as summarised in FIELD_NOTES.
+Shared by the master (which sequences the controlword in its cycle) and the mock drives' firmware (which walks
+the device state table, :mod:`hexaglide_drivers.firmware.state_machine`). Values from CiA 402 / IEC 61800-7-201;
+the object list is in docs/drivers.md.
 """
 from __future__ import annotations
 
 # ---------------------------------------------------------------- object indices
+ABORT_CONNECTION_OPTION = 0x6007
+ERROR_CODE = 0x603F
 CONTROLWORD = 0x6040
 STATUSWORD = 0x6041
 QUICK_STOP_OPTION = 0x605A
+FAULT_REACTION_OPTION = 0x605E
 MODES_OF_OPERATION = 0x6060
 MODES_DISPLAY = 0x6061
 POSITION_ACTUAL = 0x6064
 FOLLOWING_ERROR_WINDOW = 0x6065
+FOLLOWING_ERROR_TIMEOUT = 0x6066
 VELOCITY_ACTUAL = 0x606C
 RATED_TORQUE = 0x6076
 TORQUE_ACTUAL = 0x6077
@@ -20,8 +26,14 @@ TARGET_POSITION = 0x607A
 HOME_OFFSET = 0x607C
 SOFTWARE_LIMITS = 0x607D
 MAX_PROFILE_VELOCITY = 0x607F
+PROFILE_DECELERATION = 0x6084
 QUICK_STOP_DECELERATION = 0x6085
-ENCODER_RESOLUTION = 0x608F
+ENCODER_RESOLUTION = 0x608F       # sub 1 increments, sub 2 motor revolutions
+GEAR_RATIO = 0x6091               # sub 1 motor revolutions, sub 2 driving-shaft revolutions
+FEED_CONSTANT = 0x6092            # sub 1 feed [user units], sub 2 driving-shaft revolutions
+POSITION_FACTOR = 0x6093          # factor group (DS402 v2, e.g. Festo): increments = user units x num / div
+VELOCITY_ENCODER_FACTOR = 0x6094
+ACCELERATION_FACTOR = 0x6097
 HOMING_METHOD = 0x6098
 HOMING_SPEEDS = 0x6099
 HOMING_ACCELERATION = 0x609A
@@ -30,7 +42,7 @@ TORQUE_OFFSET = 0x60B2
 IP_DATA = 0x60C1
 IP_PERIOD = 0x60C2
 FOLLOWING_ERROR_ACTUAL = 0x60F4
-ERROR_CODE = 0x603F
+SUPPORTED_DRIVE_MODES = 0x6502
 
 # ---------------------------------------------------------------- modes of operation
 MODE_HOMING = 6
@@ -92,6 +104,54 @@ CW_ENABLE_OPERATION = 0x000F
 CW_QUICK_STOP = 0x0002
 CW_FAULT_RESET = 0x0080
 CW_BIT4 = 0x0010               # IP: enable ip mode; HM: homing operation start
+
+
+# ---------------------------------------------------------------- device state table (slave side)
+#: (state, command) -> (transition number, next state); the commands are those of :func:`command_of`.
+#: READY + enable_operation runs 3 then 4; QUICK STOP ACTIVE + enable_operation (16) only with 0x605A = 5..8;
+#: the fault reset edge (15), the fault (13, 14) and the end of a quick stop with 0x605A = 0..4 (12) are not
+#: commands and are handled by the state machine itself.
+DEVICE_TRANSITIONS = {
+    (SWITCH_ON_DISABLED, "shutdown"): (2, READY),
+    (READY, "switch_on"): (3, SWITCHED_ON),
+    (READY, "enable_operation"): (3, SWITCHED_ON),
+    (READY, "disable_voltage"): (7, SWITCH_ON_DISABLED),
+    (READY, "quick_stop"): (7, SWITCH_ON_DISABLED),
+    (SWITCHED_ON, "enable_operation"): (4, OPERATION_ENABLED),
+    (SWITCHED_ON, "shutdown"): (6, READY),
+    (SWITCHED_ON, "disable_voltage"): (10, SWITCH_ON_DISABLED),
+    (SWITCHED_ON, "quick_stop"): (10, SWITCH_ON_DISABLED),
+    (OPERATION_ENABLED, "switch_on"): (5, SWITCHED_ON),          # disable operation
+    (OPERATION_ENABLED, "shutdown"): (8, READY),
+    (OPERATION_ENABLED, "disable_voltage"): (9, SWITCH_ON_DISABLED),
+    (OPERATION_ENABLED, "quick_stop"): (11, QUICK_STOP_ACTIVE),
+    (QUICK_STOP_ACTIVE, "disable_voltage"): (12, SWITCH_ON_DISABLED),
+    (QUICK_STOP_ACTIVE, "enable_operation"): (16, OPERATION_ENABLED),
+}
+#: states in which the power stage is on (the holding brake is released)
+POWERED_STATES = (OPERATION_ENABLED, QUICK_STOP_ACTIVE, FAULT_REACTION)
+
+# how a drive stops (quick stop, fault reaction): the kinds of CiA 402's option codes
+STOP_DISABLE = "disable drive function"     # power stage off at once, the brake holds
+STOP_SLOW_DOWN = "slow down ramp"           # profile deceleration 0x6084
+STOP_QUICK = "quick stop ramp"              # quick stop deceleration 0x6085
+STOP_CURRENT_LIMIT = "current limit"        # stop as hard as the current limit allows
+STOP_VOLTAGE_LIMIT = "voltage limit"        # the mock treats it as the current limit
+
+#: 0x605A quick stop option code -> (how to stop, state after the stop)
+QUICK_STOP_OPTIONS = {
+    0: (STOP_DISABLE, SWITCH_ON_DISABLED), 1: (STOP_SLOW_DOWN, SWITCH_ON_DISABLED),
+    2: (STOP_QUICK, SWITCH_ON_DISABLED), 3: (STOP_CURRENT_LIMIT, SWITCH_ON_DISABLED),
+    4: (STOP_VOLTAGE_LIMIT, SWITCH_ON_DISABLED), 5: (STOP_SLOW_DOWN, QUICK_STOP_ACTIVE),
+    6: (STOP_QUICK, QUICK_STOP_ACTIVE), 7: (STOP_CURRENT_LIMIT, QUICK_STOP_ACTIVE),
+    8: (STOP_VOLTAGE_LIMIT, QUICK_STOP_ACTIVE),
+}
+#: 0x605E fault reaction option code -> how to stop before FAULT
+FAULT_REACTION_OPTIONS = {0: STOP_DISABLE, 1: STOP_SLOW_DOWN, 2: STOP_QUICK, 3: STOP_CURRENT_LIMIT,
+                          4: STOP_VOLTAGE_LIMIT}
+#: 0x6007 abort connection option code (heartbeat / life guarding / SYNC lost) -> reaction
+ABORT_NONE, ABORT_FAULT, ABORT_DISABLE_VOLTAGE, ABORT_QUICK_STOP = "no action", "fault", "disable voltage", "quick stop"
+ABORT_CONNECTION_OPTIONS = {0: ABORT_NONE, 1: ABORT_FAULT, 2: ABORT_DISABLE_VOLTAGE, 3: ABORT_QUICK_STOP}
 
 
 def decode_state(statusword: int) -> str:
@@ -158,6 +218,10 @@ def next_controlword(state: str, target: str, prev_cw: int, reset_fault: bool, q
 
 
 # ---------------------------------------------------------------- EMCY error codes (CiA 301 / CiA 402)
+EMCY_OVER_CURRENT = 0x2310
+EMCY_DEVICE_HARDWARE = 0x5000
+EMCY_FOLLOWING_ERROR = 0x8611
+EMCY_SYNC_LOST = 0x8700
 EMCY_CODES = {
     0x0000: "error reset or no error",
     0x1000: "generic error",
@@ -174,6 +238,9 @@ EMCY_CODES = {
     0x8130: "life guard error or heartbeat error",
     0x8140: "recovered from bus off",
     0x8250: "RPDO timeout",
+    0x8200: "protocol error (PDO configuration)",
+    0x8210: "PDO not processed due to length error",
+    0x8220: "PDO length exceeded",
     0x8611: "following error",
     0x8612: "reference limit",
     0x8700: "sync controller error (SYNC lost)",

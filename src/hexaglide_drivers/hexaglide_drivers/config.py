@@ -8,7 +8,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from hexaglide_kinematics.configio import ConfigError, Section, deep_merge, load_yaml
+from hexaglide_kinematics.configio import ConfigError, Section, config_dirs, deep_merge, find_config, load_yaml
 
 from .units import AxisScaling
 
@@ -75,6 +75,21 @@ class PdoEntry:
 
 
 @dataclass(frozen=True)
+class Identity:
+    """Expected identity 0x1018 of one drive (None = not checked)."""
+
+    vendor: int | None
+    product: int | None
+    revision: int | None
+    serial: int | None
+
+    def describe(self) -> str:
+        return ", ".join(f"{k} 0x{v:08X}" for k, v in (("vendor", self.vendor), ("product", self.product),
+                                                      ("revision", self.revision), ("serial", self.serial))
+                         if v is not None) or "not checked"
+
+
+@dataclass(frozen=True)
 class HomingConfig:
     method: str                # 'absolute' | 'drive'
     drive_method: int
@@ -112,6 +127,11 @@ class DriveConfig:
     heartbeat_loss_factor: float
     master_heartbeat_timeout: float
     quick_stop_option: int
+    fault_reaction_option: int | None
+    abort_connection_option: int | None
+    error_control: str
+    eds: list[str]
+    identity: list[Identity]
     quick_stop_deceleration: np.ndarray
     following_error_window: np.ndarray
     max_velocity: np.ndarray
@@ -237,8 +257,10 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
     hb = d.number("heartbeat_period", 0.1, min=0.01, max=10.0)
     loss = d.number("heartbeat_loss_factor", 2.5, min=1.2, max=3.0)
     qso = d.integer("quick_stop_option", 6, min=0, max=8)
-    if qso not in (1, 2, 5, 6):
-        raise d.fail("quick_stop_option", "1, 2 (ramp -> SWITCH ON DISABLED) or 5, 6 (ramp, stay in QUICK STOP)", qso)
+    fro = None if d.raw("fault_reaction_option", None) is None else d.integer("fault_reaction_option", min=0, max=4)
+    aco = None if d.raw("abort_connection_option", None) is None else d.integer("abort_connection_option", min=0, max=3)
+    eds = _per_node_eds(d, len(node_ids))
+    identity = _identities(d, eds)
     pmin = per_axis(d, "position_min")
     pmax = per_axis(d, "position_max")
     if np.any(pmin >= pmax):
@@ -306,7 +328,9 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
         node_ids=list(node_ids), names=list(SLIDER_NAMES),
         heartbeat_period=hb, heartbeat_loss_factor=loss,
         master_heartbeat_timeout=d.number("master_heartbeat_timeout", 0.3, min=0.01, max=65.0),
-        quick_stop_option=qso,
+        quick_stop_option=qso, fault_reaction_option=fro, abort_connection_option=aco,
+        error_control=d.string("error_control", "auto", choices=["auto", "heartbeat", "guarding"]),
+        eds=eds, identity=identity,
         quick_stop_deceleration=per_axis(d, "quick_stop_deceleration", 20.0, min=0.0, min_exclusive=True),
         following_error_window=per_axis(d, "following_error_window", 0.015, min=0.0, min_exclusive=True),
         max_velocity=per_axis(d, "max_velocity", min=0.0, min_exclusive=True),
@@ -315,6 +339,56 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
         max_command_step_factor=d.number("max_command_step_factor", 1.5, min=1.0),
         scaling=scaling, homing=homing, rpdo=rpdo, tpdo=tpdo, mock=mock, raw=data,
     )
+
+
+def _per_node_eds(d: Section, n: int) -> list[str]:
+    """drives.eds: one EDS/DCF for all drives or a list of ``n``; resolved to absolute paths."""
+    raw = d.raw("eds", EDS_NAME)
+    names = [raw] * n if isinstance(raw, str) else raw
+    if not isinstance(names, list) or len(names) != n or not all(isinstance(x, str) and x for x in names):
+        raise d.fail("eds", f"an EDS/DCF file name or a list of {n} (one per drive)", raw)
+    out = []
+    for i, name in enumerate(names):
+        try:
+            out.append(str(eds_path(name)))
+        except FileNotFoundError as e:
+            raise d.fail("eds" if isinstance(raw, str) else f"eds[{i}]", "an EDS/DCF in config/ or the package data "
+                         f"({e})", name) from None
+    return out
+
+
+def _identities(d: Section, eds: list[str]) -> list[Identity]:
+    """drives.identity: expected vendor / product / revision (default: the EDS DeviceInfo) and serial (optional);
+    each a number, a list of one per drive, or null (not checked)."""
+    sec = d.section("identity", {})
+    n = len(eds)
+    fields = {}
+    for key in ("vendor", "product", "revision", "serial"):
+        raw = sec.raw(key, "eds" if key != "serial" else None)
+        vals = raw if isinstance(raw, list) else [raw] * n
+        if len(vals) != n or not all(v is None or v == "eds" or (isinstance(v, int) and not isinstance(v, bool)
+                                                                and 0 <= v <= 0xFFFFFFFF) for v in vals):
+            raise sec.fail(key, f"a number 0..0xFFFFFFFF, null, or a list of {n}", raw)
+        fields[key] = vals
+    out = []
+    for k, path in enumerate(eds):
+        info = eds_device_info(path)
+        val = {key: (info.get(key) if fields[key][k] == "eds" else fields[key][k]) for key in fields}
+        out.append(Identity(**val))
+    return out
+
+
+def eds_device_info(path: str) -> dict[str, int | None]:
+    """vendor / product / revision numbers from the [DeviceInfo] section of an EDS/DCF (None when absent)."""
+    import configparser
+    cp = configparser.ConfigParser(strict=False, interpolation=None)
+    cp.optionxform = str
+    cp.read(path, encoding="utf-8")
+    out: dict[str, int | None] = {}
+    for key, option in (("vendor", "VendorNumber"), ("product", "ProductNumber"), ("revision", "RevisionNumber")):
+        text = cp.get("DeviceInfo", option, fallback="").strip()
+        out[key] = int(text, 0) if text else None
+    return out
 
 
 def ip_period_encoding(period: float) -> tuple[int, int]:
@@ -326,14 +400,25 @@ def ip_period_encoding(period: float) -> tuple[int, int]:
     raise ConfigError(f"cycle.period: expected a period expressible as value (1..255) * 10^index, got {period!r}")
 
 
-def eds_path() -> Path:
-    """The EDS of the drives shipped with the package (source tree or ament share directory)."""
-    here = Path(__file__).resolve().parent / "data" / EDS_NAME
+def eds_path(name: str = EDS_NAME) -> Path:
+    """An EDS/DCF by name: an absolute path, a file in config/ (``drive_profiles/...``, found like every config
+    file), or one shipped in the package data (source tree or ament share directory)."""
+    p = Path(name)
+    if p.is_absolute():
+        if p.is_file():
+            return p
+        raise FileNotFoundError(f"{p} does not exist")
+    try:
+        return find_config(name)
+    except ConfigError:
+        pass
+    here = Path(__file__).resolve().parent / "data" / name
     if here.is_file():
         return here
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        cand = Path(prefix) / "share" / "hexaglide_drivers" / "data" / EDS_NAME
+        cand = Path(prefix) / "share" / "hexaglide_drivers" / "data" / name
         if prefix and cand.is_file():
             return cand
-    raise FileNotFoundError(f"{EDS_NAME} not found next to {__file__} nor in share/hexaglide_drivers/data")
+    raise FileNotFoundError(f"{name} not found in {[str(d) for d in config_dirs()]}, next to {__file__} nor in "
+                            f"share/hexaglide_drivers/data")
 

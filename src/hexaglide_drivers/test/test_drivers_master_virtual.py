@@ -64,11 +64,12 @@ def test_boot_configure_home_enable(rig):
     budget = master.configure()
     assert budget.ok
     # the mapping was written by the master and read back by the slaves at NMT start
-    assert all(len(d.rpdo_codecs) == len(cfg.rpdo) and len(d.tpdo_codecs) == len(cfg.tpdo) for d in mock.drives)
-    cob, _, keys = mock.drives[0].rpdo_codecs[0]
-    assert cob == 0x201 and keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
-    assert mock._param(mock.drives[2], 0x1017) == 800 and mock._param(mock.drives[2], 0x6060) == 8
-    assert mock._param(mock.drives[0], 0x60C2, 1) == 10 and mock._param(mock.drives[0], 0x60C2, 2) in (-3, 253)
+    assert all(sum(c.valid for c in d.rpdo) == len(cfg.rpdo) and sum(c.valid for c in d.tpdo) == len(cfg.tpdo)
+               for d in mock.drives)
+    ch = mock.drives[0].rpdo[0]
+    assert ch.cob_id == 0x201 and ch.keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
+    assert mock.drives[2].store.get(0x1017) == 800 and mock.drives[2].store.get(0x6060) == 8
+    assert mock.drives[0].store.get(0x60C2, 1) == 10 and mock.drives[0].store.get(0x60C2, 2) == -3
     with pytest.raises(RuntimeError, match="home"):
         master.enable()                      # no motion before homing
     master.home()
@@ -124,7 +125,7 @@ def test_csp_sinusoid_bounded_error_and_same_cycle_halt_on_emcy(rig):
     # recover: fault reset (bit-7 edge) + re-enable, all six back in OPERATION ENABLED
     master.recover()
     assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
-    assert any(cw == ds.CW_FAULT_RESET for (_, k, cw) in mock.cw_log if k == 3)
+    assert ds.CW_FAULT_RESET in mock.drives[3].cw_log
     assert not master.faults()
 
 
@@ -169,7 +170,7 @@ def test_command_step_and_nonfinite_command_halt(rig):
     th.join(60)
     assert master.halt_log and "command step" in master.halt_log[0]["reason"]
     # the refused step never reached the drives: the targets stayed at the actual positions
-    assert all(abs(mock._m(d.k, d.target_inc) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
+    assert all(abs(d.metres(d.target) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
     master.recover()
     th, stop, log = _run(master, lambda fb, i: CycleCommand(position=np.full(6, np.nan)), 0.2)
     th.join(60)
@@ -275,7 +276,7 @@ def test_interpolated_position_mode_fallback():
     master = DriveMaster(cfg)
     try:
         master.configure()
-        assert all(mock._param(d, 0x6060) == ds.MODE_IP for d in mock.drives)
+        assert all(d.mode == ds.MODE_IP for d in mock.drives)
         master.home()
         master.enable()
         start = {}
