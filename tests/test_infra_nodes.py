@@ -71,7 +71,7 @@ def test_ik_solver_process_publishes_robot_ik(proc_manager):
         rt.wait_for_messages("/hexaglide/ik/joint_states", len(poses), timeout=30)
         errors = rt.wait_for_messages(
             "/diagnostics", 1, timeout=30,
-            predicate=lambda a: any(s.name == "hexaglide/ik_solver" and s.level == DiagnosticStatus.ERROR
+            predicate=lambda a: any(s.name == "ik_solver: setpoints" and s.level == DiagnosticStatus.ERROR
                                     for s in a.status))
     assert len(joints) == len(poses)  # the unreachable pose gave none
     for p, js in zip(poses, joints):

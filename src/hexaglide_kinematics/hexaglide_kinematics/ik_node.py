@@ -1,40 +1,47 @@
 """``ik_solver``: a thin node mapping TCP pose setpoints to slider positions (inverse kinematics, eq. 2.4-2.8).
 
-Subscribes ``/hexaglide/setpoint/pose`` (geometry_msgs/PoseStamped, frame ``hexaglide_base``), publishes
-``/hexaglide/ik/joint_states`` (sensor_msgs/JointState, ``slider_1``..``slider_6`` positions [m], stamp of the
-setpoint). A pose that violates a limit (``robot.check``: stroke, reach, passive joints, leg clearance,
-conditioning), a non-finite pose, a zero quaternion or a wrong frame gives a diagnostic_msgs/DiagnosticArray on
-``/diagnostics`` (ERROR, naming the limit and the excess) and NO joint state: never a NaN or an out-of-limit one.
-A status is also published on ``/diagnostics`` at ``diagnostic_period`` (default 1 s).
+In the namespace ``/hexaglide`` (relative names): subscribes ``setpoint/pose`` (geometry_msgs/PoseStamped, frame
+``hexaglide_base``), publishes ``ik/joint_states`` (sensor_msgs/JointState, ``slider_1``..``slider_6`` positions
+[m], stamp of the setpoint). A pose that violates a limit (``robot.check``: stroke, reach, passive joints, leg
+clearance, conditioning), a non-finite pose, a zero quaternion or a wrong frame gives the ERROR status
+``ik_solver: setpoints`` on ``/diagnostics`` (naming the limit and the excess; a rejection is logged, not kept as a
+key) and NO joint state: never a NaN or an out-of-limit one. The status is also published every
+``diagnostic_period``; it returns to OK with the next pose solved.
 
-Parameters: ``robot_config`` (path or config name; '' = config/hexaglide.yaml), ``frame_id`` ('hexaglide_base'),
-``diagnostic_period`` (1.0 s). Embedded demo: with the defaults it logs the IK of the home pose at startup and then
-solves every setpoint it receives.
+Parameters: :data:`PARAMS` (``ik_solver --help``), all read-only. Embedded demo: with the defaults it logs the IK
+of the home pose at startup and then solves every setpoint it receives.
 """
 from __future__ import annotations
 
 import math
 import sys
 import time
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from . import names
 from . import rotations as rot
-from .configio import ConfigError
 from .robot import load_robot
+from .ros_node import Param, declare_params, reject_unless, run_node
 
-POSE_TOPIC = "/hexaglide/setpoint/pose"
-JOINT_TOPIC = "/hexaglide/ik/joint_states"
-DIAG_NAME = "hexaglide/ik_solver"
+NODE = "ik_solver"
+POSE_TOPIC = names.SETPOINT_POSE
+JOINT_TOPIC = "ik/joint_states"
+DIAG_NAME = f"{NODE}: setpoints"
+HARDWARE_ID = "hexaglide"           # the robot model, not a device: stable across runs
 _DIAG_MIN_INTERVAL = 0.1  # [s] error diagnostics are throttled to 10 Hz (a new kind of error is sent at once)
+PARAMS = (
+    Param("robot_config", "", "robot model: path or config name ('' = config/hexaglide.yaml)"),
+    Param("frame_id", names.BASE_FRAME, "setpoints in any other frame are rejected; frame of the joint states"),
+    Param("diagnostic_period", 1.0, "[s] period of the ik_solver: setpoints status (0 = only on changes)",
+          (0.0, 3600.0)),
+)
 
 
 def pose_from_msg(msg: PoseStamped) -> np.ndarray:
@@ -53,14 +60,12 @@ def pose_from_msg(msg: PoseStamped) -> np.ndarray:
 class IkNode(Node):
     """Pose setpoint -> slider positions, with limit diagnostics."""
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__("ik_solver", **node_kwargs)
-        self.declare_parameter("robot_config", "")
-        self.declare_parameter("frame_id", "hexaglide_base")
-        self.declare_parameter("diagnostic_period", 1.0)
-        cfg = self.get_parameter("robot_config").get_parameter_value().string_value
-        self.frame_id = self.get_parameter("frame_id").get_parameter_value().string_value
-        period = self.get_parameter("diagnostic_period").get_parameter_value().double_value
+    def __init__(self, **node_kwargs: Any) -> None:
+        node_kwargs.setdefault("namespace", names.DEFAULT_NAMESPACE)
+        super().__init__(NODE, **node_kwargs)
+        p = declare_params(self, PARAMS)
+        cfg, self.frame_id, period = p["robot_config"], p["frame_id"], p["diagnostic_period"]
+        reject_unless(self, {})
         self.robot = load_robot(cfg or None)
         self.names = [f"slider_{i + 1}" for i in range(self.robot.n)]
         self.pub_joints = self.create_publisher(JointState, JOINT_TOPIC, 10)
@@ -118,12 +123,12 @@ class IkNode(Node):
         now = time.monotonic()
         if message != self._last_diag_msg or now - self._last_diag_t >= _DIAG_MIN_INTERVAL:
             self._last_diag_t, self._last_diag_msg = now, message
-            self.get_logger().warn(f"setpoint rejected, no joint state published: {message}",
-                                   throttle_duration_sec=1.0)
+            self.get_logger().warning(f"setpoint rejected, no joint state published: {message}",
+                                      throttle_duration_sec=1.0)
             self.publish_status()
 
     def publish_status(self) -> None:
-        st = DiagnosticStatus(name=DIAG_NAME, hardware_id="hexaglide")
+        st = DiagnosticStatus(name=DIAG_NAME, hardware_id=HARDWARE_ID)
         counters = [KeyValue(key="solved", value=str(self.n_solved)),
                     KeyValue(key="rejected", value=str(self.n_rejected))]
         if self.last_error is None:
@@ -139,21 +144,7 @@ class IkNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = IkNode()
-    except ConfigError as exc:
-        print(f"ik_solver: robot config error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(IkNode, args, NODE)
 
 
 if __name__ == "__main__":

@@ -97,7 +97,7 @@ class InProcess:
 
     def errors(self):
         return [s for a in self.diags for s in a.status
-                if s.name == "hexaglide/ik_solver" and s.level == DiagnosticStatus.ERROR]
+                if s.name == "ik_solver: setpoints" and s.level == DiagnosticStatus.ERROR]
 
 
 def test_joint_states_equal_robot_ik():
