@@ -13,7 +13,7 @@
   entering the model ``wrench_transport`` after its stamp, the node's timing estimators once a second. Slider forces of the rig's
   motion (``robot.inverse_dynamics``, thrust included) are recorded for the force-clamp checks.
 * :func:`motion_stats`, :func:`compare_motion` -- surge, heave and pitch standard deviation, spectral peak frequency
-  and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline
+  (half-power centroid of the Welch PSD peak) and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline
   (targets: std within 5 %, peak frequency within 2 %).
 """
 from __future__ import annotations
@@ -56,8 +56,10 @@ class MotionStats:
 
 
 def _peak_frequency(x: np.ndarray, fs: float, f_min: float) -> float:
-    """Frequency of the largest peak of the Welch PSD (Hann, 4 segments overlapping by half) above ``f_min``,
-    parabolic interpolation on the log spectrum."""
+    """Spectral peak frequency: the centroid of the Welch PSD (Hann, segments of 2/5 of the record overlapping by
+    half) over the contiguous band around its maximum (above ``f_min``) where it stays above half the maximum.
+    A sea of discrete wave components gives a PSD of close lines; the half-power centroid does not jump between two
+    nearly equal lines as the plain maximum does."""
     n = x.size
     seg = max(64, int(2 * n / 5))
     step = max(1, seg // 2)
@@ -72,17 +74,18 @@ def _peak_frequency(x: np.ndarray, fs: float, f_min: float) -> float:
     if count == 0:
         return math.nan
     f = np.fft.rfftfreq(seg, 1.0 / fs)
-    ok = f >= f_min
-    if not np.any(ok):
+    idx = np.nonzero(f >= f_min)[0]
+    if idx.size == 0:
         return math.nan
-    idx = np.nonzero(ok)[0]
     i = int(idx[np.argmax(psd[idx])])
-    if 0 < i < psd.size - 1 and psd[i - 1] > 0 and psd[i + 1] > 0:
-        l0, l1, l2 = np.log(psd[i - 1]), np.log(psd[i]), np.log(psd[i + 1])
-        den = l0 - 2 * l1 + l2
-        d = 0.5 * (l0 - l2) / den if den < 0 else 0.0
-        return float(f[i] + max(-0.5, min(0.5, d)) * (f[1] - f[0]))
-    return float(f[i])
+    half = 0.5 * psd[i]
+    lo, hi = i, i
+    while lo - 1 >= idx[0] and psd[lo - 1] >= half:
+        lo -= 1
+    while hi + 1 < psd.size and psd[hi + 1] >= half:
+        hi += 1
+    band = slice(lo, hi + 1)
+    return float(np.sum(f[band] * psd[band]) / np.sum(psd[band]))
 
 
 def motion_stats(t: Sequence[float], poses: np.ndarray, mean_pose: Sequence[float], skip: float = 0.0,
