@@ -1,16 +1,17 @@
 """`sea_state` node: wave-motion setpoints (pose + twist + acceleration) for the Hexaglide controller.
 
-Publishes ``trajectory_msgs/MultiDOFJointTrajectory`` on ``/hexaglide/setpoint/trajectory`` (point 0 = now, then
-future points every ``preview_step_s`` up to ``preview_horizon_s`` so the controller can compensate its loop delay)
-and ``geometry_msgs/PoseStamped`` on ``/hexaglide/setpoint/pose`` at ``rate_hz`` (default 100 Hz), status on
-``/diagnostics``. The source (thesis motion law, regular wave, JONSWAP sea state, CSV playback) is built from the
+In the namespace ``/hexaglide`` (relative names), publishes ``trajectory_msgs/MultiDOFJointTrajectory`` on
+``setpoint/trajectory`` (point 0 = now, then future points every ``preview_step_s`` up to ``preview_horizon_s`` so
+the controller can compensate its loop delay) and ``geometry_msgs/PoseStamped`` on ``setpoint/pose`` at ``rate_hz``
+(default 100 Hz), status ``sea_state: setpoints`` on ``/diagnostics``. Parameters (:data:`PARAMS`, ``sea_state
+--help``) are typed, described and read-only: the motion is checked once, before it starts. The source (thesis motion law, regular wave, JONSWAP sea state, CSV playback) is built from the
 parameters (config/sea_state.yaml; embedded default: JONSWAP Hs 6 m, Tp 10 s at 1:75) and the whole motion is checked
 against the robot's limits BEFORE anything is published: a refused motion logs the reason, publishes an ERROR
 diagnostic, and the process exits with code 2.
 
 Timing: a wall-clock timer triggers publishing; the setpoint is computed from the steady-clock time elapsed since the
 motion started, so late or dropped timer ticks never distort the motion. Until the motion starts (first subscriber,
-``start_delay``, or the ``/hexaglide/sea_state/start`` service when ``autostart`` is false) the start pose is held
+``start_delay``, or the ``~/start`` service (``/hexaglide/sea_state/start``) when ``autostart`` is false) the start pose is held
 and published at rest. A finite motion ends at rest (cosine ramp-out); then publishing stops (exit 0 when
 ``exit_when_done``).
 """
@@ -34,14 +35,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from hexaglide_kinematics.configio import deep_merge
+from hexaglide_kinematics import names
+from hexaglide_kinematics.configio import ConfigError, deep_merge
+from hexaglide_kinematics.ros_node import Param, declare_params, help_text, own_arguments, reject_unless, yaml_defaults
 
-from ..setpoint_msgs import BASE_FRAME, POSE_TOPIC, TRAJECTORY_TOPIC, make_pose_stamped, make_trajectory
+from ..setpoint_msgs import BASE_FRAME, make_pose_stamped, make_trajectory
 from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
 
 EXIT_REFUSED = 2
@@ -62,6 +64,54 @@ DEFAULTS: dict[str, Any] = {
     "jonswap": {"hs": 6.0, "tp": 10.0, "gamma": 0.0, "seed": 1, "depth": 320.0, "f_min": 0.0, "f_max": 0.0,
                 "n_components": 0},
     "csv": {"file": "", "angle_unit": "rad", "smoothing_window": 0.05, "scale": 1.0},
+}
+#: description and range of every parameter (config/sea_state.yaml explains them at length; docs/sea_states.md)
+_DOC: dict[str, tuple[str, tuple[float, float] | None]] = {
+    "source": ("motion_law | regular | jonswap | csv", None),
+    "preset": ("config/sea_states/<name>.yaml whose keys replace the defaults ('' = none)", None),
+    "rate_hz": ("[Hz] publish rate of the setpoint topics", (0.5, 2000.0)),
+    "preview_horizon_s": ("[s] future points in each trajectory message up to this far ahead (0 = none)", (0.0, 5.0)),
+    "preview_step_s": ("[s] spacing of the future points", (1e-4, 1.0)),
+    "frame_id": ("frame of the setpoints (the controller rejects any other)", None),
+    "publish_pose": ("also publish setpoint/pose (PoseStamped)", None),
+    "duration": ("[s] motion length (<= 0: endless, motion_law only)", (-1.0e9, 1.0e9)),
+    "ramp_time": ("[s] cosine ramp-in", (0.0, 3600.0)),
+    "ramp_out_time": ("[s] cosine ramp-out at the end (< 0: same as ramp_time)", (-1.0, 3600.0)),
+    "offset": ("[m, m, m, rad, rad, rad] mean pose about the home pose", None),
+    "autostart": ("false: hold the start pose until ~/start is called", None),
+    "wait_for_subscribers": ("start the motion clock only once the trajectory topic has a subscriber", None),
+    "start_delay": ("[s] extra wait holding the start pose before the motion clock starts", (0.0, 3600.0)),
+    "exit_when_done": ("exit (code 0) once a finite motion has been published to its end", None),
+    "robot_config": ("robot model ('' = hexaglide.yaml)", None),
+    "check_dt": ("[s] sample step of the whole-motion feasibility check before start", (1e-4, 1.0)),
+    "limit_fraction": ("usable fraction of the slider velocity/acceleration limits", (0.01, 1.0)),
+    "slider_velocity_limit": ("[m/s] override of the robot model's limit (0 = robot model)", (0.0, 100.0)),
+    "slider_acceleration_limit": ("[m/s^2] override (0 = robot model)", (0.0, 1000.0)),
+    "controller_config": ("limits as the controller commands them ('' = robot model)", None),
+    "diagnostics_period": ("[s] between sea_state: setpoints statuses", (0.1, 3600.0)),
+    "refusal_linger_s": ("[s] keep publishing the ERROR status this long before exiting", (0.0, 600.0)),
+    "scale": ("Froude length scale 1:scale (full -> model)", (1.0, 1000.0)),
+    "rao": ("RAO table (config/raos/...)", None),
+    "reference_point_offset": ("[m, full scale] RAO reference point -> point the TCP represents", None),
+    "motion_law.name": ("law1, law2, law2_constant_yaw (Table 2-3), mov_x ... mov_gamma (Table 4-1)", None),
+    "motion_law.frequency": ("[Hz]", (0.0, 100.0)),
+    "motion_law.amplitude": ("[m or rad] of the moving coordinate (0 = thesis value)", None),
+    "regular.height": ("[m] H, full scale", None),
+    "regular.period": ("[s] T, full scale", None),
+    "regular.phase": ("[rad]", None),
+    "regular.depth": ("[m] full scale (0 = deep water)", None),
+    "jonswap.hs": ("[m] significant wave height, full scale", None),
+    "jonswap.tp": ("[s] peak period, full scale", None),
+    "jonswap.gamma": ("peak shape (0 = IEC 61400-3 default from Tp/sqrt(Hs))", None),
+    "jonswap.seed": ("random phases", (0, 2**31 - 1)),
+    "jonswap.depth": ("[m] full scale (0 = deep water)", None),
+    "jonswap.f_min": ("[Hz] full scale (0 = 0.5/Tp)", None),
+    "jonswap.f_max": ("[Hz] full scale (0 = 3/Tp)", None),
+    "jonswap.n_components": ("(0 = enough that the record does not repeat within the duration)", (0, 1_000_000)),
+    "csv.file": ("CSV with header t,x,y,z,roll,pitch,yaw [+ derivatives]", None),
+    "csv.angle_unit": ("rad | deg", None),
+    "csv.smoothing_window": ("[s] Savitzky-Golay window for derivatives not in the file", None),
+    "csv.scale": ("1: model scale; n > 1: full scale, Froude scaled 1:n", None),
 }
 #: keys describing the sea state itself (what a preset may replace)
 SEA_KEYS = ("source", "duration", "ramp_time", "ramp_out_time", "offset", "scale", "rao", "reference_point_offset",
@@ -96,20 +146,26 @@ def sea_spec(cfg: dict, preset: dict | None = None, where: str = "preset") -> di
     return deep_merge(merged, SeaStateNode._nest(_given(cfg)))
 
 
+PARAMS = tuple(Param(name, default, *_DOC[name]) for name, default in _flatten(DEFAULTS).items())
+NODE = "sea_state"
+
+
 class SeaStateNode(Node):
     def __init__(self) -> None:
-        super().__init__("sea_state")
+        super().__init__(NODE, namespace=names.DEFAULT_NAMESPACE)
         self.exit_code: int | None = None
-        flat = _flatten(DEFAULTS)
-        for name, default in flat.items():   # dynamic typing: 1 and 1.0, [0, 0, ...] and [0.0, ...] both accepted;
-            self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))   # validated below
-        p = {name: self.get_parameter(name).value for name in flat}
-        self.cfg = self._nest(p)
         self.state = "init"
         self.message = ""
         self.source: SetpointSource | None = None
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.cfg = {"refusal_linger_s": DEFAULTS["refusal_linger_s"]}
+        self.diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
         try:
+            try:
+                yaml = yaml_defaults("sea_state.yaml", NODE)
+            except ConfigError:              # no installed config: the embedded defaults (= config/sea_state.yaml)
+                yaml = {}
+            self.cfg = self._nest(declare_params(self, PARAMS, yaml))
+            reject_unless(self, {})
             self._setup()
         except MotionRefused as exc:
             self._refuse(str(exc), EXIT_REFUSED)
@@ -171,12 +227,12 @@ class SeaStateNode(Node):
                               velocity=v_lim, acceleration=a_lim)
         self.get_logger().info(f"{rep.message} (checked in {time.monotonic() - t0:.2f} s)")
         self.message = rep.message
-        self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, TRAJECTORY_TOPIC,
+        self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, names.SETPOINT_TRAJECTORY,
                                               QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                                          history=HistoryPolicy.KEEP_LAST))
-        self.pose_pub = self.create_publisher(PoseStamped, POSE_TOPIC, 10) if cfg["publish_pose"] else None
-        self.start_srv = self.create_service(Trigger, "/hexaglide/sea_state/start", self._on_start)
-        self.stop_srv = self.create_service(Trigger, "/hexaglide/sea_state/stop", self._on_stop)
+        self.pose_pub = self.create_publisher(PoseStamped, names.SETPOINT_POSE, 10) if cfg["publish_pose"] else None
+        self.start_srv = self.create_service(Trigger, "~/start", self._on_start)
+        self.stop_srv = self.create_service(Trigger, "~/stop", self._on_stop)
         self.state = "waiting"
         self.t_start: float | None = None      # steady-clock time of motion t = 0
         self.t_hold = 0.0                       # motion time held while waiting / after stop
@@ -304,6 +360,14 @@ class SeaStateNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    own = own_arguments(sys.argv if args is None else [NODE, *args])
+    if any(a in ("-h", "--help") for a in own):
+        print(help_text(NODE, __doc__, PARAMS))
+        return 0
+    if own:
+        print(f"{NODE}: unexpected argument {own[0]!r}: parameters go after --ros-args; see {NODE} --help",
+              file=sys.stderr)
+        return 2
     rclpy.init(args=args)
     node = None
     code = 0
