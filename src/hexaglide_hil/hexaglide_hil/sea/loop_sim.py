@@ -13,7 +13,7 @@
   entering the model ``wrench_transport`` after its stamp, the node's timing estimators once a second. Slider forces of the rig's
   motion (``robot.inverse_dynamics``, thrust included) are recorded for the force-clamp checks.
 * :func:`motion_stats`, :func:`compare_motion` -- surge, heave and pitch standard deviation, spectral peak frequency
-  (half-power centroid of the Welch PSD peak) and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline
+  (peak of the Welch PSD smoothed over +-6 % in frequency) and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline
   (targets: std within 5 %, peak frequency within 2 %).
 """
 from __future__ import annotations
@@ -55,11 +55,11 @@ class MotionStats:
         return out
 
 
-def _peak_frequency(x: np.ndarray, fs: float, f_min: float) -> float:
-    """Spectral peak frequency: the centroid of the Welch PSD (Hann, segments of 2/5 of the record overlapping by
-    half) over the contiguous band around its maximum (above ``f_min``) where it stays above half the maximum.
-    A sea of discrete wave components gives a PSD of close lines; the half-power centroid does not jump between two
-    nearly equal lines as the plain maximum does."""
+def _peak_frequency(x: np.ndarray, fs: float, f_min: float, smooth: float = 0.06) -> float:
+    """Spectral peak frequency: the maximum (parabolic interpolation on the log) of the Welch PSD (Hann, segments of
+    2/5 of the record overlapping by half) smoothed over +-``smooth`` relative frequency, above ``f_min``.
+    A sea of discrete wave components gives a PSD of close lines whose plain maximum jumps between two nearly equal
+    lines (HIL vs offline -3.3 % on a 240 s record); the smoothed spectrum's peak agrees within ~1 %."""
     n = x.size
     seg = max(64, int(2 * n / 5))
     step = max(1, seg // 2)
@@ -74,18 +74,20 @@ def _peak_frequency(x: np.ndarray, fs: float, f_min: float) -> float:
     if count == 0:
         return math.nan
     f = np.fft.rfftfreq(seg, 1.0 / fs)
+    csum = np.concatenate(([0.0], np.cumsum(psd)))
+    lo = np.searchsorted(f, f / (1 + smooth), side="left")
+    hi = np.searchsorted(f, f * (1 + smooth), side="right")
+    ps = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
     idx = np.nonzero(f >= f_min)[0]
     if idx.size == 0:
         return math.nan
-    i = int(idx[np.argmax(psd[idx])])
-    half = 0.5 * psd[i]
-    lo, hi = i, i
-    while lo - 1 >= idx[0] and psd[lo - 1] >= half:
-        lo -= 1
-    while hi + 1 < psd.size and psd[hi + 1] >= half:
-        hi += 1
-    band = slice(lo, hi + 1)
-    return float(np.sum(f[band] * psd[band]) / np.sum(psd[band]))
+    i = int(idx[np.argmax(ps[idx])])
+    if 0 < i < ps.size - 1 and np.all(ps[i - 1:i + 2] > 0):
+        l0, l1, l2 = np.log(ps[i - 1:i + 2])
+        den = l0 - 2 * l1 + l2
+        d = 0.5 * (l0 - l2) / den if den < 0 else 0.0
+        return float(f[i] + max(-0.5, min(0.5, d)) * (f[1] - f[0]))
+    return float(f[i])
 
 
 def motion_stats(t: Sequence[float], poses: np.ndarray, mean_pose: Sequence[float], skip: float = 0.0,
