@@ -285,26 +285,49 @@ def test_driver_node_joint_states_jog_services_diagnostics(bus, proc_manager):
                              + ["-p", f"overrides:={over}"])
     drv.wait_for_log(r"SYNC cycle running", timeout=90)
     with RosTestNode() as rt:
-        rt.subscribe_collect("/hexaglide/drivers/joint_states", JointState)
+        rt.subscribe_collect("/hexaglide/joint_states", JointState)
         rt.subscribe_collect("/diagnostics", DiagnosticArray)
-        js = rt.wait_for_messages("/hexaglide/drivers/joint_states", 3, timeout=30)[-1]
+        js = rt.wait_for_messages("/hexaglide/joint_states", 3, timeout=30)[-1]
         assert js.name == [f"slider_{i}" for i in range(1, 7)] and len(js.effort) == 6
         start = np.array(js.position)
         # jog slider_2 by +10 mm: the node ramps at jog_velocity; the feedback arrives there
-        pub = rt.publisher("/hexaglide/drivers/command", JointState)
+        pub = rt.publisher("/hexaglide/canopen_driver/command", JointState)
         rt.wait_for_subscribers(pub)
         cmd = JointState(name=["slider_2"], position=[float(start[1] + 0.01)])
         pub.publish(cmd)
-        rt.wait_for_messages("/hexaglide/drivers/joint_states", 1, timeout=30,
+        rt.wait_for_messages("/hexaglide/joint_states", 1, timeout=30,
                              predicate=lambda m: abs(m.position[1] - (start[1] + 0.01)) < 5e-4)
-        last = rt.messages("/hexaglide/drivers/joint_states")[-1]
+        last = rt.messages("/hexaglide/joint_states")[-1]
         assert abs(last.position[0] - start[0]) < 5e-4            # the others held still
+        # ros2_canopen-style per-drive interfaces: SDO read/write, NMT state (latched), reset refused while cycling
+        from canopen_interfaces.srv import CORead, COWrite
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+        sw = rt.call_service(CORead, "/hexaglide/canopen_driver/slider_1/sdo_read",
+                             CORead.Request(index=0x6041, subindex=0), timeout=30)
+        assert sw.success and sw.data & 0x6F == 0x27, hex(sw.data)          # statusword: OPERATION ENABLED
+        few = rt.call_service(CORead, "/hexaglide/canopen_driver/slider_2/sdo_read",
+                              CORead.Request(index=0x6065, subindex=0), timeout=30)
+        assert few.success
+        wr = rt.call_service(COWrite, "/hexaglide/canopen_driver/slider_2/sdo_write",
+                             COWrite.Request(index=0x6065, subindex=0, data=few.data), timeout=30)
+        assert wr.success
+        bad = rt.call_service(CORead, "/hexaglide/canopen_driver/slider_2/sdo_read",
+                              CORead.Request(index=0x5FFF, subindex=7), timeout=30)
+        assert not bad.success                                             # SDO abort: no such object
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        rt.subscribe_collect("/hexaglide/canopen_driver/slider_3/nmt_state", String, latched)
+        nmt = rt.wait_for_messages("/hexaglide/canopen_driver/slider_3/nmt_state", 1, timeout=30)
+        assert nmt[-1].data == "OPERATIONAL"
+        r = rt.call_service(Trigger, "/hexaglide/canopen_driver/slider_3/nmt_reset_node", timeout=30)
+        assert not r.success and "deactivate first" in r.message
         # services: halt -> the bus diagnostic reports the halt; recover -> enabled again
-        r = rt.call_service(Trigger, "/hexaglide/drivers/halt", timeout=30)
+        r = rt.call_service(Trigger, "/hexaglide/canopen_driver/halt", timeout=30)
         assert r.success, r.message
         rt.wait_for_messages("/diagnostics", 1, timeout=30, predicate=lambda a: any(
             s.name == "canopen_driver: bus" and s.message.startswith("halted") for s in a.status))
-        r = rt.call_service(Trigger, "/hexaglide/drivers/recover", timeout=60)
+        r = rt.call_service(Trigger, "/hexaglide/canopen_driver/recover", timeout=60)
         assert r.success, r.message
         n_before = len(rt.messages("/diagnostics"))
 

@@ -4,45 +4,94 @@ configure = NMT reset, boot-up, SDO configuration and PDO mapping (+ absolute ho
 activate = homing if still needed + enable (CiA 402 OPERATION ENABLED) + start the SYNC cycle;
 deactivate = synchronized halt (quick stop) and stop the cycle; cleanup / shutdown = disable and close the bus.
 
-Publishes sensor_msgs/JointState on /hexaglide/drivers/joint_states (slider_1..6: position [m], velocity [m/s],
-effort [N]) and /diagnostics (state per drive, EMCY history, heartbeat, bus load, cycle timing). Services
-(std_srvs/Trigger): /hexaglide/drivers/{enable,disable,halt,recover,home}. Jog / test commands:
-sensor_msgs/JointState on /hexaglide/drivers/command (position targets by slider name; the node ramps to them at
-``jog_velocity``; effort, when given, is sent as torque-offset feed-forward). The HIL controller does not use this
-node: it embeds the same DriveMaster in its own cycle.
+In the namespace ``/hexaglide`` (relative names, ros2_canopen's per-device interfaces under ``~/slider_N/``):
+
+- ``joint_states`` (sensor_msgs/JointState, the measured sliders slider_1..6: position [m], velocity [m/s],
+  effort [N]); ``~/command`` (JointState, jog targets by slider name, ramped at ``jog_velocity``; effort, when
+  given, is sent as torque-offset feed-forward);
+- ``~/enable``, ``~/disable``, ``~/halt``, ``~/recover``, ``~/home`` (std_srvs/Trigger);
+- per drive: ``~/slider_N/sdo_read`` (canopen_interfaces/srv/CORead), ``~/slider_N/sdo_write`` (COWrite; the object's
+  size comes from the drive's EDS), ``~/slider_N/nmt_reset_node`` (Trigger; refused while the cycle runs),
+  ``~/slider_N/nmt_state`` (std_msgs/String, latched, on every change of the drive's heartbeat state);
+- ``/diagnostics``: ``canopen_driver: slider_N`` (hardware_id = the CAN node id) and ``canopen_driver: bus``.
+
+The master's Python ``logging`` (halts, faults, EMCY) is routed to this node's rclpy logger, so it reaches
+``/rosout`` and the bag. The HIL controller does not use this node: it embeds the same DriveMaster in its core.
 """
 from __future__ import annotations
 
 import logging
+import sys
 import threading
+from typing import Any, Callable
 
 import numpy as np
 import rclpy
+from canopen_interfaces.srv import CORead, COWrite
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from .config import SLIDER_NAMES, load_drive_config, parse_overrides as _overrides
-from .master import CycleCommand, CycleFeedback, DriveMaster
+from hexaglide_kinematics import names
+from hexaglide_kinematics.configio import ConfigError
+from hexaglide_kinematics.ros_node import (Param, declare_params, help_text, own_arguments, reject_unless,
+                                           yaml_defaults)
 
-NS = "/hexaglide/drivers"
+from .config import SLIDER_NAMES, load_drive_config, parse_overrides
+from .master import NMT_NAMES, CycleCommand, CycleFeedback, DriveMaster
+
+NODE = "canopen_driver"
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+NMT_RESET_NODE = 0x81            # CiA 301 NMT command specifier "reset node"
+PARAMS = (
+    Param("config", "", "drive configuration file (default: the installed config/drives.yaml)"),
+    Param("interface", "", "CAN interface override: socketcan | udp_multicast | remote | virtual ('' = drives.yaml)"),
+    Param("channel", "", "CAN channel override ('' = drives.yaml)"),
+    Param("port", 0, "hub TCP port (remote) or multicast UDP port (udp_multicast); 0 = drives.yaml", (0, 65535)),
+    Param("overrides", "", "YAML mapping deep-merged over drives.yaml, e.g. '{cycle: {period: 0.01}}'"),
+    Param("autostart", True, "configure and activate at start-up (else: through the lifecycle services)"),
+    Param("jog_velocity", 0.05, "[m/s] ramp speed towards ~/command targets", (1e-4, 1.0), read_only=False),
+    Param("joint_state_rate", 50.0, "[Hz] joint_states", (0.1, 1000.0)),
+    Param("diagnostics_rate", 1.0, "[Hz] /diagnostics and nmt_state checks", (0.01, 100.0)),
+)
+
+
+class _RclpyLogHandler(logging.Handler):
+    """Python logging records (the master's, canopen's) -> the node's rclpy logger (-> /rosout)."""
+
+    def __init__(self, logger: Any) -> None:
+        super().__init__(level=logging.INFO)
+        self.logger = logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = f"{record.name}: {record.getMessage()}"
+            if record.levelno >= logging.ERROR:
+                self.logger.error(text)
+            elif record.levelno >= logging.WARNING:
+                self.logger.warning(text)
+            else:
+                self.logger.info(text)
+        except Exception:  # noqa: BLE001 - logging must never raise into the master's threads
+            pass
 
 
 class CanopenDriverNode(LifecycleNode):
-    def __init__(self) -> None:
-        super().__init__("canopen_driver")
-        p = self.declare_parameter
-        p("config", "")
-        p("interface", "")
-        p("channel", "")
-        p("port", 0)
-        p("overrides", "")          # YAML mapping deep-merged over drives.yaml, e.g. "{cycle: {period: 0.01}}"
-        p("autostart", True)
-        p("jog_velocity", 0.05)
-        p("joint_state_rate", 50.0)
-        p("diagnostics_rate", 1.0)
+    def __init__(self, **node_kwargs: Any) -> None:
+        node_kwargs.setdefault("namespace", names.DEFAULT_NAMESPACE)
+        super().__init__(NODE, **node_kwargs)
+        self.p = declare_params(self, PARAMS, yaml_defaults("drives.yaml", NODE))
+        self._jog_v = float(self.p["jog_velocity"])
+        reject_unless(self, {"jog_velocity": self._on_jog_velocity})
+        self._log_handler = _RclpyLogHandler(self.get_logger())
+        for name in ("hexaglide_drivers", "canopen"):
+            lg = logging.getLogger(name)
+            lg.addHandler(self._log_handler)
+            lg.setLevel(logging.INFO if name == "hexaglide_drivers" else logging.WARNING)
         self.master: DriveMaster | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -51,15 +100,26 @@ class CanopenDriverNode(LifecycleNode):
         self._jog_force = np.zeros(6)
         self._cur: np.ndarray | None = None
         self._last_error = ""
-        self.pub_js = self.create_publisher(JointState, f"{NS}/joint_states", 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, f"{NS}/command", self._on_command, 10)
+        self._nmt_sent = [""] * len(SLIDER_NAMES)
+        self.pub_js = self.create_publisher(JointState, names.JOINT_STATES, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, "~/command", self._on_command, 10)
         for name in ("enable", "disable", "halt", "recover", "home"):
-            self.create_service(Trigger, f"{NS}/{name}", self._make_srv(name))
-        self.create_timer(1.0 / max(1e-3, self.get_parameter("joint_state_rate").value), self._publish_js)
-        self.create_timer(1.0 / max(1e-3, self.get_parameter("diagnostics_rate").value), self._publish_diag)
-        if self.get_parameter("autostart").value:
+            self.create_service(Trigger, f"~/{name}", self._make_srv(name))
+        self.pub_nmt = []
+        for k, slider in enumerate(SLIDER_NAMES):
+            self.create_service(CORead, f"~/{slider}/sdo_read", self._make_sdo_read(k))
+            self.create_service(COWrite, f"~/{slider}/sdo_write", self._make_sdo_write(k))
+            self.create_service(Trigger, f"~/{slider}/nmt_reset_node", self._make_nmt_reset(k))
+            self.pub_nmt.append(self.create_publisher(String, f"~/{slider}/nmt_state", LATCHED))
+        self.create_timer(1.0 / self.p["joint_state_rate"], self._publish_js)
+        self.create_timer(1.0 / self.p["diagnostics_rate"], self._publish_diag)
+        if self.p["autostart"]:
             self._autostart = self.create_timer(0.1, self._do_autostart)
+
+    def _on_jog_velocity(self, value: Any) -> str:
+        self._jog_v = float(value)        # the descriptor's range was checked by rclpy
+        return ""
 
     # ------------------------------------------------------------------ lifecycle
     def _do_autostart(self) -> None:
@@ -68,16 +128,12 @@ class CanopenDriverNode(LifecycleNode):
             self.trigger_activate()
 
     def _config(self):
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        over: dict = _overrides(g("overrides"))
+        over: dict = parse_overrides(self.p["overrides"])
         over.setdefault("bus", {})
-        if g("interface"):
-            over["bus"]["interface"] = g("interface")
-        if g("channel"):
-            over["bus"]["channel"] = g("channel")
-        if g("port"):
-            over["bus"]["port"] = int(g("port"))
-        return load_drive_config(g("config") or None, overrides=over)
+        for key in ("interface", "channel", "port"):
+            if self.p[key]:
+                over["bus"][key] = self.p[key]
+        return load_drive_config(self.p["config"] or None, overrides=over)
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         try:
@@ -166,14 +222,8 @@ class CanopenDriverNode(LifecycleNode):
         self._cur = self._cur + d
         return CycleCommand(position=self._cur, velocity=d / self.master.cfg.cycle_period, force=force)
 
-    @property
-    def _jog_v(self) -> float:
-        return float(self.get_parameter("jog_velocity").value)
-
     def _on_command(self, msg: JointState) -> None:
-        if self.master is None:
-            return
-        if self._cur is None:
+        if self.master is None or self._cur is None:
             return
         tgt = self._cur.copy() if self._jog_target is None else self._jog_target.copy()
         force = np.zeros(6)
@@ -198,7 +248,7 @@ class CanopenDriverNode(LifecycleNode):
             self._jog_force = np.clip(force, -cfg.max_force, cfg.max_force)
 
     # ------------------------------------------------------------------ services
-    def _make_srv(self, name: str):
+    def _make_srv(self, name: str) -> Callable:
         def cb(req, resp):
             m = self.master
             if m is None:
@@ -220,6 +270,63 @@ class CanopenDriverNode(LifecycleNode):
                 resp.success, resp.message = True, f"{name}: ok"
             except Exception as e:  # noqa: BLE001
                 resp.success, resp.message = False, f"{name}: {e}"
+            self.get_logger().info(f"service {name}: {resp.message}")
+            return resp
+        return cb
+
+    def _make_sdo_read(self, k: int) -> Callable:
+        def cb(req: CORead.Request, resp: CORead.Response) -> CORead.Response:
+            resp.success, resp.data = False, 0
+            if self.master is None:
+                self.get_logger().warning(f"{SLIDER_NAMES[k]}/sdo_read: not configured")
+                return resp
+            try:
+                raw = self.master.nodes[k].sdo.upload(int(req.index), int(req.subindex))
+                resp.data = int.from_bytes(bytes(raw[:4]).ljust(4, b"\0"), "little")
+                resp.success = True
+            except Exception as e:  # noqa: BLE001 - SDO abort / timeout: success = false, logged
+                self.get_logger().warning(f"{SLIDER_NAMES[k]}/sdo_read 0x{req.index:04X}:{req.subindex:02X}: {e}")
+            return resp
+        return cb
+
+    def _make_sdo_write(self, k: int) -> Callable:
+        def cb(req: COWrite.Request, resp: COWrite.Response) -> COWrite.Response:
+            resp.success = False
+            if self.master is None:
+                self.get_logger().warning(f"{SLIDER_NAMES[k]}/sdo_write: not configured")
+                return resp
+            node = self.master.nodes[k]
+            where = f"{SLIDER_NAMES[k]}/sdo_write 0x{req.index:04X}:{req.subindex:02X}"
+            try:
+                size = 4
+                try:          # the object's size from the EDS (uint32 data carries its low bytes, two's complement)
+                    od = node.object_dictionary[int(req.index)]
+                    od = od[int(req.subindex)] if hasattr(od, "subindices") else od
+                    size = max(1, len(od) // 8)
+                except (KeyError, TypeError):
+                    pass
+                data = (int(req.data) & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
+                node.sdo.download(int(req.index), int(req.subindex), data)
+                resp.success = True
+                self.get_logger().info(f"{where}: wrote 0x{int(req.data):X} ({size} bytes)")
+            except Exception as e:  # noqa: BLE001
+                self.get_logger().warning(f"{where}: {e}")
+            return resp
+        return cb
+
+    def _make_nmt_reset(self, k: int) -> Callable:
+        def cb(req, resp):
+            if self.master is None:
+                resp.success, resp.message = False, "not configured"
+            elif self._thread is not None:
+                resp.success, resp.message = False, "refused while the SYNC cycle runs: deactivate first"
+            else:
+                try:
+                    self.master.nodes[k].nmt.send_command(NMT_RESET_NODE)
+                    resp.success, resp.message = True, f"{SLIDER_NAMES[k]}: NMT reset node sent"
+                except Exception as e:  # noqa: BLE001
+                    resp.success, resp.message = False, f"{SLIDER_NAMES[k]}: NMT reset node failed: {e}"
+            self.get_logger().info(f"{SLIDER_NAMES[k]}/nmt_reset_node: {resp.message}")
             return resp
         return cb
 
@@ -231,39 +338,59 @@ class CanopenDriverNode(LifecycleNode):
             return
         msg = JointState()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "hexaglide_base"
+        msg.header.frame_id = names.BASE_FRAME
         msg.name = list(SLIDER_NAMES)
         msg.position = [float(x) for x in fb.position]
         msg.velocity = [float(x) for x in fb.velocity]
         msg.effort = [float(x) for x in fb.force]
         self.pub_js.publish(msg)
 
+    def _publish_nmt(self) -> None:
+        m = self.master
+        for k, pub in enumerate(self.pub_nmt):
+            st = m.axes[k].hb_state if m is not None else None
+            text = "UNKNOWN" if st is None else NMT_NAMES.get(st, f"0x{st:02X}")
+            if text != self._nmt_sent[k]:
+                self._nmt_sent[k] = text
+                pub.publish(String(data=text))
+                self.get_logger().info(f"{SLIDER_NAMES[k]}: NMT {text}")
+
     def _publish_diag(self) -> None:
+        self._publish_nmt()
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         if self.master is None:
-            st = DiagnosticStatus(name=f"{self.get_name()}: bus", hardware_id="canopen",
+            st = DiagnosticStatus(name=f"{NODE}: bus", hardware_id="canopen bus",
                                   level=DiagnosticStatus.WARN if not self._last_error else DiagnosticStatus.ERROR,
                                   message=self._last_error or "not configured")
             arr.status.append(st)
         else:
             for d in self.master.diagnostics():
-                st = DiagnosticStatus(name=f"{self.get_name()}: {d['name']}", hardware_id=d["hardware_id"],
-                                      level=bytes([d["level"]]),
-                                      message=d["message"][:500])
+                st = DiagnosticStatus(name=f"{NODE}: {d['name']}", hardware_id=d["hardware_id"],
+                                      level=bytes([d["level"]]), message=d["message"][:500])
                 st.values = [KeyValue(key=k, value=str(v)) for k, v in d["values"].items()]
                 arr.status.append(st)
         self.pub_diag.publish(arr)
 
 
-def main(args: list[str] | None = None) -> None:
-    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    logging.getLogger("canopen").setLevel(logging.WARNING)
+def main(args: list[str] | None = None) -> int:
+    own = own_arguments(sys.argv if args is None else [NODE, *args])
+    if any(a in ("-h", "--help") for a in own):
+        print(help_text(NODE, __doc__, PARAMS))
+        return 0
+    if own:
+        print(f"{NODE}: unexpected argument {own[0]!r}: parameters go after --ros-args; see {NODE} --help",
+              file=sys.stderr)
+        return 2
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = CanopenDriverNode()
         rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"{NODE}: configuration error: {exc}", file=sys.stderr)
+        code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -272,9 +399,9 @@ def main(args: list[str] | None = None) -> None:
                 node._teardown()
             finally:
                 node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
+    return code
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
