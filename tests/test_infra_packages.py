@@ -25,17 +25,23 @@ PY_DEPS = {
     "matplotlib": {"python3-matplotlib"},
     "scipy": {"python3-scipy"},
     "can": {"python3-can"},
-    "can_remote": {"python3-can-remote", "python3-can-remote-pip"},
-    "canopen": {"python3-canopen"},
-    "ruckig": {"python3-ruckig", "python3-ruckig-pip", "ruckig"},
-    "rosbags": {"python3-rosbags", "python3-rosbags-pip"},
-    "mcap": {"python3-mcap", "python3-mcap-pip"},
+    "can_remote": {"python3-can-remote-pip"},
+    "canopen": {"canopen-pip"},
+    "ruckig": {"python3-ruckig-pip"},
+    "rosbags": {"python3-rosbags-pip"},
+    "mcap": {"python3-mcap-pip"},
     "mcap_ros2": {"python3-mcap-ros2-support", "python3-mcap-ros2-support-pip"},
     "tqdm": {"python3-tqdm"},
     "websockets": {"python3-websockets"},
     "zstandard": {"python3-zstandard"},
     "lz4": {"python3-lz4"},
 }
+#: rosdep keys that exist in ros/rosdistro rosdep/{base,python}.yaml (checked 2026-12-15); every other python3-* /
+#: *-pip key of a package.xml must be defined by the project's own rosdep source, rosdep/hexaglide.yaml
+ROSDISTRO_KEYS = {"python3-numpy", "python3-yaml", "python3-matplotlib", "python3-can", "python3-tqdm",
+                  "python3-pytest", "canopen-pip", "python3-rosbags-pip"}
+#: ROS packages of an apt Jazzy install that the PyPI wheels do not provide (the launch files need them)
+SYSTEM_ONLY = {"launch", "launch_ros"}
 SHIPPED_CONFIG_DIRS = ("", "sea_states", "raos", "floaters", "actuators")  # as globbed by the three setup.py
 ROS_PY = {"rclpy", "ament_index_python", "rosidl_runtime_py", "rpyutils", "rcl_interfaces", "builtin_interfaces",
           "lifecycle_msgs", "rosgraph_msgs", "type_description_interfaces", "service_msgs", "unique_identifier_msgs",
@@ -137,7 +143,7 @@ def test_ros_exec_depends_exist_in_this_ros_install(pkg):
     prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
     unknown = []
     for dep in sorted(_depends(_package_xml(pkg), "exec_depend", "depend")):
-        if dep.startswith("python3-"):
+        if dep.startswith("python3-") or dep.endswith("-pip") or dep in SYSTEM_ONLY:
             continue
         if not any((Path(p) / "share/ament_index/resource_index/packages" / dep).exists() for p in prefixes):
             unknown.append(dep)
@@ -219,3 +225,20 @@ def test_sources_compile_on_python_3_12(tmp_path):
                          cwd=REPO, env={**os.environ, "PYTHONPYCACHEPREFIX": str(tmp_path)},
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_rosdep_keys_resolve_from_rosdistro_or_the_shipped_source():
+    """rosdep install --from-paths src --ignore-src resolves every key: rosdistro's, or rosdep/hexaglide.yaml's."""
+    import yaml
+
+    ours = yaml.safe_load((REPO / "rosdep" / "hexaglide.yaml").read_text())
+    for key, rules in ours.items():
+        assert {"ubuntu", "debian"} <= set(rules), f"rosdep/hexaglide.yaml: {key} needs ubuntu and debian rules"
+    unresolved = []
+    for pkg in PACKAGES:
+        for dep in sorted(_depends(_package_xml(pkg), "exec_depend", "depend", "test_depend")):
+            if (dep.startswith("python3-") or dep.endswith("-pip")) and dep not in ROSDISTRO_KEYS | set(ours):
+                unresolved.append(f"{pkg}: {dep}")
+    assert not unresolved, f"keys neither in rosdistro nor in rosdep/hexaglide.yaml: {unresolved}"
+    readme = (REPO / "README.md").read_text()
+    assert "rosdep install --from-paths src --ignore-src -y" in readme and "rosdep/hexaglide.yaml" in readme

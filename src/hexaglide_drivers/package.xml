@@ -11,8 +11,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-can</exec_depend>
-  <exec_depend>python3-canopen</exec_depend>
-  <exec_depend>python3-can-remote</exec_depend>
+  <exec_depend>canopen-pip</exec_depend>
+  <exec_depend>python3-can-remote-pip</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -23,6 +23,9 @@ for sub in ['', 'sea_states', 'raos', 'floaters', 'actuators']:
     files = sorted(glob.glob(os.path.join(REPO_CONFIG, sub, '*.yaml')) + glob.glob(os.path.join(REPO_CONFIG, sub, '*.csv')))
     if files:
         data_files.append((os.path.join('share', PACKAGE, 'config', sub), [os.path.relpath(f, HERE) for f in files]))
+launch = [os.path.relpath(f, HERE) for f in _files(os.path.join('launch', '*.py'))]
+if launch:
+    data_files.append((os.path.join('share', PACKAGE, 'launch'), launch))
 extra = [os.path.relpath(f, HERE) for f in _files(os.path.join(PACKAGE, 'data', '*'))]
 if extra:
     data_files.append((os.path.join('share', PACKAGE, 'data'), extra))
