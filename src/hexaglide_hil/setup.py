@@ -54,6 +54,7 @@ setup(
             'reindex = hexaglide_hil.recording.reindex:main',
             'hil_session = hexaglide_hil.bringup.hil_session:main',
             'robot_state = hexaglide_hil.control.robot_state:main',
+            'bag_view = hexaglide_hil.recording.bag_view:main',
         ],
     },
 )
