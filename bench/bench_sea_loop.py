@@ -29,13 +29,9 @@ import numpy as np  # noqa: E402
 from hexaglide_hil.sea.inertial_compensation import RigidPayload  # noqa: E402
 from hexaglide_hil.sea.loop_analysis import LoopPlant, analyse, default_timing  # noqa: E402
 from hexaglide_hil.sea.loop_sim import HilLoopSim, OfflineTruth, RigTiming, compare_motion  # noqa: E402
-from hexaglide_hil.sea.loop_supervisor import SupervisorConfig  # noqa: E402
 from hexaglide_hil.sea.sea_model import SeaModel, load_sea_config  # noqa: E402
 from hexaglide_kinematics import load_robot  # noqa: E402
 
-RIG = {"rig": RigTiming(),
-       "session": RigTiming(sp_transport=0.003, sync_period=0.01, balance_delay=0.01, wrench_transport=0.003,
-                            command_transport=0.003)}
 
 
 def main() -> int:
@@ -66,7 +62,7 @@ def main() -> int:
         for prof in profiles:
             t0 = time.perf_counter()
             sea = SeaModel(sim_cfg)
-            sim = HilLoopSim(sea, robot, rig=RIG[prof], balance_noise=(0.02, 0.02), seed=1)
+            sim = HilLoopSim(sea, robot, rig=RigTiming.from_config(prof), balance_noise=(0.02, 0.02), seed=1)
             rec = sim.run(a.duration)
             print(f"== HIL loop (numpy stand-in rig, {prof} timing): {a.duration:g} s in "
                   f"{time.perf_counter() - t0:.1f} s wall; measured compensation shift {1e3 * sim.comp_shift:.2f} ms "

@@ -12,7 +12,7 @@ from hexaglide_hil.sea.loop_analysis import (LoopPlant, LoopTiming, default_timi
                                              gain_margin, main, poles, spectral_radius)
 from hexaglide_hil.sea.loop_sim import HilLoopSim, RigTiming
 from hexaglide_hil.sea.loop_supervisor import SupervisorConfig
-from hexaglide_hil.sea.sea_model import SeaModel, SeaModelConfig, load_sea_config
+from hexaglide_hil.sea.sea_model import SeaModel, load_sea_config
 from hexaglide_kinematics import load_robot
 
 
@@ -92,11 +92,7 @@ def test_poles_match_the_time_domain_loop(robot):
     cfg = replace(load_sea_config(), wave_kind="none", aero_ramp_time=0.0, stabilization_damping=np.zeros(6),
                   supervisor=replace(SupervisorConfig(), enabled=False), points=2, horizon=0.02)
     rig = RigTiming()
-    timing = LoopTiming(info_delay=0.5 / rig.publish_rate + rig.sp_transport + 0.5 * rig.sync_period,
-                        servo_lag=rig.servo_lag, balance_delay=rig.balance_delay,
-                        wrench_delay=rig.wrench_transport + 0.5 / rig.wrench_rate + 0.0045,
-                        comp_shift=rig.servo_lag + rig.balance_delay, command_lead=rig.command_lead,
-                        command_period=1.0 / rig.command_rate)
+    timing = replace(LoopTiming.from_rig(rig), comp_shift=rig.servo_lag + rig.balance_delay)
     plant = LoopPlant.build(cfg, floater=floater, robot=robot)
     t = timing.resolved(plant.filter_delay)
     roll = [p for p in poles(plant, t, 0.1, count=12) if p.dof == "roll"][0]

@@ -1,5 +1,4 @@
 """Inertial compensation with an identified payload overlay, and the measured balance timing (no ROS)."""
-import math
 
 import numpy as np
 import pytest

@@ -17,10 +17,9 @@ The time shift between a balance sample and the command the rig executed when it
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 

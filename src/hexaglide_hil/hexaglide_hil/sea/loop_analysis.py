@@ -36,7 +36,7 @@ import argparse
 import math
 import sys
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -90,38 +90,25 @@ class LoopTiming:
             return replace(out, comp_shift=nominal.comp_shift, prediction=nominal.prediction)
         return out.resolved(filter_delay)
 
+    @classmethod
+    def from_rig(cls, rig) -> "LoopTiming":
+        """The analysis' delays of a stand-in rig's timing (loop_sim.RigTiming): the setpoint's age at the executed
+        command = half a publish period + DDS + half a SYNC; the balance sample reaches the model after DDS, half a
+        wrench period (hold) and the wait for the 50 Hz command that covers it."""
+        wait = max(0.0, 0.5 / rig.command_rate - (rig.servo_lag + rig.balance_delay)) + rig.command_transport
+        return cls(info_delay=0.5 / rig.publish_rate + rig.sp_transport + 0.5 * rig.sync_period,
+                   servo_lag=rig.servo_lag, balance_delay=rig.balance_delay,
+                   wrench_delay=rig.wrench_transport + 0.5 / rig.wrench_rate + wait, command_lead=rig.command_lead,
+                   command_period=1.0 / rig.command_rate)
 
-def default_timing(profile: str = "rig", sea_cfg: SeaModelConfig | None = None, publish_rate: float = 100.0,
-                   wrench_rate: float = 100.0, command_rate: float = 50.0) -> LoopTiming:
-    """The loop delays of a configuration, derived from the config files (docs/sea_model.md, table).
 
-    ``profile``: ``rig`` (config/drives.yaml cycle.period, the rig's 4 ms SYNC; a real balance) or ``session``
-    (the simulated session: config/session.yaml's drive_overrides SYNC, 10 ms, the mock balance whose pose and twist
-    are refreshed every mock.mechanism_refresh and a loaded machine's DDS transport)."""
-    ctl, _ = load_yaml("controller.yaml")
-    drv, _ = load_yaml("drives.yaml")
-    cp = ctl.get("controller", {}).get("ros__parameters", {})
-    lead = float(cp.get("command_lead", 0.0035))
-    sync = float(drv.get("cycle", {}).get("period", 0.004))
-    transport = 0.001
-    balance = 0.002
-    if profile == "session":
-        import yaml as _yaml
-        ses, _ = load_yaml("session.yaml")
-        ov = ses.get("session", {}).get("drive_overrides") or ""
-        ov = _yaml.safe_load(ov) if isinstance(ov, str) and ov.strip() else (ov or {})
-        sync = float((ov.get("cycle", {}) or {}).get("period", sync))
-        refresh = float(drv.get("mock", {}).get("mechanism_refresh", 0.02))
-        balance = 0.5 * refresh          # the mock balance's pose/twist are up to one refresh old
-        transport = 0.003                # DDS on the loaded 2-core machine (FIELD_NOTES: 0.4 ms median when quiet)
-    elif profile != "rig":
-        raise ValueError(f"profile: expected 'rig' or 'session', got {profile!r}")
-    residual = 0.0005                    # servo residual lag on the mock plant (docs/controller.md, command_lead)
-    # the wrench waits for the command covering it: commands come at command_rate (controller publish_rate)
-    wait = max(0.0, 0.5 / command_rate - (sync + residual + balance)) + transport
-    return LoopTiming(info_delay=0.5 / publish_rate + transport + 0.5 * sync, servo_lag=sync + residual,
-                      balance_delay=balance, wrench_delay=transport + 0.5 / wrench_rate + wait, command_lead=lead,
-                      command_period=1.0 / command_rate)
+def default_timing(profile: str = "rig", sea_cfg: SeaModelConfig | None = None, publish_rate: float = 100.0
+                   ) -> LoopTiming:
+    """The loop delays of a configuration, derived from the config files (loop_sim.RigTiming.from_config;
+    docs/sea_model.md, timing table). ``profile``: ``rig`` (the rig's SYNC, a real balance) or ``session`` (the
+    simulated session: session.yaml's drive overrides, the mock balance, a loaded machine's DDS)."""
+    from .loop_sim import RigTiming
+    return LoopTiming.from_rig(RigTiming.from_config(profile, publish_rate=publish_rate))
 
 
 # ----------------------------------------------------------------------------------------------- plant

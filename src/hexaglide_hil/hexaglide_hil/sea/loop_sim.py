@@ -242,6 +242,37 @@ class RigTiming:
     def servo_lag(self) -> float:
         return self.sync_period + self.servo_residual
 
+    @classmethod
+    def from_config(cls, profile: str = "rig", publish_rate: float = 100.0) -> "RigTiming":
+        """The timing of a configuration from the config files (docs/sea_model.md, timing table).
+
+        ``rig``: config/drives.yaml cycle.period (the rig's SYNC), controller.yaml command_lead, a real balance 2 ms
+        behind its stamp, DDS 1 ms. ``session``: the simulated session, config/session.yaml drive_overrides merged
+        over drives.yaml; the mock balance publishes the plant state of the last SYNC (on average half a SYNC old
+        at its stamp); DDS 3 ms on the loaded 2-core machine (FIELD_NOTES-style measurement: 0.4 ms when quiet)."""
+        from hexaglide_kinematics.configio import deep_merge, load_yaml
+        ctl, _ = load_yaml("controller.yaml")
+        drv, _ = load_yaml("drives.yaml")
+        cp = (ctl.get("controller", {}) or {}).get("ros__parameters", {}) or {}
+        lead = float(cp.get("command_lead", 0.0035))
+        command_rate = float(cp.get("publish_rate", 50.0))
+        if profile == "rig":
+            sync = float((drv.get("cycle", {}) or {}).get("period", 0.004))
+            return cls(publish_rate=publish_rate, sp_transport=0.001, sync_period=sync, command_lead=lead,
+                       balance_delay=0.002, wrench_transport=0.001, command_rate=command_rate,
+                       command_transport=0.001)
+        if profile != "session":
+            raise ValueError(f"profile: expected 'rig' or 'session', got {profile!r}")
+        import yaml
+        ses, _ = load_yaml("session.yaml")
+        ov = (ses.get("session", {}) or {}).get("drive_overrides") or ""
+        ov = yaml.safe_load(ov) if isinstance(ov, str) and ov.strip() else (ov or {})
+        merged = deep_merge(drv, ov if isinstance(ov, dict) else {})
+        sync = float((merged.get("cycle", {}) or {}).get("period", 0.004))
+        return cls(publish_rate=publish_rate, sp_transport=0.003, sync_period=sync, command_lead=lead,
+                   balance_delay=0.5 * sync, wrench_transport=0.003, command_rate=command_rate,
+                   command_transport=0.003)
+
     def scaled(self, factor: float) -> "RigTiming":
         """Every delay x ``factor`` (rates unchanged)."""
         return replace(self, sp_transport=self.sp_transport * factor, sync_period=self.sync_period * factor,
