@@ -2,7 +2,8 @@
 cache for the firmware, the SDO access rules a real drive enforces, and the user-unit factors.
 
 LocalNode serves expedited and segmented SDO transfers and checks existence, access type and length. What it does
-not check is added here: a sub-index other than 0 of a plain variable (abort 0x06090011), the value limits of the
+not check is added here: a sub-index other than 0 of a plain variable, or one an array does not define (canopen's
+ODArray makes up any sub-index 1..255) - abort 0x06090011 -, the value limits of the
 EDS (0x06090031 / 0x06090032), and the rules of the objects the firmware owns (a validator per index, raising
 ``SdoAbortedError``). Objects whose value lives in the firmware (statusword, actual position, ...) are answered by a
 reader callback instead of the store.
@@ -58,7 +59,7 @@ class ObjectStore:
         obj = self.od[index]
         if sub is None or isinstance(obj, odm.ODVariable):
             return sub in (None, 0)
-        return sub in obj
+        return sub in obj.subindices          # (an ODArray would make up any sub-index 1..255)
 
     def variable(self, index: int, sub: int = 0) -> odm.ODVariable:
         obj = self.od[index]
@@ -117,7 +118,7 @@ class ObjectStore:
 
     # ------------------------------------------------------------------ SDO hooks (called by LocalNode)
     def _check_sub(self, index: int, subindex: int) -> None:
-        if isinstance(self.od[index], odm.ODVariable) and subindex != 0:
+        if not self.has(index, subindex):
             raise SdoAbortedError(co.ABORT_NO_SUBINDEX)
 
     def _on_read(self, index: int, subindex: int, od) -> Optional[int]:
