@@ -137,8 +137,11 @@ def render(graph: dict[str, dict], params: dict[str, list[Param]]) -> str:
          "`/tf_static` and `/diagnostics` stay absolute. Diagnostics are named `<node>: <task>`",
          "(config/diagnostic_aggregator.yaml groups them).", ""]
     for pkg, exe, name, ns, _ in NODES:
-        g = graph.get(name, {"publishes": [], "subscribes": [], "services": []})
+        g = dict(graph.get(name, {"publishes": [], "subscribes": [], "services": []}))
         L += [f"## `{name}` ({pkg}/{exe}, namespace `{ns}`)", ""]
+        if name == "recorder":           # it subscribes every topic of the graph as it appears
+            g["subscribes"] = []
+            L += ["subscribes every topic of the graph (docs/recording.md)", ""]
         for kind in ("publishes", "subscribes", "services"):
             if g[kind]:
                 L += [f"**{kind}**", "", "| name | type |", "|---|---|"]
