@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batching import ZERO_ROW, count, inputs
+from .batching import ZERO_ROW, c_array, count, inputs
 from .data import Data
 from .kernels import dynamics as KD
 from .kernels import entry as K
@@ -68,7 +68,10 @@ def inverse_dynamics(model: RobotModel, data: Data, pose: np.ndarray, twist: np.
     w = ZERO6 if wrench is None else np.asarray(wrench, F64)
     if p.shape == ONE and t.shape == ONE and a.shape == ONE and w.shape == ONE:
         out = np.empty(6)
-        one(model.chain_table, model.const_table, p, t, a, w, data.ws, out)
+        try:
+            one(model.chain_table, model.const_table, p, t, a, w, data.ws, out)
+        except TypeError:                    # an unusual array after warmup() (kinematics.py)
+            one(model.chain_table, model.const_table, c_array(p), c_array(t), c_array(a), c_array(w), data.ws, out)
         return out
     shape, (p, t, a, w) = inputs(p, t, a, wrench)
     out = np.empty((count(shape), 6))
@@ -139,7 +142,11 @@ def balance_wrench(model: RobotModel, data: Data, pose: np.ndarray, twist: np.nd
     w = ZERO6 if aero_wrench is None else np.asarray(aero_wrench, F64)
     if p.shape == ONE and t.shape == ONE and a.shape == ONE and w.shape == ONE:
         out = np.empty(6)
-        KD.balance_wrench(model.chain_table, model.const_table, p, t, a, w, frame == "platform", out)
+        try:
+            KD.balance_wrench(model.chain_table, model.const_table, p, t, a, w, frame == "platform", out)
+        except TypeError:
+            KD.balance_wrench(model.chain_table, model.const_table, c_array(p), c_array(t), c_array(a), c_array(w),
+                              frame == "platform", out)
         return out
     shape, (p, t, a, w) = inputs(p, t, a, aero_wrench)
     out = np.empty((count(shape), 6))

@@ -45,8 +45,9 @@ class ChainState(NamedTuple):
     disc: np.ndarray   # (..., 6) l^2 - |d|^2 + (d.u)^2; < 0 means the leg cannot reach
 
 
-# Every function has a fast path for one pose, (6,) arrays, straight into the per-pose kernels: the real-time
-# cycle calls them with C-contiguous float64 arrays (any other array works too, at the cost of one compilation).
+# Every function has a fast path for one pose, (6,) arrays, straight into the per-pose kernels. warmup() switches
+# compiling off: an unusual array (read-only, strided, another dtype) then makes numba raise TypeError and is copied
+# to a C-contiguous float64 one, instead of compiling a new specialisation on the real-time path.
 ONE = (6,)
 F64 = np.float64
 
@@ -56,7 +57,10 @@ def ik(model: RobotModel, data: Data, pose: np.ndarray) -> np.ndarray:
     p = np.asarray(pose, F64)
     if p.shape == ONE:
         out = np.empty(6)
-        K.ik1(model.chain_table, p, data.ws, out)
+        try:
+            K.ik1(model.chain_table, p, data.ws, out)
+        except TypeError:                    # an unusual array after warmup(): copy it, never compile
+            K.ik1(model.chain_table, c_array(p), data.ws, out)
         return out
     p = c_array(p)
     shape = batch_shape(p)
@@ -92,7 +96,10 @@ def slider_velocity(model: RobotModel, data: Data, pose: np.ndarray, twist: np.n
     p, t = np.asarray(pose, F64), np.asarray(twist, F64)
     if p.shape == ONE and t.shape == ONE:
         out = np.empty(6)
-        K.slider_velocity1(model.chain_table, p, t, data.ws, out)
+        try:
+            K.slider_velocity1(model.chain_table, p, t, data.ws, out)
+        except TypeError:
+            K.slider_velocity1(model.chain_table, c_array(p), c_array(t), data.ws, out)
         return out
     shape, (p, t) = inputs(p, t)
     out = np.empty((count(shape), 6))
@@ -106,7 +113,10 @@ def slider_acceleration(model: RobotModel, data: Data, pose: np.ndarray, twist: 
     p, t, a = np.asarray(pose, F64), np.asarray(twist, F64), np.asarray(accel, F64)
     if p.shape == ONE and t.shape == ONE and a.shape == ONE:
         out = np.empty(6)
-        K.slider_acceleration1(model.chain_table, p, t, a, data.ws, out)
+        try:
+            K.slider_acceleration1(model.chain_table, p, t, a, data.ws, out)
+        except TypeError:
+            K.slider_acceleration1(model.chain_table, c_array(p), c_array(t), c_array(a), data.ws, out)
         return out
     shape, (p, t, a) = inputs(p, t, a)
     out = np.empty((count(shape), 6))
@@ -128,7 +138,10 @@ def twist_from_sliders(model: RobotModel, data: Data, pose: np.ndarray, lamd: np
     p, v = np.asarray(pose, F64), np.asarray(lamd, F64)
     if p.shape == ONE and v.shape == ONE:
         out = np.empty(6)
-        KD.twist_from_sliders(model.chain_table, p, v, data.ws, out)
+        try:
+            KD.twist_from_sliders(model.chain_table, p, v, data.ws, out)
+        except TypeError:
+            KD.twist_from_sliders(model.chain_table, c_array(p), c_array(v), data.ws, out)
         return out
     shape, (p, v) = inputs(p, v)
     out = np.empty((count(shape), 6))
@@ -142,7 +155,10 @@ def accel_from_sliders(model: RobotModel, data: Data, pose: np.ndarray, twist: n
     p, t, a = np.asarray(pose, F64), np.asarray(twist, F64), np.asarray(lamdd, F64)
     if p.shape == ONE and t.shape == ONE and a.shape == ONE:
         out = np.empty(6)
-        KD.accel_from_sliders(model.chain_table, p, t, a, data.ws, out)
+        try:
+            KD.accel_from_sliders(model.chain_table, p, t, a, data.ws, out)
+        except TypeError:
+            KD.accel_from_sliders(model.chain_table, c_array(p), c_array(t), c_array(a), data.ws, out)
         return out
     shape, (p, t, a) = inputs(p, t, a)
     out = np.empty((count(shape), 6))
@@ -161,7 +177,10 @@ def fk_solve(model: RobotModel, data: Data, lam: np.ndarray, guess: np.ndarray |
     g = model.home_pose if guess is None else np.asarray(guess, F64)
     if q.shape == ONE and g.shape == ONE:
         pose = np.empty(6)
-        it, res = fk_pose(model.chain_table, q, g, float(tol), int(max_iter), data.ws, pose)
+        try:
+            it, res = fk_pose(model.chain_table, q, g, float(tol), int(max_iter), data.ws, pose)
+        except TypeError:
+            it, res = fk_pose(model.chain_table, c_array(q), c_array(g), float(tol), int(max_iter), data.ws, pose)
         return FKResult(pose=pose, converged=np.array(res <= tol), iterations=it, residual=np.array(res))
     shape, (q, g) = inputs(q, g)
     n = count(shape)

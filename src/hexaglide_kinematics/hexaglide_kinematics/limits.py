@@ -86,7 +86,10 @@ def _margins(model: RobotModel, data: Data, pose: np.ndarray, stroke_margin: flo
     p = np.asarray(pose, np.float64)
     if p.shape == ONE:                                  # one pose: the single-pose kernel, no batch arrays
         m = np.empty(L.NMARGINS)
-        ok = KL.limit_margins(model.chain_table, model.const_table, p, sm, data.ws, data.values, m)
+        try:
+            ok = KL.limit_margins(model.chain_table, model.const_table, p, sm, data.ws, data.values, m)
+        except TypeError:                    # an unusual array after warmup() (kinematics.py)
+            ok = KL.limit_margins(model.chain_table, model.const_table, c_array(p), sm, data.ws, data.values, m)
         margins = {name: m[c:c + w] if w > 1 else m[c:c + 1].reshape(()) for name, (c, w) in MARGINS.items()}
         return (), margins, np.array(ok), 0 if ok else 1
     p = c_array(p)

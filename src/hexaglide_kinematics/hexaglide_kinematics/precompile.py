@@ -3,7 +3,8 @@ physics-core kernel before a real-time loop.
 
 numba compiles a kernel at its first call; on the real-time path that first call would cost seconds. ``warmup``
 runs every public Robot method once, single pose and batch, so every kernel specialisation the API uses exists
-before the loop starts (test_core_compiled.py checks that nothing compiles afterwards).
+before the loop starts, and then switches compiling off for those kernels: an unusual input array is copied to
+a standard one by the API instead (test_core_compiled.py checks that nothing compiles afterwards).
 
     python -m hexaglide_kinematics.precompile      # also fills the on-disk cache, e.g. after an install
 """
@@ -24,6 +25,16 @@ def kernel_dispatchers() -> dict[str, Any]:
     """name -> numba dispatcher of every physics-core kernel (empty in plain-Python mode)."""
     from .kernels import bodies, dynamics, entry, fk, geometry, limits, linalg
     return dispatchers(bodies, dynamics, entry, fk, geometry, limits, linalg)
+
+
+def api_dispatchers() -> dict[str, Any]:
+    """The kernels the Python API calls directly (kernels called only by other kernels stay compilable, so a
+    kernel compiled later, e.g. the design study's, can still specialise them)."""
+    from .kernels import dynamics, entry, fk, limits
+    direct = {"dynamics.tau_full", "dynamics.tau_merlet", "dynamics.twist_from_sliders",
+              "dynamics.accel_from_sliders", "dynamics.balance_wrench", "fk.fk_pose", "limits.limit_margins"}
+    return {k: d for k, d in dispatchers(dynamics, entry, fk, limits).items()
+            if k in direct or (k.startswith("entry.") and not k.startswith("entry._"))}
 
 
 def exercise(robot) -> None:
@@ -68,6 +79,8 @@ def warmup(robot=None) -> dict[str, Any]:
             from .robot import load_robot
             robot = load_robot()
         exercise(robot)
+        for d in api_dispatchers().values():       # compiled for what the API passes: nothing more, ever
+            d.disable_compile()
         _DONE.update(kernel_status(), seconds=time.perf_counter() - t0, kernels=len(kernel_dispatchers()))
     return dict(_DONE)
 

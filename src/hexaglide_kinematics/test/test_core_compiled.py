@@ -187,3 +187,25 @@ def test_compiled_rotations_equal_the_rotation_module():
         np.testing.assert_allclose(kg.rpy_of(tuple(R.ravel())), rot.matrix_to_rpy(R), atol=1e-14)
         E = np.array(kg.rotvec_rotation(tuple(np.eye(3).ravel()), *v)).reshape(3, 3)
         np.testing.assert_allclose(E, rot.rotvec_to_matrix(v), atol=1e-15)
+
+
+def test_unusual_arrays_after_warmup_are_copied_not_compiled():
+    """After warmup() a read-only, a strided and an integer pose give the right answer without a compilation."""
+    warmup(ROBOT)
+    disp = kernel_dispatchers()
+    if not disp:
+        pytest.skip("plain-Python kernels (numba disabled)")
+    before = {k: len(d.signatures) for k, d in disp.items()}
+    pose = ROBOT.home_pose + np.array([0.05, -0.02, 0.01, 0.02, -0.01, 0.03])
+    ro = pose.copy()
+    ro.setflags(write=False)
+    strided = np.repeat(pose, 2)[::2]
+    z = np.zeros(6)
+    ref = ROBOT.inverse_dynamics(pose, z, z)
+    for p in (ro, strided):
+        np.testing.assert_array_equal(ROBOT.ik(p), ROBOT.ik(pose))
+        np.testing.assert_array_equal(ROBOT.inverse_dynamics(p, z, z), ref)
+        assert ROBOT.check(p).ok
+        assert bool(ROBOT.fk_solve(ROBOT.ik(pose), p).converged)
+    np.testing.assert_array_equal(ROBOT.ik(np.array([0, 0, 1, 0, 0, 0])), ROBOT.ik(np.array([0.0, 0, 1, 0, 0, 0])))
+    assert {k: len(d.signatures) for k, d in disp.items()} == before
