@@ -48,7 +48,8 @@ class BusBudget:
 
 
 def bus_budget(cfg: DriveConfig) -> BusBudget:
-    """Cyclic load: SYNC + every mapped RPDO/TPDO of every drive per cycle, plus all heartbeats per second."""
+    """Cyclic load: SYNC + every mapped RPDO/TPDO of every drive per cycle, plus all heartbeats per second (and the
+    node guarding requests when a drive may use node guarding; their answers are counted as the heartbeats)."""
     f = 1.0 / cfg.cycle_period
     n = cfg.n
     rows = []
@@ -65,6 +66,12 @@ def bus_budget(cfg: DriveConfig) -> BusBudget:
     hb_rate = n / cfg.heartbeat_period + 1.0 / cfg.master_heartbeat_period
     rows.append((f"heartbeats ({n} drives + master), per s", int(round(hb_rate)), hb_bits, hb_rate * hb_bits))
     bps = per_cycle * f + hb_rate * hb_bits
+    if cfg.error_control != "heartbeat":
+        # node guarding (drives without a heartbeat producer): one RTR (no data field) per drive and period
+        guard_rate = n / cfg.heartbeat_period
+        rows.append((f"node guarding requests ({n} drives), per s", int(round(guard_rate)), frame_bits(0),
+                     guard_rate * frame_bits(0)))
+        bps += guard_rate * frame_bits(0)
     return BusBudget(rows=rows, bits_per_cycle=per_cycle, bits_per_second=bps, load=bps / cfg.bus.bitrate,
                      max_load=cfg.bus.max_load, bitrate=cfg.bus.bitrate, period=cfg.cycle_period)
 

@@ -379,15 +379,23 @@ def _identities(d: Section, eds: list[str]) -> list[Identity]:
 
 
 def eds_device_info(path: str) -> dict[str, int | None]:
-    """vendor / product / revision numbers from the [DeviceInfo] section of an EDS/DCF (None when absent)."""
+    """vendor / product / revision numbers of an EDS/DCF: its [DeviceInfo] section, else the default values of its
+    identity object 0x1018 (None when neither gives one)."""
     import configparser
     cp = configparser.ConfigParser(strict=False, interpolation=None)
     cp.optionxform = str
     cp.read(path, encoding="utf-8")
     out: dict[str, int | None] = {}
-    for key, option in (("vendor", "VendorNumber"), ("product", "ProductNumber"), ("revision", "RevisionNumber")):
+    for sub, (key, option) in enumerate((("vendor", "VendorNumber"), ("product", "ProductNumber"),
+                                         ("revision", "RevisionNumber")), 1):
         text = cp.get("DeviceInfo", option, fallback="").strip()
-        out[key] = int(text, 0) if text else None
+        if not text:
+            section = next((s for s in cp.sections() if s.upper() == f"1018SUB{sub}"), None)
+            text = cp.get(section, "DefaultValue", fallback="").strip() if section else ""
+        try:
+            out[key] = int(text, 0) if text else None
+        except ValueError:
+            out[key] = None
     return out
 
 

@@ -11,7 +11,7 @@ the master heartbeat goes out from the cycle. No other thread of the process com
 The controlword of every drive is sequenced inside that cycle, so a fault seen on any axis puts the quick-stop
 command into the RPDOs of all six before the same SYNC (synchronized halt). Outside ``run`` the drives are
 configured and sequenced over SDO (:mod:`hexaglide_drivers.sdo_setup`), with a service thread for the master
-heartbeat and the heartbeat consumer.
+heartbeat, the heartbeat consumer and node guarding (drives without a heartbeat producer).
 """
 from __future__ import annotations
 
@@ -30,20 +30,22 @@ import can
 import canopen
 import numpy as np
 
+from . import cia301 as co
 from . import cia402 as ds
 from .budget import BusBudget, BusBudgetError, bus_budget, check_budget  # noqa: F401  (BusBudgetError re-exported)
-from .config import DriveConfig, eds_path
+from .config import DriveConfig
 from .cycle import CycleCommand, CycleFeedback, CycleTiming, DriveError
-from .sdo_setup import NMT_RESET_NODE, NMT_START, DriveSetup, SdoAccess
+from .sdo_setup import NMT_RESET_NODE, NMT_START, DriveFacts, DriveSetup, SdoAccess
 from .transport import drain, open_bus
 
 log = logging.getLogger("hexaglide_drivers.master")
 
 __all__ = ["DriveMaster", "CycleFeedback", "CycleCommand", "BusBudgetError", "DriveError", "CycleTiming"]
 
-NMT_OPERATIONAL = 0x05
-NMT_PRE_OPERATIONAL = 0x7F
-NMT_NAMES = {0x00: "BOOT-UP", 0x04: "STOPPED", 0x05: "OPERATIONAL", 0x7F: "PRE-OPERATIONAL"}
+NMT_OPERATIONAL = co.NMT_OPERATIONAL
+NMT_PRE_OPERATIONAL = co.NMT_PRE_OPERATIONAL
+NMT_NAMES = co.NMT_STATE_NAMES
+BOOT_PROBE_TIMEOUT = 0.3       # [s] SDO probe of a drive whose boot-up message was not seen
 NOTIFIER_CYCLE = 0.05          # [s] canopen notifier poll: bounds how long pausing it for run() takes
 SHUTDOWN_SDO_TIMEOUT = 0.3     # [s] per SDO transfer during shutdown (a silent drive costs at most ~2x this)
 STATE_WANT = {"enabled": ds.OPERATION_ENABLED, "ready": ds.READY, "switched_on": ds.SWITCHED_ON,
@@ -54,7 +56,7 @@ PostSync = Callable[[int, int, int, int], None]
 
 
 class _Axis:
-    """Per-drive bookkeeping: heartbeat, TPDO buffers, EMCY history, loss flag."""
+    """Per-drive bookkeeping: heartbeat / node guarding, TPDO buffers, EMCY history, loss flag."""
 
     def __init__(self, name: str, node_id: int, n_tpdo: int):
         self.name = name
@@ -70,6 +72,10 @@ class _Axis:
         self.emcy_pending: list[tuple] = []
         self.lost = False
         self.identity = ""
+        self.facts: DriveFacts | None = None
+        self.guarding = False                     # node guarding instead of its heartbeat
+        self.next_guard = 0.0                     # monotonic time of the next guarding RTR
+        self.toggle: int | None = None            # toggle bit of the last guarding answer
 
 
 @dataclass
@@ -94,9 +100,8 @@ class DriveMaster:
         self._own_bus = bus is None
         self.bus = open_bus(cfg.bus) if bus is None else bus
         self.network = canopen.Network(self.bus)
-        eds = str(eds_path())
         self.nodes: list[canopen.RemoteNode] = []
-        for nid in cfg.node_ids:
+        for nid, eds in zip(cfg.node_ids, cfg.eds):          # each drive with its own EDS / DCF
             node = canopen.RemoteNode(nid, eds)
             node.sdo.RESPONSE_TIMEOUT = cfg.sdo_timeout
             node.sdo.MAX_RETRIES = 2
@@ -121,6 +126,7 @@ class DriveMaster:
         self.has_velocity_offset = "velocity_offset" in rn
         self.has_torque_offset = "torque_offset" in rn
         self._target_key = "target_position" if cfg.mode == "csp" else "ip_data"
+        self._qso = np.full(self.n, cfg.quick_stop_option)   # the quick stop option each drive holds
         # --- state
         self.configured = False
         self.homed = False
@@ -184,6 +190,11 @@ class DriveMaster:
     def _make_hb_cb(self, ax: _Axis):
         def cb(can_id, data, timestamp):
             st = data[0] & 0x7F if data else None
+            if ax.guarding and data and st != co.NMT_BOOTUP:
+                toggle = data[0] & co.GUARD_TOGGLE
+                if toggle == ax.toggle:
+                    return                         # CiA 301: an answer that does not toggle is not an answer
+                ax.toggle = toggle
             ax.hb_time = time.monotonic()
             ax.hb_state = st
             if st == 0:
@@ -229,13 +240,21 @@ class DriveMaster:
                 self._heartbeat_tick(time.monotonic())
 
     def _heartbeat_tick(self, now: float) -> None:
-        """Master heartbeat when due, then the heartbeat consumer of the drives."""
+        """Master heartbeat when due, node guarding requests when due, then the heartbeat / guarding watch."""
         if now >= self._next_hb:
             try:
                 self.network.send_message(0x700 + self.cfg.master_node_id, bytes([NMT_OPERATIONAL]))
             except Exception as e:  # noqa: BLE001 - bus gone: keep supervising, report once
                 self._bus_failed(f"heartbeat send: {e}") if self.configured else log.debug("heartbeat: %s", e)
             self._next_hb = max(self._next_hb + self.cfg.master_heartbeat_period, now)
+        for ax in self.axes:
+            if ax.guarding and now >= ax.next_guard:
+                try:
+                    self.bus.send(can.Message(arbitration_id=co.ERROR_CONTROL_BASE + ax.node_id, is_remote_frame=True,
+                                              dlc=1, is_extended_id=False))
+                except (can.CanError, OSError) as e:
+                    self._bus_failed(f"guarding request: {e}") if self.configured else log.debug("guard: %s", e)
+                ax.next_guard = max(ax.next_guard + self.cfg.heartbeat_period, now)
         if not self.configured:
             return
         limit = self.cfg.heartbeat_timeout
@@ -243,7 +262,8 @@ class DriveMaster:
             t = ax.hb_time
             if t is not None and now - t > limit and not ax.lost:
                 ax.lost = True
-                self._add_fault(f"hb:{ax.name}", f"{ax.name} (node {ax.node_id}): heartbeat lost "
+                what = "node guarding answers lost" if ax.guarding else "heartbeat lost"
+                self._add_fault(f"hb:{ax.name}", f"{ax.name} (node {ax.node_id}): {what} "
                                 f"(silent {now - t:.3f} s > {limit:.3f} s = {self.cfg.heartbeat_loss_factor:g} periods)")
                 self.lost_detected_at = now
                 self.lost_last_heartbeat = t
@@ -258,7 +278,8 @@ class DriveMaster:
 
     # ------------------------------------------------------------------ configure / home (SDO, not running)
     def configure(self) -> BusBudget:
-        """Budget check, NMT reset + boot-up wait, SDO configuration and PDO mapping, NMT start."""
+        """Budget check, NMT reset + boot-up wait, probe (identity, capacity, units), SDO configuration and PDO
+        mapping, NMT start confirmed by every drive's heartbeat or node guarding answer."""
         if self._running:
             raise RuntimeError("configure() while run() is active")
         budget = check_budget(self.cfg)
@@ -272,29 +293,32 @@ class DriveMaster:
             ax.bootup.clear()
             ax.lost = False
             ax.hb_time = None
+            ax.guarding = False
+            ax.toggle = None
         for node in self.nodes:
             node.nmt.send_command(NMT_RESET_NODE)
-        deadline = time.monotonic() + cfg.boot_timeout
-        for ax in self.axes:
-            ax.bootup.wait(max(0.0, deadline - time.monotonic()))
-        missing = [f"{ax.name} (node {ax.node_id})" for ax in self.axes if not ax.bootup.is_set()]
-        if missing:
-            raise DriveError(f"no boot-up within {cfg.boot_timeout} s after NMT reset from: {', '.join(missing)} "
-                             f"(bus {cfg.bus.describe()})")
-        time.sleep(0.02)
+        self._wait_boot()
         for k in range(self.n):
-            self.axes[k].identity = self.setup.check_and_configure(k)
+            facts = self.setup.probe(k)
+            self.axes[k].facts = facts
+            self.axes[k].identity = facts.describe_identity()
+        self.scaling = self.setup.scaling()
+        for k, ax in enumerate(self.axes):
+            self.setup.configure(k, self.scaling)
+            ax.guarding = ax.facts.error_control == "guarding"
+            ax.next_guard = 0.0
+        self._qso = self.setup.quick_stop_options()
         for ax in self.axes:
             ax.hb_state = None
         for node in self.nodes:
             node.nmt.send_command(NMT_START)
-        # every drive must confirm OPERATIONAL in a heartbeat (0x1017 was just written)
+        # every drive must confirm OPERATIONAL in a heartbeat / guarding answer (0x1017 / 0x100C were just written)
         deadline = time.monotonic() + 3.0 * cfg.heartbeat_period + cfg.sdo_timeout
         while any(ax.hb_state != NMT_OPERATIONAL for ax in self.axes):
             if time.monotonic() > deadline:
                 bad = [f"{ax.name}={NMT_NAMES.get(ax.hb_state, ax.hb_state)}" for ax in self.axes
                        if ax.hb_state != NMT_OPERATIONAL]
-                raise DriveError(f"no OPERATIONAL heartbeat after NMT start from: {', '.join(bad)}")
+                raise DriveError(f"no OPERATIONAL heartbeat / guarding answer after NMT start from: {', '.join(bad)}")
             time.sleep(0.005)
         self._refresh_states_sdo()
         self._read_positions_sdo()
@@ -302,6 +326,33 @@ class DriveMaster:
         self.configured = True
         log.info("configured %d drives: %s", self.n, ", ".join(f"{a}={s}" for a, s in zip(self.names, self._state)))
         return budget
+
+    def _wait_boot(self) -> None:
+        """Boot-up messages after the NMT reset; a drive whose boot-up was missed but that answers SDO is taken
+        (with a note), the others are reported missing by name."""
+        cfg = self.cfg
+        deadline = time.monotonic() + cfg.boot_timeout
+        for ax in self.axes:
+            ax.bootup.wait(max(0.0, deadline - time.monotonic()))
+        missing = []
+        for k, ax in enumerate(self.axes):
+            if ax.bootup.is_set():
+                continue
+            sdo = self.nodes[k].sdo
+            old = sdo.RESPONSE_TIMEOUT
+            sdo.RESPONSE_TIMEOUT = min(old, BOOT_PROBE_TIMEOUT)
+            try:
+                self.sdo.read(k, co.DEVICE_TYPE)
+                log.warning("%s (node %d): no boot-up message within %g s, but it answers SDO", ax.name,
+                            ax.node_id, cfg.boot_timeout)
+            except DriveError:
+                missing.append(f"{ax.name} (node {ax.node_id})")
+            finally:
+                sdo.RESPONSE_TIMEOUT = old
+        if missing:
+            raise DriveError(f"no boot-up within {cfg.boot_timeout} s after NMT reset (and no SDO answer) from: "
+                             f"{', '.join(missing)} (bus {cfg.bus.describe()})")
+        time.sleep(0.02)
 
     def _refresh_states_sdo(self) -> None:
         sw, states = self.setup.read_states()
@@ -711,9 +762,9 @@ class DriveMaster:
             self._vel_off = np.zeros(self.n, dtype=np.int64)
             self._trq_off = np.zeros(self.n, dtype=np.int64)
         target = "halt" if self._halted else self._target
-        qso = cfg.quick_stop_option
+        qso = self._qso
         for k in range(self.n):
-            cw = ds.next_controlword(self._state[k], target, int(self._cw[k]), self._reset_fault, qso)
+            cw = ds.next_controlword(self._state[k], target, int(self._cw[k]), self._reset_fault, int(qso[k]))
             if cw == ds.CW_ENABLE_OPERATION and cfg.mode == "ip" and self._state[k] == ds.OPERATION_ENABLED:
                 cw |= ds.CW_BIT4
             self._cw[k] = cw
@@ -752,6 +803,10 @@ class DriveMaster:
                 "nmt": NMT_NAMES.get(ax.hb_state, str(ax.hb_state)), "heartbeat_age_s": f"{hb_age:.3f}",
                 "heartbeat_lost": str(ax.lost), "position_m": f"{float(self.scaling.inc_to_position(self._pos_inc)[k]):.6f}",
                 "missed_tpdo": str(ax.missed_tpdo), "identity": ax.identity,
+                "error_control": ax.facts.error_control if ax.facts else "?",
+                "units": ax.facts.units if ax.facts else "?",
+                "quick_stop_option": str(int(self._qso[k])),
+                "workarounds": "; ".join(ax.facts.notes) if ax.facts and ax.facts.notes else "none",
                 "emcy_history": "; ".join(f"0x{c:04X} {t}" for (_, c, _, t) in list(ax.emcy)[-8:]) or "none",
             }
             out.append({"name": ax.name, "hardware_id": f"canopen node {ax.node_id}",

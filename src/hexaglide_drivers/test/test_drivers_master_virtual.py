@@ -294,3 +294,73 @@ def test_interpolated_position_mode_fallback():
     finally:
         master.shutdown()
         mock.stop()
+
+
+def test_mixed_bus_second_drive_profile_ip_user_units_node_guarding():
+    """Nodes 1-3 the project's drive, nodes 4-6 the second profile (config/drive_profiles/ip_user_units.eds: IP only,
+    2+2 PDOs of 4 entries, micrometres through the factor group, node guarding only, quick stop options 0..2)."""
+    eds = ["hexaglide_drive.eds"] * 3 + ["drive_profiles/ip_user_units.eds"] * 3
+    cfg = _cfg(cycle={"mode": "ip"}, drives={"eds": eds},
+               pdo={"rpdo": [["ip_data", "controlword"]], "tpdo": [["position_actual", "statusword", "torque_actual"]]})
+    mock = MockDriveSet(cfg)
+    mock.start()
+    master = DriveMaster(cfg)
+    try:
+        master.configure()
+        facts = [ax.facts for ax in master.axes]
+        assert [f.error_control for f in facts] == ["heartbeat"] * 3 + ["guarding"] * 3
+        assert "product 0x00004C07" in master.axes[4].identity and "product 0x00004C02" in master.axes[0].identity
+        assert len({ax.identity for ax in master.axes}) == 6                      # a serial number of its own each
+        np.testing.assert_allclose(master.scaling.inc_per_m[3:], 1e6)             # micrometres
+        np.testing.assert_allclose(master.scaling.inc_per_m[:3], 131072 * 3 / 0.125)
+        assert list(master._qso) == [6, 6, 6, 2, 2, 2]                            # 6 refused by nodes 4-6
+        assert any("0x1006" in n for n in facts[4].notes)                          # no 0x60C2 there
+        d5 = mock.drives[4]
+        assert d5.store.get(0x1006) == 10000 and d5.store.get(0x100C) == 800 and d5.guard.active
+        assert not any(c.valid for c in d5.tpdo[1:]) and not any(c.valid for c in d5.rpdo[1:])
+        master.home()
+        np.testing.assert_allclose(master.scaling.inc_to_position(master._pos_inc), 0.0, atol=2e-6)
+        master.enable()
+        start = {}
+
+        def fn(fb, i):
+            start.setdefault("p0", fb.position.copy())
+            return CycleCommand(position=start["p0"] + 0.003 * min(1.0, i / 50))
+
+        th, stop, log = _run(master, fn, 1.5)
+        th.join(60)
+        assert not master.faults(), master.faults()
+        np.testing.assert_allclose(log[-1].position - start["p0"], 0.003, atol=3e-4)
+        np.testing.assert_allclose(mock.plant.xm - mock.plant.xm[0], 0.0, atol=3e-4)   # units agree on all six
+        # synchronized halt: nodes 1-3 stay in QUICK STOP ACTIVE (6), nodes 4-6 end in SWITCH ON DISABLED (2)
+        th, stop, log = _run(master, lambda fb, i: None, 60.0)
+        try:
+            master.halt("operator halt")
+            for _ in range(2000):
+                if [d.state for d in mock.drives] == [ds.QUICK_STOP_ACTIVE] * 3 + [ds.SWITCH_ON_DISABLED] * 3:
+                    break
+                threading.Event().wait(0.01)
+            assert [d.state for d in mock.drives] == [ds.QUICK_STOP_ACTIVE] * 3 + [ds.SWITCH_ON_DISABLED] * 3
+            master.recover(timeout=20.0)
+            assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
+        finally:
+            stop.set()
+            th.join(30)
+    finally:
+        master.shutdown()
+        mock.stop()
+
+
+def test_mock_serial_numbers_checked_by_the_master():
+    serials = [0x48470000 + n for n in range(1, 7)]
+    serials[2] = 0x48479999
+    cfg = _cfg(drives={"identity": {"serial": serials}})
+    mock = MockDriveSet(cfg)
+    mock.start()
+    master = DriveMaster(cfg)
+    try:
+        with pytest.raises(DriveError, match=r"slider_3 \(node 3\).*serial 0x48470003 on the bus, 0x48479999 expected"):
+            master.configure()
+    finally:
+        master.shutdown()
+        mock.stop()
