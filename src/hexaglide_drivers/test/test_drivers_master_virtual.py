@@ -64,11 +64,12 @@ def test_boot_configure_home_enable(rig):
     budget = master.configure()
     assert budget.ok
     # the mapping was written by the master and read back by the slaves at NMT start
-    assert all(len(d.rpdo_codecs) == len(cfg.rpdo) and len(d.tpdo_codecs) == len(cfg.tpdo) for d in mock.drives)
-    cob, _, keys = mock.drives[0].rpdo_codecs[0]
-    assert cob == 0x201 and keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
-    assert mock._param(mock.drives[2], 0x1017) == 800 and mock._param(mock.drives[2], 0x6060) == 8
-    assert mock._param(mock.drives[0], 0x60C2, 1) == 10 and mock._param(mock.drives[0], 0x60C2, 2) in (-3, 253)
+    assert all(sum(c.valid for c in d.rpdo) == len(cfg.rpdo) and sum(c.valid for c in d.tpdo) == len(cfg.tpdo)
+               for d in mock.drives)
+    ch = mock.drives[0].rpdo[0]
+    assert ch.cob_id == 0x201 and ch.keys == [(0x607A, 0), (0x60B2, 0), (0x6040, 0)]
+    assert mock.drives[2].store.get(0x1017) == 800 and mock.drives[2].store.get(0x6060) == 8
+    assert mock.drives[0].store.get(0x60C2, 1) == 10 and mock.drives[0].store.get(0x60C2, 2) == -3
     with pytest.raises(RuntimeError, match="home"):
         master.enable()                      # no motion before homing
     master.home()
@@ -124,7 +125,7 @@ def test_csp_sinusoid_bounded_error_and_same_cycle_halt_on_emcy(rig):
     # recover: fault reset (bit-7 edge) + re-enable, all six back in OPERATION ENABLED
     master.recover()
     assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
-    assert any(cw == ds.CW_FAULT_RESET for (_, k, cw) in mock.cw_log if k == 3)
+    assert ds.CW_FAULT_RESET in mock.drives[3].cw_log
     assert not master.faults()
 
 
@@ -169,7 +170,7 @@ def test_command_step_and_nonfinite_command_halt(rig):
     th.join(60)
     assert master.halt_log and "command step" in master.halt_log[0]["reason"]
     # the refused step never reached the drives: the targets stayed at the actual positions
-    assert all(abs(mock._m(d.k, d.target_inc) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
+    assert all(abs(d.metres(d.target) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
     master.recover()
     th, stop, log = _run(master, lambda fb, i: CycleCommand(position=np.full(6, np.nan)), 0.2)
     th.join(60)
@@ -275,7 +276,7 @@ def test_interpolated_position_mode_fallback():
     master = DriveMaster(cfg)
     try:
         master.configure()
-        assert all(mock._param(d, 0x6060) == ds.MODE_IP for d in mock.drives)
+        assert all(d.mode == ds.MODE_IP for d in mock.drives)
         master.home()
         master.enable()
         start = {}
@@ -290,6 +291,76 @@ def test_interpolated_position_mode_fallback():
         # bit 4 (enable ip mode) was sent and the drives followed the 0x60C1:01 set-points
         assert all(d.cw & ds.CW_BIT4 for d in mock.drives)
         np.testing.assert_allclose(log[-1].position - start["p0"], 0.002, atol=3e-4)
+    finally:
+        master.shutdown()
+        mock.stop()
+
+
+def test_mixed_bus_second_drive_profile_ip_user_units_node_guarding():
+    """Nodes 1-3 the project's drive, nodes 4-6 the second profile (config/drive_profiles/ip_user_units.eds: IP only,
+    2+2 PDOs of 4 entries, micrometres through the factor group, node guarding only, quick stop options 0..2)."""
+    eds = ["hexaglide_drive.eds"] * 3 + ["drive_profiles/ip_user_units.eds"] * 3
+    cfg = _cfg(cycle={"mode": "ip"}, drives={"eds": eds},
+               pdo={"rpdo": [["ip_data", "controlword"]], "tpdo": [["position_actual", "statusword", "torque_actual"]]})
+    mock = MockDriveSet(cfg)
+    mock.start()
+    master = DriveMaster(cfg)
+    try:
+        master.configure()
+        facts = [ax.facts for ax in master.axes]
+        assert [f.error_control for f in facts] == ["heartbeat"] * 3 + ["guarding"] * 3
+        assert "product 0x00004C07" in master.axes[4].identity and "product 0x00004C02" in master.axes[0].identity
+        assert len({ax.identity for ax in master.axes}) == 6                      # a serial number of its own each
+        np.testing.assert_allclose(master.scaling.inc_per_m[3:], 1e6)             # micrometres
+        np.testing.assert_allclose(master.scaling.inc_per_m[:3], 131072 * 3 / 0.125)
+        assert list(master._qso) == [6, 6, 6, 2, 2, 2]                            # 6 refused by nodes 4-6
+        assert any("0x1006" in n for n in facts[4].notes)                          # no 0x60C2 there
+        d5 = mock.drives[4]
+        assert d5.store.get(0x1006) == 10000 and d5.store.get(0x100C) == 800 and d5.guard.active
+        assert not any(c.valid for c in d5.tpdo[1:]) and not any(c.valid for c in d5.rpdo[1:])
+        master.home()
+        np.testing.assert_allclose(master.scaling.inc_to_position(master._pos_inc), 0.0, atol=2e-6)
+        master.enable()
+        start = {}
+
+        def fn(fb, i):
+            start.setdefault("p0", fb.position.copy())
+            return CycleCommand(position=start["p0"] + 0.003 * min(1.0, i / 50))
+
+        th, stop, log = _run(master, fn, 1.5)
+        th.join(60)
+        assert not master.faults(), master.faults()
+        np.testing.assert_allclose(log[-1].position - start["p0"], 0.003, atol=3e-4)
+        np.testing.assert_allclose(mock.plant.xm - mock.plant.xm[0], 0.0, atol=3e-4)   # units agree on all six
+        # synchronized halt: nodes 1-3 stay in QUICK STOP ACTIVE (6), nodes 4-6 end in SWITCH ON DISABLED (2)
+        th, stop, log = _run(master, lambda fb, i: None, 60.0)
+        try:
+            master.halt("operator halt")
+            for _ in range(2000):
+                if [d.state for d in mock.drives] == [ds.QUICK_STOP_ACTIVE] * 3 + [ds.SWITCH_ON_DISABLED] * 3:
+                    break
+                threading.Event().wait(0.01)
+            assert [d.state for d in mock.drives] == [ds.QUICK_STOP_ACTIVE] * 3 + [ds.SWITCH_ON_DISABLED] * 3
+            master.recover(timeout=20.0)
+            assert all(d.state == ds.OPERATION_ENABLED for d in mock.drives)
+        finally:
+            stop.set()
+            th.join(30)
+    finally:
+        master.shutdown()
+        mock.stop()
+
+
+def test_mock_serial_numbers_checked_by_the_master():
+    serials = [0x48470000 + n for n in range(1, 7)]
+    serials[2] = 0x48479999
+    cfg = _cfg(drives={"identity": {"serial": serials}})
+    mock = MockDriveSet(cfg)
+    mock.start()
+    master = DriveMaster(cfg)
+    try:
+        with pytest.raises(DriveError, match=r"slider_3 \(node 3\).*serial 0x48470003 on the bus, 0x48479999 expected"):
+            master.configure()
     finally:
         master.shutdown()
         mock.stop()

@@ -8,11 +8,12 @@
 * :class:`HilLoopSim` -- the sea model inside a stand-in rig with the loop's timing (docs/sea_model.md): published
   batches every ``1 / publish_rate``, a controller sampling them ``command_lead`` ahead on its SYNC grid after a
   transport delay, a rig following the command ``servo_lag`` late, a balance measuring thrust + payload inertia and
-  weight ``balance_delay`` before its stamp at ``wrench_rate``, the compensation with a (possibly wrong) payload and
-  a command shift, the wrench entering the model ``wrench_transport`` after its stamp. Slider forces of the rig's
+  weight ``balance_delay`` before its stamp at ``wrench_rate`` (plus seeded noise), the compensation with a
+  (possibly wrong) payload and a command shift waiting for the 50 Hz command stream as the node does, the wrench
+  entering the model ``wrench_transport`` after its stamp, the node's timing estimators once a second. Slider forces of the rig's
   motion (``robot.inverse_dynamics``, thrust included) are recorded for the force-clamp checks.
 * :func:`motion_stats`, :func:`compare_motion` -- surge, heave and pitch standard deviation, spectral peak frequency
-  and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline
+  (peak of the Welch PSD smoothed over +-6 % in frequency) and mean offset of a platform-motion record (model scale, rig TCP) and the comparison table HIL vs offline
   (targets: std within 5 %, peak frequency within 2 %).
 """
 from __future__ import annotations
@@ -54,9 +55,11 @@ class MotionStats:
         return out
 
 
-def _peak_frequency(x: np.ndarray, fs: float, f_min: float) -> float:
-    """Frequency of the largest peak of the Welch PSD (Hann, 4 segments overlapping by half) above ``f_min``,
-    parabolic interpolation on the log spectrum."""
+def _peak_frequency(x: np.ndarray, fs: float, f_min: float, smooth: float = 0.06) -> float:
+    """Spectral peak frequency: the maximum (parabolic interpolation on the log) of the Welch PSD (Hann, segments of
+    2/5 of the record overlapping by half) smoothed over +-``smooth`` relative frequency, above ``f_min``.
+    A sea of discrete wave components gives a PSD of close lines whose plain maximum jumps between two nearly equal
+    lines (HIL vs offline -3.3 % on a 240 s record); the smoothed spectrum's peak agrees within ~1 %."""
     n = x.size
     seg = max(64, int(2 * n / 5))
     step = max(1, seg // 2)
@@ -71,13 +74,16 @@ def _peak_frequency(x: np.ndarray, fs: float, f_min: float) -> float:
     if count == 0:
         return math.nan
     f = np.fft.rfftfreq(seg, 1.0 / fs)
-    ok = f >= f_min
-    if not np.any(ok):
+    csum = np.concatenate(([0.0], np.cumsum(psd)))
+    lo = np.searchsorted(f, f / (1 + smooth), side="left")
+    hi = np.searchsorted(f, f * (1 + smooth), side="right")
+    ps = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
+    idx = np.nonzero(f >= f_min)[0]
+    if idx.size == 0:
         return math.nan
-    idx = np.nonzero(ok)[0]
-    i = int(idx[np.argmax(psd[idx])])
-    if 0 < i < psd.size - 1 and psd[i - 1] > 0 and psd[i + 1] > 0:
-        l0, l1, l2 = np.log(psd[i - 1]), np.log(psd[i]), np.log(psd[i + 1])
+    i = int(idx[np.argmax(ps[idx])])
+    if 0 < i < ps.size - 1 and np.all(ps[i - 1:i + 2] > 0):
+        l0, l1, l2 = np.log(ps[i - 1:i + 2])
         den = l0 - 2 * l1 + l2
         d = 0.5 * (l0 - l2) / den if den < 0 else 0.0
         return float(f[i] + max(-0.5, min(0.5, d)) * (f[1] - f[0]))
@@ -235,6 +241,37 @@ class RigTiming:
     @property
     def servo_lag(self) -> float:
         return self.sync_period + self.servo_residual
+
+    @classmethod
+    def from_config(cls, profile: str = "rig", publish_rate: float = 100.0) -> "RigTiming":
+        """The timing of a configuration from the config files (docs/sea_model.md, timing table).
+
+        ``rig``: config/drives.yaml cycle.period (the rig's SYNC), controller.yaml command_lead, a real balance 2 ms
+        behind its stamp, DDS 1 ms. ``session``: the simulated session, config/session.yaml drive_overrides merged
+        over drives.yaml; the mock balance publishes the plant state of the last SYNC (on average half a SYNC old
+        at its stamp); DDS 3 ms on the loaded 2-core machine (FIELD_NOTES-style measurement: 0.4 ms when quiet)."""
+        from hexaglide_kinematics.configio import deep_merge, load_yaml
+        ctl, _ = load_yaml("controller.yaml")
+        drv, _ = load_yaml("drives.yaml")
+        cp = (ctl.get("controller", {}) or {}).get("ros__parameters", {}) or {}
+        lead = float(cp.get("command_lead", 0.0035))
+        command_rate = float(cp.get("publish_rate", 50.0))
+        if profile == "rig":
+            sync = float((drv.get("cycle", {}) or {}).get("period", 0.004))
+            return cls(publish_rate=publish_rate, sp_transport=0.001, sync_period=sync, command_lead=lead,
+                       balance_delay=0.002, wrench_transport=0.001, command_rate=command_rate,
+                       command_transport=0.001)
+        if profile != "session":
+            raise ValueError(f"profile: expected 'rig' or 'session', got {profile!r}")
+        import yaml
+        ses, _ = load_yaml("session.yaml")
+        ov = (ses.get("session", {}) or {}).get("drive_overrides") or ""
+        ov = yaml.safe_load(ov) if isinstance(ov, str) and ov.strip() else (ov or {})
+        merged = deep_merge(drv, ov if isinstance(ov, dict) else {})
+        sync = float((merged.get("cycle", {}) or {}).get("period", 0.004))
+        return cls(publish_rate=publish_rate, sp_transport=0.003, sync_period=sync, command_lead=lead,
+                   balance_delay=0.5 * sync, wrench_transport=0.003, command_rate=command_rate,
+                   command_transport=0.003)
 
     def scaled(self, factor: float) -> "RigTiming":
         """Every delay x ``factor`` (rates unchanged)."""
