@@ -68,7 +68,9 @@ def test_f9_partition_rig_holds_and_resumes_only_on_a_fresh_setpoint(proc_manage
             lab.cut("tunnel")
             wait_for(lambda: state(rt) == "holding", 10, message="the rig did not stop on the partition")
             seen = [m.data.split(":")[0] for m in list(states)[n_states:]]
-            assert seen[:2] == ["stopping", "holding"], seen                # jerk-limited stop, then hold
+            # jerk-limited stop, then hold (at rest the stop takes one cycle and is seen as holding at once)
+            assert seen[0] in ("stopping", "holding") and "holding" in seen[:2], seen
+            assert "setpoint stall" in [m.data for m in list(states)[n_states:] if m.data.startswith("holding")][0]
             n_js = len(true_js)
             time.sleep(3.0)
             assert state(rt) == "holding"                                     # no setpoint: no motion
@@ -78,7 +80,8 @@ def test_f9_partition_rig_holds_and_resumes_only_on_a_fresh_setpoint(proc_manage
             lab.restore("tunnel")
             wait_for(lambda: state(rt) == "tracking", 60, message="the rig did not resume after the link came back")
             seen = [m.data.split(":")[0] for m in list(states)[n_states:]]
-            assert seen[:4] == ["stopping", "holding", "soft_start", "tracking"], seen
+            resumed = seen.index("soft_start")
+            assert set(seen[:resumed]) <= {"stopping", "holding"} and seen[resumed + 1] == "tracking", seen
             assert diag(rt, "controller: state").get("command_backstop_hits") == "0"
         assert rec.stop() == 0                                               # the recorder closes its bag
         assert ctl.alive() and mock.alive() and sea.alive()

@@ -11,7 +11,8 @@ in the cycle. It
 - drains every cycle's record and publishes ``platform/pose`` (FK of the measured sliders), ``platform/command``,
   ``sliders/state``, ``sliders/command``, ``sliders/feedforward``, ``joint_states``, ``tracking_error``
   (PoseStamped of the measured platform in the delay-aligned commanded frame), ``controller/state`` (latched) and
-  ``markers``, and ``/diagnostics`` (``controller: state | timing | setpoints | tracking | slider_N | bus``);
+  ``markers``, ``robot_description`` (latched), ``/tf`` and ``/tf_static`` (control/robot_state.py), and
+  ``/diagnostics`` (``controller: state | timing | setpoints | tracking | slider_N | bus``);
 - watches the core: if it dies, the drives quick-stop by themselves (SYNC and heartbeat loss), the node reports it
   on /diagnostics and exits with code 3. On SIGINT/SIGTERM it asks the core to soft-park and disable, then stops.
 """
@@ -51,6 +52,7 @@ from . import channels as ch
 from .controller import ESTOP, FAULT, ControllerConfig, PoseDifferentiator
 from .controller_params import CONTROLLER_KEYS, CONTROLLER_PARAMS, NODE_PARAMS
 from .markers import robot_markers
+from .robot_state import RobotStatePublisher
 from .setpoints import FEEDFORWARD_MODES, SetpointValidator, pack_setpoint, setpoint_capacity
 from .supervisor import Setpoint, Supervisor
 from .telemetry import DOF, TimingStats, TrackingStats, pose_error
@@ -145,6 +147,7 @@ class ControllerNode(Node):
         self.pub_ctl_state = self.create_publisher(String, names.CONTROLLER_STATE, LATCHED)
         self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
         self.pub_markers = self.create_publisher(MarkerArray, names.MARKERS, 1)
+        self.robot_state = RobotStatePublisher(self, self.robot, self.prefix, self.dcfg.max_force)
         self.create_timer(0.01, self._drain)
         self.create_timer(1.0 / self.p["publish_rate"], self._publish)
         if self.p["marker_rate"] > 0:
@@ -318,7 +321,7 @@ class ControllerNode(Node):
             self._read_text_status()
         for k in changes:
             state = ch.STATES[int(codes[k])]
-            reason = self.text.get("reason", "") if k == len(codes) - 1 else ""
+            reason = self.text.get("reason", "") if k == changes[-1] else ""    # the text is of the latest state
             self._last_state = state
             self.pub_ctl_state.publish(String(data=f"{state}: {reason}" if reason else state))
 
@@ -377,6 +380,7 @@ class ControllerNode(Node):
                                                       r[ch.record_index("lamd_cmd")], r[ch.record_index("force_ff")]))
         self.pub_ff.publish(self._joint_state(stamp, eff=r[ch.record_index("force_ff")]))
         ref = r[ch.record_index("pose_ref_meas")]
+        self.robot_state.publish(stamp, lam, self._meas_pose, ref)
         if np.all(np.isfinite(ref)):
             err = pose_error(self._meas_pose, ref)
             if recs.state() == "tracking":

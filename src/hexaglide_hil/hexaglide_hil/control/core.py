@@ -86,6 +86,7 @@ class Core:
         self.boot_attempts = 0
         self.peer_lost = ""
         self._next_text = 0.0
+        self._text_state = ""                     # the controller state the last text status was written in
         self.terminate = ""                       # set by SIGTERM: park, disable, stop
 
     def request_terminate(self, why: str) -> None:
@@ -224,6 +225,9 @@ class Core:
         self.records.push(self.row)
         self.write_status()
         self.beat.tick(sync_ns)
+        if self.ctl.state != self._text_state:          # a state change: its reason goes out at once
+            self._text_state = self.ctl.state
+            self._next_text = 0.0
         if sync_ns * 1e-9 >= self._next_text:
             self._next_text = sync_ns * 1e-9 + TEXT_STATUS_PERIOD
             self.write_text_status()
