@@ -128,7 +128,8 @@ def test_udp_multicast_only_inside_a_loopback_only_namespace(monkeypatch):
     cfg = load_drive_config(overrides={"bus": {"interface": "udp_multicast", "channel": "239.74.163.2"}})
     import hexaglide_drivers.transport as tr
     monkeypatch.setattr(tr, "only_loopback", lambda: False)
-    with pytest.raises(TransportError, match="would leave the machine"):
+    monkeypatch.setattr(tr, "routed_to_loopback", lambda group: False)
+    with pytest.raises(TransportError, match="could leave the machine"):
         open_bus(cfg.bus)
     monkeypatch.undo()
     if only_loopback():                                       # the test run's private namespace (conftest.py)
