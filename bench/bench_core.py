@@ -62,11 +62,12 @@ def measure(cycles: int, batch: int) -> dict:
     out: dict = {"startup_s": time.perf_counter() - t0, "compiled": warm is not None}
     pose, twist, accel = law1(robot, cycles)
     lam = robot.ik(pose)
-    clock = time.perf_counter_ns
+    clock, cpu = time.perf_counter_ns, time.thread_time_ns
     names = ("ik", "ik_velocity+ik_acceleration", "fk warm (previous cycle)", "inverse_dynamics full", "sum", "check")
-    rec: dict[str, list[int]] = {k: [] for k in names}
+    rec: dict[str, list[int]] = {k: [] for k in names + ("sum cpu", "check cpu")}
     for k in range(1, len(pose)):
         p, tw, ac = pose[k], twist[k], accel[k]
+        c0 = cpu()
         t0 = clock()
         robot.ik(p)
         t1 = clock()
@@ -77,10 +78,13 @@ def measure(cycles: int, batch: int) -> dict:
         t3 = clock()
         robot.inverse_dynamics(p, tw, ac)
         t4 = clock()
+        c1 = cpu()
         robot.check(p)
+        c2 = cpu()
         t5 = clock()
         assert bool(res.converged)
-        for name, v in zip(names, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0, t5 - t4)):
+        for name, v in zip(names + ("sum cpu", "check cpu"), (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0, t5 - t4,
+                                                              c1 - c0, c2 - c1)):
             rec[name].append(v)
     out["single"] = {k: (np.asarray(v) / 1e3).tolist() for k, v in rec.items()}
     rng = np.random.default_rng(0)
@@ -88,13 +92,13 @@ def measure(cycles: int, batch: int) -> dict:
     P = robot.home_pose + rng.uniform(-1, 1, (batch, 6)) * span
     T, A = rng.normal(size=(batch, 6)), rng.normal(size=(batch, 6))
     robot.inverse_dynamics(P[:10], T[:10], A[:10])
-    best = np.inf
+    best = best_cpu = np.inf
     for _ in range(5):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         robot.inverse_dynamics(P, T, A)
-        best = min(best, time.perf_counter() - t0)
-    out["batch_per_s"] = batch / best
-    out["plant"] = plant_steps(robot, cycles)
+        best, best_cpu = min(best, time.perf_counter() - t0), min(best_cpu, time.thread_time() - c0)
+    out["batch_per_s"], out["batch_per_cpu_s"] = batch / best, batch / best_cpu
+    out["plant"], out["plant cpu"] = plant_steps(robot, cycles)
     return out
 
 
@@ -107,15 +111,18 @@ def plant_steps(robot, cycles: int) -> list[float]:
     x0 = plant.xm.copy()
     w = 2 * np.pi * 0.5
     z, on, vff = np.zeros(6), np.ones(6, bool), np.zeros((nsub, 6))
-    out = []
+    out, out_cpu = [], []
     for k in range(min(cycles, 2500)):
         t = (k + np.arange(1, nsub + 1) / nsub) * T
         xr = x0 + (0.02 * np.sin(w * t))[:, None]
         voff = np.full(6, 0.02 * w * np.cos(w * (k + 1) * T))
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
         plant.step(T, xr, vff, voff, z, on)
-        out.append((time.perf_counter_ns() - t0) / 1e3)
-    return out[1:]
+        t1 = time.perf_counter_ns()
+        out.append((t1 - t0) / 1e3)
+        out_cpu.append((time.thread_time_ns() - c0) / 1e3)
+    return [out[1:], out_cpu[1:]]
 
 
 def first_vs_thousandth(warm: bool = True) -> dict:
@@ -179,8 +186,8 @@ def pct(v, q) -> float:
 
 def row(name: str, new, old, unit: str = "us", target: float | None = None) -> str:
     tgt = f"  target p99 <= {target:g} {unit}: {'met' if pct(new, 99) <= target else 'MISSED'}" if target else ""
-    ratio = f"   numpy {pct(old, 50):8.1f} / {pct(old, 99):8.1f}  ({pct(old, 99) / pct(new, 99):5.1f}x p99)" \
-        if old is not None else ""
+    ratio = f"   numpy {pct(old, 50):8.1f} / {pct(old, 99):8.1f}  ({pct(old, 50) / pct(new, 50):5.1f}x p50, " \
+            f"{pct(old, 99) / pct(new, 99):5.1f}x p99)" if old is not None else ""
     return f"  {name:30s} p50 {pct(new, 50):7.1f}  p99 {pct(new, 99):7.1f} {unit}{ratio}{tgt}"
 
 
@@ -213,12 +220,18 @@ def main() -> int:
     for name in ("ik", "ik_velocity+ik_acceleration", "fk warm (previous cycle)", "inverse_dynamics full"):
         print(row(name, new["single"][name], old["single"][name] if old else None))
     print(row("sum", new["single"]["sum"], old["single"]["sum"] if old else None, target=TARGETS["sum"]))
+    print(row("sum, thread CPU time", new["single"]["sum cpu"], old["single"]["sum cpu"] if old else None))
     print(row("check() one pose", new["single"]["check"], old["single"]["check"] if old else None,
               target=TARGETS["check"]))
-    b_old = f"   numpy {old['batch_per_s']:10.0f} poses/s ({new['batch_per_s'] / old['batch_per_s']:.1f}x)" if old else ""
-    print(f"  {'batch inverse dynamics':30s} {new['batch_per_s']:10.0f} poses/s on one core{b_old}  target >= "
-          f"{BATCH_TARGET:.0f}: {'met' if new['batch_per_s'] >= BATCH_TARGET else 'MISSED'}")
+    print(row("check(), thread CPU time", new["single"]["check cpu"], old["single"]["check cpu"] if old else None))
+    for key, label in (("batch_per_s", "wall"), ("batch_per_cpu_s", "CPU")):
+        b_old = f"   numpy {old[key]:10.0f} poses/s ({new[key] / old[key]:.1f}x)" if old else ""
+        print(f"  {'batch inverse dynamics, ' + label:30s} {new[key]:10.0f} poses/s on one core{b_old}  target >= "
+              f"{BATCH_TARGET:.0f}: {'met' if new[key] >= BATCH_TARGET else 'MISSED'}")
     print(row("mock plant step (250 Hz, 4 sub)", new["plant"], old["plant"] if old else None, target=TARGETS["plant"]))
+    print(row("plant step, thread CPU time", new["plant cpu"], old["plant cpu"] if old else None))
+    print("  (thread CPU time: what the calls cost without the time the process waited for a core; wall p99 on "
+          "this shared 2-core machine is set by preemption)")
     f, f0 = worker("first", SRC, []), worker("first_cold", SRC, [])
     print(f"  fresh process, first cycle after warmup(): {f['first']:.1f} us, second {f['second']:.1f} us, "
           f"thousandth {f['thousandth']:.1f} us (median of 1000: {f['median']:.1f} us); without warmup() the first "
