@@ -60,7 +60,10 @@ sea_model:
                                 # wrench delay to the model + half the wrench interval + filter delay) | fixed | off
       delay_fixed: 0.02         # [s] fixed value / start value of auto
       delay_max: 0.2            # [s] bound of the compensated delay
-      delay_offset: 0.0         # [s] added to the measured delay (calibration against the offline truth)
+      delay_offset: -0.010      # [s] added to the measured delay: the prediction holds the aero input over its
+                                # horizon, which leaves the rig's pitch under-damped by ~4-7 % std at the in-phase
+                                # delay; -10 ms calibrated against the offline truth (numpy loop, rig and session
+                                # timing: pitch std +1.5 / -1.3 % at -12 ms, -3.9 / -6.6 % at 0); docs/sea_model.md
       aero_extrapolation: false # prediction extrapolates the aero input with its slope (better pitch fidelity, less
       extrapolation_hz: 1.0     # delay margin: docs/sea_model.md); low-pass of that slope [Hz]
     limits:

@@ -67,6 +67,7 @@ class LoopTiming:
     command_lead: float = 0.0035    # controller samples the setpoint this far ahead (config/controller.yaml)
     command_period: float = 0.02    # the compensation interpolates the controller's command stream sampled this
                                     # often (controller publish_rate 50 Hz); 0 = exact
+    prediction_offset: float = 0.0  # added to the measured prediction (sea model prediction.delay_offset)
 
     @property
     def loop_delay(self) -> float:
@@ -77,7 +78,7 @@ class LoopTiming:
         """The same timing with ``comp_shift`` and ``prediction`` filled in as measured."""
         cs = self.servo_lag + self.balance_delay if self.comp_shift is None else self.comp_shift
         d = (self.servo_lag - self.command_lead + self.balance_delay + self.wrench_delay + filter_delay
-             if self.prediction is None else self.prediction)
+             + self.prediction_offset if self.prediction is None else self.prediction)
         return replace(self, comp_shift=cs, prediction=max(d, 0.0))
 
     def scaled(self, factor: float, filter_delay: float, frozen: bool) -> "LoopTiming":
@@ -106,9 +107,13 @@ def default_timing(profile: str = "rig", sea_cfg: SeaModelConfig | None = None, 
                    ) -> LoopTiming:
     """The loop delays of a configuration, derived from the config files (loop_sim.RigTiming.from_config;
     docs/sea_model.md, timing table). ``profile``: ``rig`` (the rig's SYNC, a real balance) or ``session`` (the
-    simulated session: session.yaml's drive overrides, the mock balance, a loaded machine's DDS)."""
+    simulated session: session.yaml's drive overrides, the mock balance, a loaded machine's DDS); the prediction
+    offset from ``sea_cfg`` (default: config/sea_model.yaml)."""
     from .loop_sim import RigTiming
-    return LoopTiming.from_rig(RigTiming.from_config(profile, publish_rate=publish_rate))
+    from .sea_model import load_sea_config
+    cfg = sea_cfg if sea_cfg is not None else load_sea_config()
+    return replace(LoopTiming.from_rig(RigTiming.from_config(profile, publish_rate=publish_rate)),
+                   prediction_offset=cfg.delay_offset)
 
 
 # ----------------------------------------------------------------------------------------------- plant

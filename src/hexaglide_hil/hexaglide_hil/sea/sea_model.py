@@ -66,7 +66,8 @@ class SeaModelConfig:
     delay_mode: str = "auto"                 # auto | fixed | off
     delay_fixed: float = 0.02                # [s] used when delay_mode == fixed (and as the auto start value)
     delay_max: float = 0.2                   # [s] bound of the compensated delay
-    delay_offset: float = 0.0                # [s] added to the measured (auto) delay: calibration against the offline truth
+    delay_offset: float = -0.010             # [s] added to the measured (auto) delay: calibration against the offline
+                                             # truth (the held aero input over the horizon; docs/sea_model.md)
     aero_extrapolation: bool = False         # prediction extrapolates the low-passed aero input linearly (else held)
     extrapolation_hz: float = 1.0            # first-order low-pass of that slope [Hz] (0: none)
     max_offset: np.ndarray = field(default_factory=lambda: np.array([0.40, 0.30, 0.15, 0.26, 0.26, 0.26]))
