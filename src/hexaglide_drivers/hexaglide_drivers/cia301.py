@@ -6,6 +6,7 @@ firmware (:mod:`hexaglide_drivers.firmware`). Names follow the standard; every n
 from __future__ import annotations
 
 # ---------------------------------------------------------------- communication profile objects
+COMMUNICATION_AREA = range(0x1000, 0x2000)     # reset communication restores these indices
 DEVICE_TYPE = 0x1000
 ERROR_REGISTER = 0x1001
 SYNC_COB_ID = 0x1005               # bit 30 gen (SYNC producer), bit 29 frame (29-bit id)

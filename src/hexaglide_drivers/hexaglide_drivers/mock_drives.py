@@ -66,7 +66,7 @@ class _AxisPort:
 
     def start_stop(self, kind: str) -> None:
         s, k = self.s, self.k
-        s.motion.start_stop(k, s.plant.t, kind, s.drives[k].stop_deceleration(kind))
+        s.motion.start_stop(k, s.plant.t, kind, s.drives[k].units.stop_deceleration(kind))
         s.v_off[k] = s.f_off[k] = 0.0
 
     def stop_done(self) -> bool:
@@ -85,7 +85,7 @@ class _AxisPort:
         s.v_off[k] = s.f_off[k] = 0.0
         if k < len(s.drives):
             d = s.drives[k]
-            d.target = int(round(d.user_position(x)))
+            d.target = int(round(d.units.position(x)))
 
     def enabled(self, after_quick_stop: bool) -> None:
         s, k = self.s, self.k
@@ -307,10 +307,10 @@ class MockDriveSet:
         periods = np.empty(n)
         for d in self.drives:
             k = d.k
-            periods[k] = d.interpolation_period(self.cfg.cycle_period)
+            periods[k] = d.units.interpolation_period(self.cfg.cycle_period)
             vmax = d.store.get(ds.MAX_PROFILE_VELOCITY, 0, 0)
             if vmax > 0:
-                self.plant.vmax[k] = abs(d.velocity_mps(vmax))
+                self.plant.vmax[k] = abs(d.units.velocity_mps(vmax))
             self.v_off[k] = self.f_off[k] = 0.0
             d.limit_active = False
             if d.state != ds.OPERATION_ENABLED or self.motion.stopping[k]:
@@ -321,9 +321,9 @@ class MockDriveSet:
                 if lo is not None and hi is not None and lo < hi and not lo <= tgt <= hi:
                     tgt = min(max(tgt, lo), hi)
                     d.limit_active = True
-                targets[k] = d.metres(tgt)
+                targets[k] = d.units.metres(tgt)
                 if d.mode == ds.MODE_CSP:
-                    self.v_off[k] = d.velocity_mps(d.vel_off)
+                    self.v_off[k] = d.units.velocity_mps(d.vel_off)
                     self.f_off[k] = d.trq_off * d.n_per_pm
         self.motion.new_segment(self.plant.t, targets, periods)
 
@@ -356,7 +356,7 @@ class MockDriveSet:
             if x_now is None:
                 x_now = self.motion.position(self.plant.t)
             err = abs(x_now[k] - self.plant.xm[k])
-            window = d.length_m(d.store.get(ds.FOLLOWING_ERROR_WINDOW, 0, 0))
+            window = d.units.length_m(d.store.get(ds.FOLLOWING_ERROR_WINDOW, 0, 0))
             if window > 0 and err > window:
                 d.fe_active = True
                 d.fe_time += dt
@@ -406,7 +406,7 @@ class MockDriveSet:
                 d.fault(ds.EMCY_OVER_CURRENT, "injected over current")
             elif kind == "glitch":
                 dx = 0.05 if value is None else float(value)
-                d.glitch_inc = int(round(dx * d.inc_per_m))
+                d.glitch_inc = int(round(dx * d.units.inc_per_m))
             elif kind == "silent":
                 d.silent = True
             elif kind == "stop_heartbeat":

@@ -170,7 +170,7 @@ def test_command_step_and_nonfinite_command_halt(rig):
     th.join(60)
     assert master.halt_log and "command step" in master.halt_log[0]["reason"]
     # the refused step never reached the drives: the targets stayed at the actual positions
-    assert all(abs(d.metres(d.target) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
+    assert all(abs(d.units.metres(d.target) - mock.plant.xm[d.k]) < 0.01 for d in mock.drives)
     master.recover()
     th, stop, log = _run(master, lambda fb, i: CycleCommand(position=np.full(6, np.nan)), 0.2)
     th.join(60)
@@ -364,3 +364,41 @@ def test_mock_serial_numbers_checked_by_the_master():
     finally:
         master.shutdown()
         mock.stop()
+
+
+def test_csp_servo_lag_is_the_p_loop_lag_without_feedforward_and_vanishes_with_0x60b1():
+    """The mock's CSP servo (position P, Kv = mock.servo.position_gain) lags v / Kv behind the interpolated target
+    when the master sends no velocity offset 0x60B1, as any P position loop does (docs/drivers.md, "Servo lag");
+    with 0x60B1 = the commanded velocity the lag is gone. Measured with the drive's own 0x60F4 at constant speed."""
+    v = 0.05
+    lags = {}
+    for ff in (False, True):
+        cfg = _cfg(bus={"max_load": 0.9}, cycle={"period": 0.004},
+                   pdo={"tpdo": [["position_actual", "statusword", "torque_actual"], ["following_error_actual"]]})
+        kv = float(cfg.mock["servo"]["position_gain"])
+        mock = MockDriveSet(cfg)
+        mock.start()
+        master = DriveMaster(cfg)
+        try:
+            master.configure()
+            master.home()
+            master.enable()
+            st = {"x": 0.0}
+
+            def fn(fb, i):
+                st.setdefault("p0", fb.position.copy())
+                vel = v * min(1.0, i / 50.0)
+                st["x"] += vel * cfg.cycle_period
+                return CycleCommand(position=st["p0"] + st["x"], velocity=np.full(6, vel if ff else 0.0))
+
+            th, stop, log = _run(master, fn, 1.6)
+            th.join(60)
+            assert not master.faults(), master.faults()
+            fe = np.array([fb.following_error for fb in log[150:] if fb.fresh.all()])
+            assert len(fe) > 50
+            lags[ff] = float(np.median(fe)) / v
+        finally:
+            master.shutdown()
+            mock.stop()
+    assert 0.8 / kv < lags[False] < 1.2 / kv, lags
+    assert abs(lags[True]) < 0.1 / kv, lags

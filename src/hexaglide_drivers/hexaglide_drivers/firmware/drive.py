@@ -11,18 +11,17 @@ from __future__ import annotations
 import logging
 from typing import Callable, Optional, Protocol
 
-from canopen.sdo import SdoAbortedError
-
 from .. import cia301 as co
 from .. import cia402 as ds
+from . import rules
 from .comm import CONDITION, FAULT, Emergency, HeartbeatConsumer, HeartbeatProducer, NodeGuard, SyncWindow
 from .objects import ObjectStore
 from .pdo import PdoChannel, PdoConfig, PdoConfigError
 from .state_machine import DeviceStateMachine
+from .units import UserUnits
 
 log = logging.getLogger("hexaglide_drivers.mock")
 
-SUPPORTED_HOMING = (35, 37)          # homing on the current position (CiA 402 methods 35 and 37)
 CYCLIC_MODES = (ds.MODE_CSP, ds.MODE_IP)
 
 
@@ -50,14 +49,13 @@ class DriveFirmware:
         self.name = f"slider_{k + 1}"
         self.node_id = node_id
         self.eds = eds
-        self.inc_per_m = inc_per_m          # increments per metre (signed: scaling.sign)
-        self.enc_offset = enc_offset        # raw increments at lambda = 0
         self.n_per_pm = n_per_pm            # N per per-mille of rated torque
         self.port = port
         self.clock = clock
         self.events = events
         self._send = send
         self.store = ObjectStore(node_id, eds)
+        self.units = UserUnits(self.store, inc_per_m, enc_offset)
         self.pdo = PdoConfig(self.store)
         self.nmt = co.NMT_BOOTUP
         self.emcy = Emergency(self.store, self.send, lambda: self.nmt)
@@ -75,16 +73,9 @@ class DriveFirmware:
         self.cw_log: list[int] = []          # every controlword that changed the previous one
         self.listeners: list[Callable[["DriveFirmware", str, str, int], None]] = []   # state transitions
         self.routing_changed: Callable[[], None] = lambda: None   # COB-IDs this drive listens to changed
-        self._f = (1.0, 1.0, 1.0)            # user-unit factors and the store version they were computed at
-        self._fv = -1
         self._reset_application()
         st = self.store
-        for index, check in ((ds.MODES_OF_OPERATION, self._check_mode), (ds.HOMING_METHOD, self._check_homing),
-                             (ds.QUICK_STOP_OPTION, _options(ds.QUICK_STOP_OPTIONS)),
-                             (ds.FAULT_REACTION_OPTION, _options(ds.FAULT_REACTION_OPTIONS)),
-                             (ds.ABORT_CONNECTION_OPTION, _options(ds.ABORT_CONNECTION_OPTIONS)),
-                             (co.SYNC_COB_ID, _check_sync_cob)):
-            st.validators[index] = check
+        rules.install(st)
         for index in (ds.STATUSWORD, ds.MODES_DISPLAY, ds.POSITION_ACTUAL, ds.VELOCITY_ACTUAL, ds.TORQUE_ACTUAL,
                       ds.FOLLOWING_ERROR_ACTUAL, ds.ERROR_CODE, co.ERROR_REGISTER, ds.CONTROLWORD):
             st.readers[index] = self._live
@@ -128,56 +119,14 @@ class DriveFirmware:
         self.target = 0                     # 0x607A / 0x60C1:01 as received [user units]
         self.vel_off = 0                    # 0x60B1 [user velocity units]
         self.trq_off = 0                    # 0x60B2 [per mille]
-        self.home_shift = 0.0               # [increments]
+        self.units.home_shift = 0.0
         self.homing_done = self.homing_error = False
         self.limit_active = False
         self.fe_active = False
         self.fe_time = 0.0
 
-    # ------------------------------------------------------------------ units (the drive's user units)
-    def factors(self) -> tuple[float, float, float]:
-        v = self.store.version
-        if self._fv != v:
-            self._f = self.store.unit_factors()
-            self._fv = v
-        return self._f
-
-    def stop_deceleration(self, kind: str) -> float:
-        """[m/s^2] of a stop ramp: quick stop 0x6085, slow down 0x6084 (else 0x6085)."""
-        quick = self.store.get(ds.QUICK_STOP_DECELERATION, 0, 0)
-        user = self.store.get(ds.PROFILE_DECELERATION, 0, quick) if kind == ds.STOP_SLOW_DOWN else quick
-        return self.accel_mps2(user) if user else 1.0
-
-    def interpolation_period(self, default: float) -> float:
-        """[s] 0x60C2 (value x 10^index), else the communication cycle period 0x1006, else ``default``."""
-        value, index = self.store.get(ds.IP_PERIOD, 1), self.store.get(ds.IP_PERIOD, 2)
-        if value is not None and index is not None:
-            p = value * 10.0 ** (index - 256 if index > 127 else index)
-            if 1e-4 <= p <= 1.0:
-                return p
-        us = self.store.get(co.COMM_CYCLE_PERIOD, 0, 0)
-        return us * 1e-6 if 100 <= us <= 1_000_000 else default
-
     def sync_cob(self) -> int:
         return self.store.get(co.SYNC_COB_ID, 0, co.SYNC_COB_DEFAULT) & co.COB_ID_MASK
-
-    def user_position(self, x: float) -> float:
-        return (x * self.inc_per_m + self.enc_offset + self.home_shift) / self.factors()[0]
-
-    def metres(self, user: float) -> float:
-        return (user * self.factors()[0] - self.enc_offset - self.home_shift) / self.inc_per_m
-
-    def user_velocity(self, v: float) -> float:
-        return v * self.inc_per_m / self.factors()[1]
-
-    def velocity_mps(self, user: float) -> float:
-        return user * self.factors()[1] / self.inc_per_m
-
-    def length_m(self, user: float) -> float:
-        return abs(user * self.factors()[0] / self.inc_per_m)
-
-    def accel_mps2(self, user: float) -> float:
-        return abs(user * self.factors()[2] / self.inc_per_m)
 
     # ------------------------------------------------------------------ frames in
     def send(self, cob: int, data: bytes) -> None:
@@ -359,11 +308,7 @@ class DriveFirmware:
             f"{c.label()} {[hex(e[0]) for e in c.entries]}" for c in rx + tx if c.valid))
 
     def _encode(self, ch: PdoChannel) -> bytes:
-        vals = [self.value(i, s) for (i, s) in ch.keys]
-        try:
-            return ch.codec.pack(*vals)
-        except Exception:  # noqa: BLE001 - a value out of its type's range: send the saturated frame
-            return ch.codec.pack(*[_saturate(v, fmt) for v, fmt in zip(vals, _fmt_chars(ch.codec.format))])
+        return ch.encode([self.value(i, s) for (i, s) in ch.keys])
 
     def _transmit(self, ch: PdoChannel, data: bytes, now: float) -> None:
         ch.last_sent = data
@@ -396,14 +341,15 @@ class DriveFirmware:
             return self.sm.cw
         if index == ds.MODES_DISPLAY:
             return self.mode
+        u = self.units
         if index == ds.POSITION_ACTUAL:
-            return int(round(self.user_position(p.x()) + self.glitch_inc / self.factors()[0]))
+            return int(round(u.position(p.x()) + self.glitch_inc / u.factors()[0]))
         if index == ds.VELOCITY_ACTUAL:
-            return int(round(self.user_velocity(p.v())))
+            return int(round(u.velocity(p.v())))
         if index == ds.TORQUE_ACTUAL:
             return int(max(-32768, min(32767, round(p.force() / self.n_per_pm))))
         if index == ds.FOLLOWING_ERROR_ACTUAL:
-            return int(round((p.reference() - p.x()) * self.inc_per_m / self.factors()[0]))
+            return int(round(u.difference(p.reference() - p.x())))
         if index == ds.ERROR_CODE:
             return self.emcy.code
         if index == co.ERROR_REGISTER:
@@ -418,9 +364,7 @@ class DriveFirmware:
         elif index == ds.TORQUE_OFFSET:
             self.trq_off = v
         elif index == ds.MODES_OF_OPERATION:
-            try:
-                self._check_mode(index, sub, v)
-            except SdoAbortedError:
+            if not rules.mode_supported(self.store, v):
                 return
             self.store.set(index, sub, v)
             self._mode_changed()
@@ -460,11 +404,12 @@ class DriveFirmware:
 
     def _home(self) -> None:
         method = self.store.get(ds.HOMING_METHOD, 0, 0)
-        if method not in SUPPORTED_HOMING:
+        if method not in rules.SUPPORTED_HOMING:
             self.homing_error = True
             return
-        raw = self.port.x() * self.inc_per_m + self.enc_offset
-        self.home_shift = self.store.get(ds.HOME_OFFSET, 0, 0) * self.factors()[0] - raw
+        u = self.units
+        raw = self.port.x() * u.inc_per_m + u.enc_offset
+        u.home_shift = self.store.get(ds.HOME_OFFSET, 0, 0) * u.factors()[0] - raw
         self.port.hold()
         self.homing_done = True
         self.events.append(f"{self.name}: homed (method {method}), position = home offset")
@@ -504,54 +449,9 @@ class DriveFirmware:
                 sw |= ds.SW_OP_SPECIFIC_12 | (ds.SW_OP_SPECIFIC_13 if self.fe_active else 0)
             elif mode == ds.MODE_IP and self.sm.cw & ds.CW_BIT4:
                 sw |= ds.SW_OP_SPECIFIC_12
-            window = self.length_m(self.store.get(ds.FOLLOWING_ERROR_WINDOW, 0, 0))
-            if abs(p.target() - p.x()) < window / 10 + 1.0 / abs(self.inc_per_m):
+            window = self.units.length_m(self.store.get(ds.FOLLOWING_ERROR_WINDOW, 0, 0))
+            if abs(p.target() - p.x()) < window / 10 + 1.0 / abs(self.units.inc_per_m):
                 sw |= ds.SW_TARGET_REACHED
         elif s == ds.QUICK_STOP_ACTIVE and abs(p.v()) < 1e-3:
             sw |= ds.SW_TARGET_REACHED
         return sw
-
-    # ------------------------------------------------------------------ validators
-    def _check_mode(self, index: int, sub: int, value: int) -> None:
-        supported = self.store.get(ds.SUPPORTED_DRIVE_MODES, 0, 0)
-        if value != 0 and not (value in (ds.MODE_HOMING, ds.MODE_IP, ds.MODE_CSP) and supported >> (value - 1) & 1):
-            raise SdoAbortedError(co.ABORT_INVALID_VALUE)
-
-    def _check_homing(self, index: int, sub: int, value: int) -> None:
-        if value not in SUPPORTED_HOMING:
-            raise SdoAbortedError(co.ABORT_INVALID_VALUE)
-
-
-def _options(table: dict) -> Callable[[int, int, int], None]:
-    def check(index: int, sub: int, value: int) -> None:
-        if value not in table:
-            raise SdoAbortedError(co.ABORT_INVALID_VALUE)
-    return check
-
-
-def _check_sync_cob(index: int, sub: int, value: int) -> None:
-    if value & co.COB_NO_RTR:                 # bit 30 "gen": this drive cannot produce the SYNC
-        raise SdoAbortedError(co.ABORT_INVALID_VALUE)
-    if value & co.COB_FRAME_29BIT or value & co.COB_EXT_BITS or co.restricted_can_id(value & co.COB_ID_MASK):
-        raise SdoAbortedError(co.ABORT_INVALID_VALUE)
-
-
-def _fmt_chars(fmt: str) -> list[str]:
-    out, digits = [], ""
-    for ch in fmt.lstrip("<"):
-        if ch.isdigit():
-            digits += ch
-        elif ch == "x":
-            digits = ""
-        else:
-            out.append(ch)
-    return out
-
-
-_RANGES = {"b": (-128, 127), "B": (0, 255), "h": (-32768, 32767), "H": (0, 65535),
-           "i": (-(2 ** 31), 2 ** 31 - 1), "I": (0, 2 ** 32 - 1)}
-
-
-def _saturate(v, fmt: str):
-    lo, hi = _RANGES.get(fmt, (None, None))
-    return v if lo is None else max(lo, min(hi, int(v)))

@@ -108,11 +108,11 @@ class ObjectStore:
     def reset(self, communication_only: bool) -> None:
         """NMT reset: back to the EDS/DCF values (0x1000-0x1FFF only for reset communication)."""
         store = self.node.data_store
-        for index in [i for i in store if not communication_only or 0x1000 <= i <= 0x1FFF]:
+        for index in [i for i in store if not communication_only or i in co.COMMUNICATION_AREA]:
             del store[index]
         self._cache.clear()
         for (index, sub), value in self._fixed.items():
-            if not communication_only or 0x1000 <= index <= 0x1FFF:
+            if not communication_only or index in co.COMMUNICATION_AREA:
                 self.set(index, sub, value)
         self.version += 1
 

@@ -34,6 +34,15 @@ _FORMATS = {odm.BOOLEAN: "?", odm.INTEGER8: "b", odm.INTEGER16: "h", odm.INTEGER
 DUMMY_TYPES = range(0x0002, 0x0008)       # INTEGER8 .. UNSIGNED32 as dummy entries (index = data type)
 
 
+_RANGES = {"b": (-128, 127), "B": (0, 255), "h": (-32768, 32767), "H": (0, 65535),
+           "i": (-(2 ** 31), 2 ** 31 - 1), "I": (0, 2 ** 32 - 1)}
+
+
+def _saturate(v, fmt: str):
+    lo, hi = _RANGES.get(fmt, (None, None))
+    return v if lo is None else max(lo, min(hi, int(v)))
+
+
 class PdoConfigError(ValueError):
     """A PDO configuration (from the EDS/DCF) the drive cannot serve."""
 
@@ -72,6 +81,14 @@ class PdoChannel:
 
     def label(self) -> str:
         return f"{'RPDO' if self.rx else 'TPDO'}{self.number} 0x{self.cob_id:03X}"
+
+    def encode(self, values: list) -> bytes:
+        """The frame of these values (a value outside its type's range is saturated, as a drive clamps it)."""
+        try:
+            return self.codec.pack(*values)
+        except struct.error:
+            chars = [c for c in self.codec.format.lstrip("<") if c.isalpha() and c != "x"]
+            return self.codec.pack(*[_saturate(v, c) for v, c in zip(values, chars)])
 
 
 class PdoConfig:
@@ -155,7 +172,7 @@ class PdoConfig:
             if bits != len(var):
                 _abort(co.ABORT_NOT_MAPPABLE)
             return bits
-        if index not in self.store.od or index < 0x1000:
+        if index not in self.store.od or index < co.DEVICE_TYPE:
             _abort(co.ABORT_NO_OBJECT)
         if not self.store.has(index, sub):
             _abort(co.ABORT_NO_SUBINDEX)
