@@ -69,6 +69,17 @@ def exercise(robot) -> None:
         robot.energy(p, t)
         robot.balance_wrench(p, t, t)
         robot.balance_wrench(p, t, t, aero_wrench=t, frame="platform")
+    lam = robot.ik(home)
+    for _ in range(20):              # the single-pose cycle a few times: its code and branches warm, not only compiled
+        robot.ik(home)
+        robot.ik_velocity(home, z)
+        robot.ik_acceleration(home, z, z)
+        robot.fk_solve(lam, home)
+        robot.inverse_dynamics(home, z, z)
+        robot.twist_from_sliders(home, z)
+        robot.accel_from_sliders(home, z, z)
+        robot.check(home)
+        robot.balance_wrench(home, z, z)
 
 
 def warmup(robot=None) -> dict[str, Any]:
