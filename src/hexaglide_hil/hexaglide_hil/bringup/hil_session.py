@@ -11,10 +11,13 @@ It homes and arms through the controller's services, runs ``--duration`` seconds
 per DoF, the peak slider forces against the drive limits and the cycle timing, then stops every process it started
 (SIGINT -> soft park, then SIGTERM/SIGKILL by pid), also on Ctrl-C and on errors.
 
-``--rig``: the real rig on SocketCAN (``can0``): no namespace, no mock, no hub.
+``--rig``: the real rig on SocketCAN (``can0``): no namespace, no mock, no hub. ``--replay BAG``: the setpoints
+recorded in an earlier session are driven into this one (``replay --redrive``: it refuses a bag of another robot
+config or frame; the controller soft-starts onto it and its supervisor checks every point).
 
     hil_session                       # 60 s of the embedded JONSWAP sea state, simulated
     hil_session --duration 20 --mode closed_loop --note "controller B, blade pitch 2 deg"
+    hil_session --replay bags/hil_20261215_101500 --note "same sea, controller B"
     hil_session --rig --can-channel can0
 """
 from __future__ import annotations
@@ -38,7 +41,7 @@ from .session_summary import SessionStats
 
 EXIT_OK, EXIT_START_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 MULTICAST_GROUP = "239.74.163.2"      # inside the session's own namespace: no other session can hear it
-CTL = "/hexaglide/controller"
+SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"      # as recorded: replay re-drives it (remapped by --namespace)
 
 
 class Session:
@@ -61,6 +64,9 @@ class Session:
         if not args.rig:
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.stats = SessionStats()
+        self.ns = "/" + args.namespace.strip("/")
+        self.ctl_services = f"{self.ns}/controller"
+        self.source: Proc | None = None
 
     def say(self, text: str) -> None:
         print(f"[hil_session] {text}", flush=True)
@@ -124,20 +130,20 @@ class Session:
             if over:
                 mock["overrides"] = over
             mock.update(c["mock_params"])
-            self.start("hexaglide_drivers", "mock_drives", ros_params(mock))
+            self.start("hexaglide_drivers", "mock_drives", ros_params(mock, self.ns))
         ctl = dict(ctl_bus)
         if over:
             ctl["drive_overrides"] = over
         if a.feedforward:
             ctl["feedforward"] = a.feedforward
         ctl.update(c["controller_params"])
-        self.start("hexaglide_hil", "controller", ros_params(ctl))
+        self.start("hexaglide_hil", "controller", ros_params(ctl, self.ns))
         if c["record"] and not a.no_record:
             rec = {"bag_dir": str(Path(c["bags_dir"]).resolve()),
                    "session": time.strftime("hil_%Y%m%d_%H%M%S", time.gmtime())}
             if a.note:
                 rec["note"] = a.note
-            self.start("hexaglide_hil", "recorder", ros_params(rec))
+            self.start("hexaglide_hil", "recorder", ros_params(rec, self.ns))
         import rclpy
         rclpy.init()
         node = rclpy.create_node("hil_session")
@@ -166,13 +172,13 @@ class Session:
                 rclpy.spin_once(node, timeout_sec=min(0.05, max(t_end - time.monotonic(), 0.0)))
 
         def call(name: str, timeout: float) -> tuple[bool, str]:
-            cli = node.create_client(Trigger, f"{CTL}/{name}")
+            cli = node.create_client(Trigger, f"{self.ctl_services}/{name}")
             try:
                 t_end = time.monotonic() + timeout
                 while not cli.wait_for_service(timeout_sec=0.2):
                     self.check_alive()
                     if time.monotonic() > t_end:
-                        return False, f"service {CTL}/{name} not available"
+                        return False, f"service {self.ctl_services}/{name} not available"
                 fut = cli.call_async(Trigger.Request())
                 while not fut.done():
                     rclpy.spin_once(node, timeout_sec=0.05)
@@ -197,16 +203,22 @@ class Session:
                 spin_for(0.5)
 
         settle = c["settle_time"]
-        if a.mode == "closed_loop":
-            self.start("hexaglide_hil", "sea_model", ros_params(dict(c["sea_state_params"])))
+        if a.replay:
+            remap = [] if self.ns == "/hexaglide" else ["--remap", f"{SETPOINT_TOPIC}:={self.ns}/setpoint/trajectory"]
+            self.source = self.start("hexaglide_hil", "replay", [a.replay, "--redrive", "--wait-subscribers", "10",
+                                                                  *remap])
+            what = f"the setpoints recorded in {a.replay}"
+        elif a.mode == "closed_loop":
+            self.source = self.start("hexaglide_hil", "sea_model", ros_params(dict(c["sea_state_params"]), self.ns))
+            what = "closed-loop sea model"
         else:
             src = {"duration": a.duration + settle + 2.0}
             if c["sea_state_config"]:
                 src["preset"] = c["sea_state_config"]
             src.update(c["sea_state_params"])
-            self.start("hexaglide_hil", "sea_state", ros_params(src))
-        self.say(f"soft start, then {a.duration:.0f} s of "
-                 f"{'closed-loop sea model' if a.mode == 'closed_loop' else 'sea state'}")
+            self.source = self.start("hexaglide_hil", "sea_state", ros_params(src, self.ns))
+            what = "sea state"
+        self.say(f"soft start, then {a.duration:.0f} s of {what}")
         spin_for(settle)
         self.check_alive()
         call("reset_statistics", 10.0)
@@ -217,6 +229,13 @@ class Session:
         next_note = time.monotonic() + 10.0
         while time.monotonic() < t_run:
             spin_for(min(1.0, t_run - time.monotonic()))
+            if a.replay and not self.source.alive():
+                if self.source.popen.returncode != 0:
+                    raise RuntimeError(f"replay refused the bag:\n{self.source.tail(3)}")
+                self.say("the re-driven setpoints ended")
+                self.procs.remove(self.source)
+                self.source.stop()
+                break
             self.check_alive()
             if time.monotonic() >= next_note:
                 next_note += 10.0
@@ -291,6 +310,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--net", choices=("auto", "private", "hub"), default="auto",
                     help="simulated CAN/DDS isolation: private namespace (auto falls back to the hub)")
     ap.add_argument("--rig", action="store_true", help="the real rig on SocketCAN: no namespace, no mock drives")
+    ap.add_argument("--namespace", default="/hexaglide", help="ROS namespace of the session's nodes (two rigs, one domain)")
+    ap.add_argument("--replay", default="", metavar="BAG",
+                    help="re-drive the setpoints recorded in BAG (replay --redrive) instead of sea_state / sea_model")
     ap.add_argument("--can-channel", default="can0", help="SocketCAN interface of the rig (--rig)")
     ap.add_argument("--stats-json", default="", help="write the session's figures (timing, tracking, CPU) here")
     ap.add_argument("--drive-overrides", default=None,

@@ -36,15 +36,27 @@ def port_open(port: int) -> bool:
         return s.connect_ex(("127.0.0.1", port)) == 0
 
 
-def ros_params(values: dict[str, Any]) -> list[str]:
-    out: list[str] = []
+def _yaml_string(v: str) -> str:
+    """``v`` as rcl's parameter parser reads it back as the same string (quoted when YAML would read a number,
+    a bool, null, a mapping or a list)."""
+    import yaml
+    try:
+        plain = yaml.safe_load(v) == v and not any(ch in v for ch in " {}:,[]#&*!|>'\"%@`")
+    except yaml.YAMLError:
+        plain = False
+    return v if plain else '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def ros_params(values: dict[str, Any], namespace: str = "") -> list[str]:
+    """``--ros-args [-r __ns:=NS] -p key:=value ...`` of ``values`` (strings stay strings whatever they contain)."""
+    out: list[str] = ["-r", f"__ns:={namespace}"] if namespace else []
     for k, v in values.items():
         if isinstance(v, bool):
             txt = "true" if v else "false"
         elif isinstance(v, (list, tuple)):
-            txt = "[" + ",".join(str(x) for x in v) + "]"
-        elif isinstance(v, str) and (not v or any(ch in v for ch in " {}:,[]")):
-            txt = '"' + v.replace('"', '\\"') + '"'     # a YAML string for rcl's parameter parser
+            txt = "[" + ",".join(_yaml_string(x) if isinstance(x, str) else str(x) for x in v) + "]"
+        elif isinstance(v, str):
+            txt = _yaml_string(v)
         else:
             txt = str(v)
         out += ["-p", f"{k}:={txt}"]
