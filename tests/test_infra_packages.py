@@ -23,6 +23,7 @@ PY_DEPS = {
     "numpy": {"python3-numpy"},
     "yaml": {"python3-yaml"},
     "matplotlib": {"python3-matplotlib"},
+    "mpl_toolkits": {"python3-matplotlib"},
     "scipy": {"python3-scipy"},
     "can": {"python3-can"},
     "can_remote": {"python3-can-remote-pip"},

@@ -140,7 +140,7 @@ def test_recorder_stores_campaign_metadata_with_the_live_sea_state(proc_manager,
     rec.wait_for_log('recording to', timeout=60)
     sea = proc_manager.start('hexaglide_hil', 'sea_state', ros_args=params(
         duration=4.0, **{'jonswap.seed': 7}, wait_for_subscribers=False))
-    rec.wait_for_log(r'campaign: sea state from /sea_state \(seed 7\)', timeout=120)
+    rec.wait_for_log(r'campaign: sea state from (/hexaglide)?/sea_state \(seed 7\)', timeout=120)
     time.sleep(1.0)
     rec.stop()
     sea.stop()

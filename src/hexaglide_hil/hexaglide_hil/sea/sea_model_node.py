@@ -43,6 +43,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics.configio import ConfigError, load_yaml
+from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
 
 from .floater import DOF_NAMES
 from .inertial_compensation import (InertialCompensator, RigidPayload, StateHistory, WrenchTimingEstimator,
@@ -166,6 +167,8 @@ class SeaModelNode(Node):
         self.wrench_age = float("nan")
         self.n_wrench = 0
         self.n_wrench_rejected = 0
+        self.wrench_reject_reason = ""
+        self._pose_for_wrench = np.asarray(self.robot.home_pose, dtype=float).copy()  # latest measured TCP pose
         self.comp_source = "none"
         self._pending: deque = deque()
         self._ages: deque = deque(maxlen=101)
@@ -238,7 +241,12 @@ class SeaModelNode(Node):
     def on_wrench(self, msg: WrenchStamped) -> None:
         now_ns = self.get_clock().now().nanoseconds
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        w = wrench_from_msg(msg)
+        try:       # the balance reports about the TCP in the platform frame, or about the base origin
+            w = tcp_wrench_in_base(msg.header.frame_id, wrench_from_msg(msg), self._pose_for_wrench)
+        except ValueError as exc:
+            self.n_wrench_rejected += 1
+            self.wrench_reject_reason = str(exc)
+            return
         if not np.all(np.isfinite(w)):
             self.n_wrench_rejected += 1
             return
@@ -357,6 +365,7 @@ class SeaModelNode(Node):
         self.lag.add_measurement(t, pose)
         self.servo_lag_est.add_measurement(t, pose)
         self.meas_hist.add(t, pose, np.zeros(6), np.zeros(6))
+        self._pose_for_wrench = pose
 
     def update_delay(self) -> None:
         """Once a second: the measured timing (docs/sea_model.md "Delay compensation").
