@@ -19,7 +19,6 @@ import sys
 import threading
 import time
 from collections import namedtuple
-from pathlib import Path
 from typing import Callable, Optional
 
 import can

@@ -15,15 +15,9 @@ heartbeat, the heartbeat consumer and node guarding (drives without a heartbeat 
 """
 from __future__ import annotations
 
-import collections
-import gc
 import logging
-import os
-import struct
-import sys
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable, Optional
 
 import can
@@ -35,8 +29,13 @@ from . import cia402 as ds
 from .budget import BusBudget, BusBudgetError, bus_budget, check_budget  # noqa: F401  (BusBudgetError re-exported)
 from .config import DriveConfig
 from .cycle import CycleCommand, CycleFeedback, CycleTiming, DriveError
-from .sdo_setup import NMT_RESET_NODE, NMT_START, DriveFacts, DriveSetup, SdoAccess
-from .transport import drain, open_bus
+from .cycle_clock import CycleClock
+from .diagnostics import drive_diagnostics
+from .error_control import DriveLink, ErrorControl
+from .process_image import ProcessImage
+from .sdo_setup import DriveSetup, SdoAccess
+from .sequencer import Sequencer
+from .transport import open_bus
 
 log = logging.getLogger("hexaglide_drivers.master")
 
@@ -45,46 +44,11 @@ __all__ = ["DriveMaster", "CycleFeedback", "CycleCommand", "BusBudgetError", "Dr
 NMT_OPERATIONAL = co.NMT_OPERATIONAL
 NMT_PRE_OPERATIONAL = co.NMT_PRE_OPERATIONAL
 NMT_NAMES = co.NMT_STATE_NAMES
-BOOT_PROBE_TIMEOUT = 0.3       # [s] SDO probe of a drive whose boot-up message was not seen
 NOTIFIER_CYCLE = 0.05          # [s] canopen notifier poll: bounds how long pausing it for run() takes
 SHUTDOWN_SDO_TIMEOUT = 0.3     # [s] per SDO transfer during shutdown (a silent drive costs at most ~2x this)
-STATE_WANT = {"enabled": ds.OPERATION_ENABLED, "ready": ds.READY, "switched_on": ds.SWITCHED_ON,
-              "disabled": ds.SWITCH_ON_DISABLED}
 
 #: called after each SYNC with (sync time, lateness, wake -> RPDO time, deadlines skipped) [ns]
 PostSync = Callable[[int, int, int, int], None]
-
-
-class _Axis:
-    """Per-drive bookkeeping: heartbeat / node guarding, TPDO buffers, EMCY history, loss flag."""
-
-    def __init__(self, name: str, node_id: int, n_tpdo: int):
-        self.name = name
-        self.node_id = node_id
-        self.hb_time: float | None = None        # monotonic time of the last heartbeat
-        self.hb_state: int | None = None
-        self.bootup = threading.Event()
-        self.tpdo_data: list[bytes | None] = [None] * n_tpdo
-        self.tpdo_count = [0] * n_tpdo
-        self.tpdo_seen = [0] * n_tpdo
-        self.missed_tpdo = 0
-        self.emcy: collections.deque = collections.deque(maxlen=32)  # (monotonic time, code, register, text)
-        self.emcy_pending: list[tuple] = []
-        self.lost = False
-        self.identity = ""
-        self.facts: DriveFacts | None = None
-        self.guarding = False                     # node guarding instead of its heartbeat
-        self.next_guard = 0.0                     # monotonic time of the next guarding RTR
-        self.toggle: int | None = None            # toggle bit of the last guarding answer
-
-
-@dataclass
-class _StateRequest:
-    """A CiA 402 state change sequenced by the running cycle (see :meth:`DriveMaster.begin_request`)."""
-
-    target: str
-    first_cycle: int            # states reported by TPDO lag the controlword by two SYNCs
-    deadline: float             # monotonic
 
 
 class DriveMaster:
@@ -109,69 +73,36 @@ class DriveMaster:
             self.nodes.append(node)
         self.sdo = SdoAccess(self.nodes, self.names, cfg.node_ids)
         self.setup = DriveSetup(cfg, self.nodes, self.sdo)
-        self.axes = [_Axis(name, nid, len(cfg.tpdo)) for name, nid in zip(self.names, cfg.node_ids)]
+        self.axes = [DriveLink(name, nid, len(cfg.tpdo)) for name, nid in zip(self.names, cfg.node_ids)]
         self._lock = threading.RLock()
-        # --- PDO codecs (struct per map, in configured order) and the TPDO routes of the cycle's own receive
-        self._tpdo_structs = [struct.Struct("<" + "".join(e.fmt for e in m)) for m in cfg.tpdo]
-        self._rpdo_structs = [struct.Struct("<" + "".join(e.fmt for e in m)) for m in cfg.rpdo]
-        self._tpdo_names = [[e.name for e in m] for m in cfg.tpdo]
-        self._rpdo_names = [[e.name for e in m] for m in cfg.rpdo]
-        self._rpdo_cobs = [[0x200 + 0x100 * i + nid for nid in cfg.node_ids] for i in range(len(cfg.rpdo))]
-        self._tpdo_route = {0x180 + 0x100 * i + ax.node_id: (ax, i)
-                            for ax in self.axes for i in range(len(cfg.tpdo))}
-        tn, rn = cfg.tpdo_names(), cfg.rpdo_names()
-        self.has_velocity_actual = "velocity_actual" in tn
-        self.has_torque_actual = "torque_actual" in tn
-        self.has_following_error = "following_error_actual" in tn
-        self.has_velocity_offset = "velocity_offset" in rn
-        self.has_torque_offset = "torque_offset" in rn
-        self._target_key = "target_position" if cfg.mode == "csp" else "ip_data"
+        self.image = ProcessImage(cfg, self.axes)    # TPDO values in, RPDO values out (drive units)
+        self.errors = ErrorControl(cfg, self.bus, self.network, self.axes, self._add_fault, self._bus_failed)
         self._qso = np.full(self.n, cfg.quick_stop_option)   # the quick stop option each drive holds
         # --- state
         self.configured = False
         self.homed = False
         self._running = False
         self._cycle = 0
-        self._target = "disabled"            # desired device state: enabled | switched_on | ready | disabled
-        self._reset_fault = False
+        self.seq = Sequencer()                # target state and request of the cycle's CiA 402 sequencing
         self._halted = False
         self._halt_reason = ""
         self._halt_cycle = -1
         self._halt_request: str | None = None
         self._faults: dict[str, str] = {}     # key -> text (latched until recover)
-        self._armed = False                   # supervise drive states (set once all were enabled)
-        self._request: _StateRequest | None = None
         self._cycle_event = threading.Event()
         z = np.zeros(self.n)
-        self._statusword = np.zeros(self.n, dtype=np.int64)
-        self._state = [ds.UNKNOWN] * self.n
-        self._pos_inc = np.zeros(self.n, dtype=np.int64)
-        self._prev_pos_inc = np.zeros(self.n, dtype=np.int64)
-        self._vel_inc = np.zeros(self.n)
-        self._torque_pm = np.zeros(self.n, dtype=np.int64)
-        self._fe_inc = np.zeros(self.n, dtype=np.int64)
-        self._cw = np.zeros(self.n, dtype=np.int64)
-        self._sent_target_inc = np.zeros(self.n, dtype=np.int64)
         self._cmd_pos = z.copy()
         self._cmd_vel = z.copy()
         self._cmd_force = z.copy()
         self._have_cmd = False
-        self._tgt = np.zeros(self.n, dtype=np.int64)
-        self._vel_off = np.zeros(self.n, dtype=np.int64)
-        self._trq_off = np.zeros(self.n, dtype=np.int64)
-        self._next_hb = 0.0
         self.last_feedback: CycleFeedback | None = None
         self.halt_log: list[dict] = []        # every synchronized halt: cycle, reason, commanded controlwords
         self.realtime = False                 # the last run() got SCHED_FIFO
         self.lead_ns = 0                      # current compute lead before the SYNC deadline [ns]
-        self.lost_detected_at: float | None = None     # monotonic time the last heartbeat loss was detected
-        self.lost_last_heartbeat: float | None = None  # ... and the time of that drive's last heartbeat
         self.bus_error = ""                   # the last send/receive error of the transport ('' = healthy)
-        # --- receive + background service (heartbeat producer / consumer while the cycle is not running)
+        # --- receive + background service (error control while the cycle is not running)
         self._start_notifier()
-        for ax, node in zip(self.axes, self.nodes):
-            self.network.subscribe(0x700 + ax.node_id, self._make_hb_cb(ax))
-            node.emcy.add_callback(self._make_emcy_cb(ax))
+        self.errors.attach(self.nodes)
         self._service_stop = threading.Event()
         self._service = threading.Thread(target=self._service_loop, name="drive-master-service", daemon=True)
         self._service.start()
@@ -187,43 +118,9 @@ class DriveMaster:
         if notifier is not None:
             notifier.stop(timeout=2.0)
 
-    def _make_hb_cb(self, ax: _Axis):
-        def cb(can_id, data, timestamp):
-            st = data[0] & 0x7F if data else None
-            if ax.guarding and data and st != co.NMT_BOOTUP:
-                toggle = data[0] & co.GUARD_TOGGLE
-                if toggle == ax.toggle:
-                    return                         # CiA 301: an answer that does not toggle is not an answer
-                ax.toggle = toggle
-            ax.hb_time = time.monotonic()
-            ax.hb_state = st
-            if st == 0:
-                ax.bootup.set()
-        return cb
-
-    def _make_emcy_cb(self, ax: _Axis):
-        def cb(entry):
-            item = (time.monotonic(), entry.code, entry.register, ds.describe_emcy(entry.code))
-            ax.emcy.append(item)
-            if entry.code != 0:
-                ax.emcy_pending.append(item)
-        return cb
-
     def _receive(self) -> None:
-        """Every frame received since the last cycle: TPDOs into the axis buffers, the rest to canopen."""
-        route = self._tpdo_route
-        notify = self.network.notify
         try:
-            for msg in drain(self.bus):
-                if msg.is_error_frame or msg.is_remote_frame:
-                    continue
-                r = route.get(msg.arbitration_id)
-                if r is not None:
-                    ax, i = r
-                    ax.tpdo_data[i] = bytes(msg.data)
-                    ax.tpdo_count[i] += 1
-                else:
-                    notify(msg.arbitration_id, msg.data, msg.timestamp)
+            self.image.receive(self.bus, self.network.notify)
         except (can.CanError, OSError) as e:
             self._bus_failed(f"receive: {e}")
 
@@ -240,35 +137,18 @@ class DriveMaster:
                 self._heartbeat_tick(time.monotonic())
 
     def _heartbeat_tick(self, now: float) -> None:
-        """Master heartbeat when due, node guarding requests when due, then the heartbeat / guarding watch."""
-        if now >= self._next_hb:
-            try:
-                self.network.send_message(0x700 + self.cfg.master_node_id, bytes([NMT_OPERATIONAL]))
-            except Exception as e:  # noqa: BLE001 - bus gone: keep supervising, report once
-                self._bus_failed(f"heartbeat send: {e}") if self.configured else log.debug("heartbeat: %s", e)
-            self._next_hb = max(self._next_hb + self.cfg.master_heartbeat_period, now)
-        for ax in self.axes:
-            if ax.guarding and now >= ax.next_guard:
-                try:
-                    self.bus.send(can.Message(arbitration_id=co.ERROR_CONTROL_BASE + ax.node_id, is_remote_frame=True,
-                                              dlc=1, is_extended_id=False))
-                except (can.CanError, OSError) as e:
-                    self._bus_failed(f"guarding request: {e}") if self.configured else log.debug("guard: %s", e)
-                ax.next_guard = max(ax.next_guard + self.cfg.heartbeat_period, now)
-        if not self.configured:
-            return
-        limit = self.cfg.heartbeat_timeout
-        for ax in self.axes:
-            t = ax.hb_time
-            if t is not None and now - t > limit and not ax.lost:
-                ax.lost = True
-                what = "node guarding answers lost" if ax.guarding else "heartbeat lost"
-                self._add_fault(f"hb:{ax.name}", f"{ax.name} (node {ax.node_id}): {what} "
-                                f"(silent {now - t:.3f} s > {limit:.3f} s = {self.cfg.heartbeat_loss_factor:g} periods)")
-                self.lost_detected_at = now
-                self.lost_last_heartbeat = t
-            elif t is not None and now - t <= limit and ax.lost:
-                ax.lost = False
+        """Error control (heartbeat, node guarding, the drives' watch) - the service thread or the cycle."""
+        self.errors.tick(now, self.configured)
+
+    @property
+    def lost_detected_at(self) -> float | None:
+        """Monotonic time the last loss of a drive's heartbeat / guarding answers was detected."""
+        return self.errors.lost_detected_at
+
+    @property
+    def lost_last_heartbeat(self) -> float | None:
+        """... and the time of that drive's last heartbeat / guarding answer."""
+        return self.errors.lost_last_heartbeat
 
     def _add_fault(self, key: str, text: str) -> None:
         with self._lock:
@@ -284,90 +164,31 @@ class DriveMaster:
             raise RuntimeError("configure() while run() is active")
         budget = check_budget(self.cfg)
         log.info("%s", budget.table())
-        cfg = self.cfg
-        self.configured = self.homed = self._armed = self._halted = False
+        self.configured = self.homed = self._halted = False
+        self.seq.settled("disabled")
         self.bus_error = ""
         with self._lock:
             self._faults.clear()
-        for ax in self.axes:
-            ax.bootup.clear()
-            ax.lost = False
-            ax.hb_time = None
-            ax.guarding = False
-            ax.toggle = None
-        for node in self.nodes:
-            node.nmt.send_command(NMT_RESET_NODE)
-        self._wait_boot()
-        for k in range(self.n):
-            facts = self.setup.probe(k)
-            self.axes[k].facts = facts
-            self.axes[k].identity = facts.describe_identity()
-        self.scaling = self.setup.scaling()
-        for k, ax in enumerate(self.axes):
-            self.setup.configure(k, self.scaling)
-            ax.guarding = ax.facts.error_control == "guarding"
-            ax.next_guard = 0.0
+        self.scaling = self.setup.bring_up(self.errors, self.axes)
         self._qso = self.setup.quick_stop_options()
-        for ax in self.axes:
-            ax.hb_state = None
-        for node in self.nodes:
-            node.nmt.send_command(NMT_START)
-        # every drive must confirm OPERATIONAL in a heartbeat / guarding answer (0x1017 / 0x100C were just written)
-        deadline = time.monotonic() + 3.0 * cfg.heartbeat_period + cfg.sdo_timeout
-        while any(ax.hb_state != NMT_OPERATIONAL for ax in self.axes):
-            if time.monotonic() > deadline:
-                bad = [f"{ax.name}={NMT_NAMES.get(ax.hb_state, ax.hb_state)}" for ax in self.axes
-                       if ax.hb_state != NMT_OPERATIONAL]
-                raise DriveError(f"no OPERATIONAL heartbeat / guarding answer after NMT start from: {', '.join(bad)}")
-            time.sleep(0.005)
         self._refresh_states_sdo()
         self._read_positions_sdo()
-        self._target = "disabled"
         self.configured = True
-        log.info("configured %d drives: %s", self.n, ", ".join(f"{a}={s}" for a, s in zip(self.names, self._state)))
+        log.info("configured %d drives: %s", self.n, ", ".join(f"{a}={s}" for a, s in zip(self.names, self.image.state)))
         return budget
-
-    def _wait_boot(self) -> None:
-        """Boot-up messages after the NMT reset; a drive whose boot-up was missed but that answers SDO is taken
-        (with a note), the others are reported missing by name."""
-        cfg = self.cfg
-        deadline = time.monotonic() + cfg.boot_timeout
-        for ax in self.axes:
-            ax.bootup.wait(max(0.0, deadline - time.monotonic()))
-        missing = []
-        for k, ax in enumerate(self.axes):
-            if ax.bootup.is_set():
-                continue
-            sdo = self.nodes[k].sdo
-            old = sdo.RESPONSE_TIMEOUT
-            sdo.RESPONSE_TIMEOUT = min(old, BOOT_PROBE_TIMEOUT)
-            try:
-                self.sdo.read(k, co.DEVICE_TYPE)
-                log.warning("%s (node %d): no boot-up message within %g s, but it answers SDO", ax.name,
-                            ax.node_id, cfg.boot_timeout)
-            except DriveError:
-                missing.append(f"{ax.name} (node {ax.node_id})")
-            finally:
-                sdo.RESPONSE_TIMEOUT = old
-        if missing:
-            raise DriveError(f"no boot-up within {cfg.boot_timeout} s after NMT reset (and no SDO answer) from: "
-                             f"{', '.join(missing)} (bus {cfg.bus.describe()})")
-        time.sleep(0.02)
 
     def _refresh_states_sdo(self) -> None:
         sw, states = self.setup.read_states()
-        self._statusword[:] = sw
-        self._state = states
+        self.image.statusword[:] = sw
+        self.image.state = states
 
     def _read_positions_sdo(self) -> None:
-        self._pos_inc[:] = self.setup.read_positions()
-        self._prev_pos_inc[:] = self._pos_inc
-        self._sent_target_inc[:] = self._pos_inc
+        self.image.positions_read(self.setup.read_positions())
 
     def _sdo_state_machine(self, target: str, reset_fault: bool) -> None:
-        sw, states = self.setup.state_machine(target, reset_fault, self._cw)
-        self._statusword[:] = sw
-        self._state = states
+        sw, states = self.setup.state_machine(target, reset_fault, self.image.cw)
+        self.image.statusword[:] = sw
+        self.image.state = states
 
     def home(self) -> None:
         """Homing per config: absolute (read + check, no motion) or the drives' homing mode (0x6098)."""
@@ -378,17 +199,12 @@ class DriveMaster:
         cfg = self.cfg
         if cfg.homing.method == "absolute":
             self._read_positions_sdo()
-            lam = self.scaling.inc_to_position(self._pos_inc)
-            tol = cfg.homing.max_abs_error
-            bad = [f"{self.names[k]} at {lam[k]:+.4f} m" for k in range(self.n)
-                   if not cfg.position_min[k] - tol <= lam[k] <= cfg.position_max[k] + tol]
-            if bad:
-                raise DriveError("absolute homing: position outside the software limits (wrong scaling.offset?): "
-                                 + ", ".join(bad))
+            lam = self.scaling.inc_to_position(self.image.pos)
+            self.setup.check_absolute_positions(lam)
             self.homed = True
             log.info("homed (absolute encoders): lambda = %s m", np.array2string(lam, precision=4))
             return
-        self.setup.home_with_drives(self._cw)
+        self.setup.home_with_drives(self.image.cw)
         self._refresh_states_sdo()
         self._read_positions_sdo()
         self.homed = True
@@ -400,8 +216,6 @@ class DriveMaster:
 
         ``target`` is enabled | ready | switched_on | disabled. Poll :meth:`poll_request` for the outcome.
         """
-        if target not in STATE_WANT:
-            raise ValueError(f"state request {target!r}: expected one of {sorted(STATE_WANT)}")
         if target == "enabled":
             if not self.homed:
                 raise DriveError("enable before homing: no motion command is accepted before homing")
@@ -413,34 +227,18 @@ class DriveMaster:
                     ax.lost = False
             self._halted = False
             self._halt_reason = ""
-            self._armed = True
-        else:
-            self._armed = False
-        self._reset_fault = reset_fault
-        self._target = target
-        self._request = _StateRequest(target, self._cycle + 3, time.monotonic() + (
-            timeout if timeout is not None else self.cfg.state_timeout))
+        self.seq.begin(target, reset_fault, self._cycle, timeout if timeout is not None else self.cfg.state_timeout)
 
     def poll_request(self) -> tuple[bool, str] | None:
         """Outcome of the state change started by :meth:`begin_request`: None while it runs, else (ok, message)."""
-        r = self._request
-        if r is None:
-            return None
-        want = STATE_WANT[r.target]
-        if self._cycle >= r.first_cycle and all(s == want for s in self._state) and not self._halted:
-            self._request = None
-            self._reset_fault = False
-            return True, f"all drives {want}"
-        if time.monotonic() > r.deadline or not self._running:
-            self._request = None
-            self._reset_fault = False
-            text = (f"state change to {r.target} timed out: "
-                    + ", ".join(f"{a}={s}" for a, s in zip(self.names, self._state))
-                    + (f"; faults: {'; '.join(self.faults())}" if self.faults() else ""))
-            if self._running:
-                self._add_fault("request", text)
-            return False, text
-        return None
+        out = self.seq.poll(self.image.state, self._cycle, self._halted, self._running)
+        if out is None or out[0]:
+            return out
+        text = (out[1] + ": " + ", ".join(f"{a}={s}" for a, s in zip(self.names, self.image.state))
+                + (f"; faults: {'; '.join(self.faults())}" if self.faults() else ""))
+        if self._running:
+            self._add_fault("request", text)
+        return False, text
 
     def _wait_request(self) -> None:
         while True:
@@ -482,8 +280,7 @@ class DriveMaster:
         self._sdo_state_machine(target, reset_fault)
         if target == "enabled":
             self._read_positions_sdo()
-        self._target = target
-        self._armed = target == "enabled"
+        self.seq.settled(target)
 
     def halt(self, reason: str = "halt requested") -> None:
         """Synchronized quick stop of all six (same cycle when running; SDO one after another otherwise)."""
@@ -535,187 +332,113 @@ class DriveMaster:
     # ------------------------------------------------------------------ the cycle
     def run(self, cycle_fn: Callable[[CycleFeedback], Optional[CycleCommand]] | None,
             stop_event: threading.Event, post_sync: PostSync | None = None) -> dict:
-        """Own the SYNC period until ``stop_event`` is set; returns the timing statistics."""
+        """Own the SYNC period until ``stop_event`` is set; returns the timing statistics (cycle_clock.py)."""
         if not self.configured:
             raise RuntimeError("run() before configure()")
         if self._running:
             raise RuntimeError("run() is already active")
-        cfg = self.cfg
-        period_ns = self.timing.period_ns
-        spin_ns = int(cfg.spin_margin * 1e9)
-        self.timing.reset()
-        self.realtime = self._enter_realtime()
         for ax in self.axes:
             ax.tpdo_seen = list(ax.tpdo_count)
             ax.missed_tpdo = 0
-        self._prev_pos_inc[:] = self._pos_inc
-        self._sent_target_inc[:] = self._pos_inc
+        self.image.positions_read(self.image.pos)
         self._stop_notifier()
-        gc.collect()
-        gc.freeze()
-        old_switch = sys.getswitchinterval()
-        if cfg.gil_switch_interval > 0:
-            sys.setswitchinterval(cfg.gil_switch_interval)
         self._running = True
         mono = time.monotonic_ns
-        sleep = time.sleep
         sync = self.network.sync
-        deadline = mono() + period_ns
         first = True
-        # The SYNC leaves at the absolute deadline; receive, cycle_fn and the RPDOs are done `lead` before it.
-        # lead adapts to the p99 of that work (+0.1 ms), within [0.1 ms, max_lead x period].
-        lead = int(min(cfg.max_lead * period_ns, max(1e5, cfg.initial_lead * period_ns)))
-        lead_max = int(cfg.max_lead * period_ns)
-        work_ns = np.zeros(256, dtype=np.int64)
         try:
-            while not stop_event.is_set():
-                now = _sleep_until(deadline - lead, spin_ns, mono, sleep)
-                wake = now
-                skipped = 0
-                if now - deadline > period_ns:     # overran whole periods: drop them (counted as missed)
-                    skipped = int((now - deadline) // period_ns)
-                    self.timing.skipped += skipped
-                    self.timing.missed += skipped
-                    deadline += skipped * period_ns
-                self._receive()
-                fb = self._read_feedback(deadline * 1e-9, first)
-                first = False
-                cmd = None
-                if cycle_fn is not None:
+            with CycleClock(self.cfg, self.timing) as clock:
+                self.realtime = clock.realtime
+                while not stop_event.is_set():
+                    wake, skipped = clock.wake()
+                    self._receive()
+                    fb = self._read_feedback(clock.deadline * 1e-9, first)
+                    first = False
+                    cmd = None
+                    if cycle_fn is not None:
+                        try:
+                            cmd = cycle_fn(fb)
+                        except Exception as e:  # noqa: BLE001 - a crashing controller must stop the robot
+                            log.exception("cycle_fn raised")
+                            self._add_fault("cycle_fn", f"cycle function raised {type(e).__name__}: {e}")
+                            cmd = None
+                    self._apply_command(cmd, fb)
+                    self._write_rpdos()
+                    done = mono()
+                    clock.release()                    # RPDOs are out: the SYNC leaves at the deadline
                     try:
-                        cmd = cycle_fn(fb)
-                    except Exception as e:  # noqa: BLE001 - a crashing controller must stop the robot
-                        log.exception("cycle_fn raised")
-                        self._add_fault("cycle_fn", f"cycle function raised {type(e).__name__}: {e}")
-                        cmd = None
-                self._apply_command(cmd, fb)
-                self._write_rpdos()
-                done = mono()
-                _sleep_until(deadline, spin_ns, mono, sleep)   # RPDOs are out: release the SYNC at the deadline
-                try:
-                    sync.transmit()
-                except (can.CanError, OSError) as e:
-                    self._bus_failed(f"SYNC: {e}")
-                t_sync = mono()
-                self._heartbeat_tick(t_sync * 1e-9)
-                self.timing.record(t_sync, t_sync - deadline, done - wake)
-                if post_sync is not None:
-                    post_sync(t_sync, t_sync - deadline, done - wake, skipped)
-                c = self._cycle
-                work_ns[c & 255] = done - wake
-                if c & 255 == 255:
-                    lead = int(min(lead_max, max(100_000, np.percentile(work_ns, 99) + 100_000)))
-                self.lead_ns = lead
-                self._cycle += 1
-                self._cycle_event.set()
-                deadline += period_ns
+                        sync.transmit()
+                    except (can.CanError, OSError) as e:
+                        self._bus_failed(f"SYNC: {e}")
+                    t_sync = mono()
+                    self._heartbeat_tick(t_sync * 1e-9)
+                    late = t_sync - clock.deadline
+                    clock.record(t_sync, done, wake)
+                    if post_sync is not None:
+                        post_sync(t_sync, late, done - wake, skipped)
+                    self.lead_ns = clock.lead
+                    self._cycle += 1
+                    self._cycle_event.set()
         finally:
             self._running = False
             self._start_notifier()
-            gc.unfreeze()
-            sys.setswitchinterval(old_switch)
-            if self.realtime:
-                try:
-                    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-                except OSError:
-                    pass
         return self.timing.stats()
 
-    def _enter_realtime(self) -> bool:
-        prio = self.cfg.realtime_priority
-        if prio <= 0:
-            return False
-        try:     # Linux: applies to the calling thread only; the kernel's RT throttling stays in force
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-        except (OSError, AttributeError) as e:
-            log.warning("SCHED_FIFO %d not available (%s): normal scheduling", prio, e)
-            return False
-        log.info("cycle thread runs SCHED_FIFO priority %d", prio)
-        return True
-
     def _read_feedback(self, t: float, first: bool) -> CycleFeedback:
-        n = self.n
-        fresh = np.zeros(n, dtype=bool)
-        sc = self.scaling
-        period = self.cfg.cycle_period
+        img, sc = self.image, self.scaling
+        fresh = np.zeros(self.n, dtype=bool)
         for k, ax in enumerate(self.axes):
-            got = True
-            for i, st in enumerate(self._tpdo_structs):
-                c = ax.tpdo_count[i]
-                if c == ax.tpdo_seen[i] or ax.tpdo_data[i] is None:
-                    got = False
-                    continue
-                ax.tpdo_seen[i] = c
-                try:
-                    vals = st.unpack_from(ax.tpdo_data[i])
-                except struct.error:
-                    self._add_fault(f"tpdo_len:{ax.name}", f"{ax.name}: TPDO {i + 1} of {len(ax.tpdo_data[i])} bytes, "
-                                    f"expected {st.size} (mapping mismatch)")
-                    got = False
-                    continue
-                for name, v in zip(self._tpdo_names[i], vals):
-                    if name == "position_actual":
-                        self._prev_pos_inc[k] = self._pos_inc[k]
-                        self._pos_inc[k] = v
-                    elif name == "statusword":
-                        self._statusword[k] = v
-                        self._state[k] = ds.decode_state(v)
-                    elif name == "torque_actual":
-                        self._torque_pm[k] = v
-                    elif name == "velocity_actual":
-                        self._vel_inc[k] = v
-                    elif name == "following_error_actual":
-                        self._fe_inc[k] = v
+            got, errors = img.decode(k, self.cfg.cycle_period)
+            for text in errors:
+                self._add_fault(f"tpdo_len:{ax.name}", text)
             fresh[k] = got
             if got:
                 ax.missed_tpdo = 0
-                if not self.has_velocity_actual:
-                    self._vel_inc[k] = (self._pos_inc[k] - self._prev_pos_inc[k]) / period
             elif not first:
                 ax.missed_tpdo += 1
         self._supervise(fresh, first)
-        fb = CycleFeedback(t=t, cycle=self._cycle, position=sc.inc_to_position(self._pos_inc),
-                           velocity=sc.inc_to_velocity(self._vel_inc), force=sc.permille_to_force(self._torque_pm),
-                           statusword=self._statusword.copy(), state=list(self._state), fresh=fresh,
-                           faults=self.faults(), all_enabled=all(s == ds.OPERATION_ENABLED for s in self._state),
+        fb = CycleFeedback(t=t, cycle=self._cycle, position=sc.inc_to_position(img.pos),
+                           velocity=sc.inc_to_velocity(img.vel), force=sc.permille_to_force(img.torque),
+                           statusword=img.statusword.copy(), state=list(img.state), fresh=fresh,
+                           faults=self.faults(), all_enabled=all(s == ds.OPERATION_ENABLED for s in img.state),
                            homed=self.homed, halted=self._halted,
-                           following_error=(self._fe_inc / np.abs(sc.inc_per_m)) if self.has_following_error else None)
+                           following_error=(img.fe / np.abs(sc.inc_per_m)) if img.has_following_error else None)
         self.last_feedback = fb
         return fb
 
     def _supervise(self, fresh: np.ndarray, first: bool) -> None:
-        cfg = self.cfg
-        sequencing = self._request is not None      # a reset / enable sequence: states lag by two cycles
+        cfg, img = self.cfg, self.image
+        sequencing = self.seq.request is not None   # a reset / enable sequence: states lag by two cycles
         for k, ax in enumerate(self.axes):
             if ax.emcy_pending:
                 pend, ax.emcy_pending = ax.emcy_pending, []
                 for (_, code, reg, text) in pend:
                     self._add_fault(f"emcy:{ax.name}:{code:04X}", f"{ax.name}: EMCY 0x{code:04X} {text} "
                                     f"(error register 0x{reg:02X})")
-            st = self._state[k]
+            st = img.state[k]
             if sequencing:
                 pass
             elif st == ds.FAULT or st == ds.FAULT_REACTION:
-                self._add_fault(f"state:{ax.name}", f"{ax.name}: drive in {st} (statusword 0x{int(self._statusword[k]):04X})")
-            elif self._armed and st == ds.QUICK_STOP_ACTIVE and not self._halted:
+                self._add_fault(f"state:{ax.name}", f"{ax.name}: drive in {st} (statusword 0x{int(img.statusword[k]):04X})")
+            elif self.seq.armed and st == ds.QUICK_STOP_ACTIVE and not self._halted:
                 self._add_fault(f"state:{ax.name}", f"{ax.name}: drive quick-stopped on its own")
-            if self._armed and ax.hb_state is not None and ax.hb_state != NMT_OPERATIONAL:
+            if self.seq.armed and ax.hb_state is not None and ax.hb_state != NMT_OPERATIONAL:
                 self._add_fault(f"nmt:{ax.name}", f"{ax.name}: NMT state {NMT_NAMES.get(ax.hb_state, ax.hb_state)}")
             if ax.missed_tpdo >= cfg.max_missed_tpdo:
                 self._add_fault(f"tpdo:{ax.name}", f"{ax.name}: no TPDO for {ax.missed_tpdo} cycles")
-            if fresh[k] and self._armed and not first:
-                step = abs(self._pos_inc[k] - self._prev_pos_inc[k]) / abs(self.scaling.inc_per_m[k])
+            if fresh[k] and self.seq.armed and not first:
+                step = abs(img.pos[k] - img.prev_pos[k]) / abs(self.scaling.inc_per_m[k])
                 lim = cfg.max_command_step_factor * cfg.max_velocity[k] * cfg.cycle_period + cfg.following_error_window[k]
                 if step > lim:
                     self._add_fault(f"jump:{ax.name}", f"{ax.name}: implausible position step {step * 1e3:.2f} mm "
                                     f"in one cycle (> {lim * 1e3:.2f} mm)")
-                    self._pos_inc[k] = self._prev_pos_inc[k]     # reject the sample, keep the last plausible one
-                    if not self.has_velocity_actual:
-                        self._vel_inc[k] = 0.0
+                    img.pos[k] = img.prev_pos[k]     # reject the sample, keep the last plausible one
+                    if not img.has_velocity_actual:
+                        img.vel[k] = 0.0
         if self._halt_request is not None:
             self._latch_halt(self._halt_request)
             self._halt_request = None
-        if self._faults and not self._halted and (self._armed or self._target == "enabled"):
+        if self._faults and not self._halted and (self.seq.armed or self.seq.target == "enabled"):
             self._latch_halt("; ".join(self.faults()))
 
     def _apply_command(self, cmd: CycleCommand | None, fb: CycleFeedback) -> None:
@@ -736,13 +459,13 @@ class DriveMaster:
                 self._add_fault("command", f"invalid cycle command ({e}): {cmd!r}"[:300])
                 if not self._halted:
                     self._latch_halt(f"invalid cycle command ({e})")
-        motion = (self.homed and fb.all_enabled and not self._halted and self._target == "enabled"
+        motion = (self.homed and fb.all_enabled and not self._halted and self.seq.target == "enabled"
                   and self._have_cmd)
-        sc = self.scaling
+        sc, img = self.scaling, self.image
         if motion:
             pos = np.clip(self._cmd_pos, cfg.position_min, cfg.position_max)
             tgt = sc.position_to_inc(pos)
-            step = np.abs(tgt - self._sent_target_inc) / np.abs(sc.inc_per_m)
+            step = np.abs(tgt - img.sent) / np.abs(sc.inc_per_m)
             lim = cfg.max_command_step_factor * cfg.max_velocity * cfg.cycle_period
             if np.any(step > lim):
                 k = int(np.argmax(step - lim))
@@ -751,79 +474,48 @@ class DriveMaster:
                 self._latch_halt(self.faults()[-1])
                 motion = False
         if motion:
-            self._tgt = tgt
-            self._vel_off = sc.velocity_to_inc(np.clip(self._cmd_vel, -cfg.max_velocity, cfg.max_velocity))
-            self._trq_off = sc.force_to_permille(np.clip(self._cmd_force, -cfg.max_force, cfg.max_force))
+            img.tgt[:] = tgt
+            img.vel_off[:] = sc.velocity_to_inc(np.clip(self._cmd_vel, -cfg.max_velocity, cfg.max_velocity))
+            img.trq_off[:] = sc.force_to_permille(np.clip(self._cmd_force, -cfg.max_force, cfg.max_force))
         else:
             # hold, no feed-forward: an enabled drive keeps its last target (never chase a possibly glitched
             # measurement); a drive that is not enabled tracks its actual position so enabling starts there
-            oe = np.array([s == ds.OPERATION_ENABLED for s in self._state])
-            self._tgt = np.where(oe, self._sent_target_inc, self._pos_inc)
-            self._vel_off = np.zeros(self.n, dtype=np.int64)
-            self._trq_off = np.zeros(self.n, dtype=np.int64)
-        target = "halt" if self._halted else self._target
-        qso = self._qso
-        for k in range(self.n):
-            cw = ds.next_controlword(self._state[k], target, int(self._cw[k]), self._reset_fault, int(qso[k]))
-            if cw == ds.CW_ENABLE_OPERATION and cfg.mode == "ip" and self._state[k] == ds.OPERATION_ENABLED:
-                cw |= ds.CW_BIT4
-            self._cw[k] = cw
+            oe = np.array([s == ds.OPERATION_ENABLED for s in img.state])
+            img.tgt[:] = np.where(oe, img.sent, img.pos)
+            img.vel_off[:] = 0
+            img.trq_off[:] = 0
+        self.seq.controlwords(img.state, img.cw, self._halted, self._qso, cfg.mode == "ip")
         if self._halted and (not self.halt_log or self.halt_log[-1]["cycle"] != self._halt_cycle):
             self.halt_log.append({"cycle": self._halt_cycle, "reason": self._halt_reason,
-                                  "controlwords": [int(c) for c in self._cw], "sent_cycle": self._cycle})
+                                  "controlwords": [int(c) for c in img.cw], "sent_cycle": self._cycle})
 
     def _write_rpdos(self) -> None:
-        values = {"controlword": self._cw, self._target_key: self._tgt,
-                  "velocity_offset": self._vel_off, "torque_offset": self._trq_off}
-        send = self.bus.send
         try:
-            for i, st in enumerate(self._rpdo_structs):
-                cols = [values[nm] for nm in self._rpdo_names[i]]
-                for k, cob in enumerate(self._rpdo_cobs[i]):
-                    send(can.Message(arbitration_id=cob, is_extended_id=False,
-                                     data=st.pack(*[int(c[k]) for c in cols])))
+            self.image.send(self.bus)
         except (can.CanError, OSError) as e:
             self._bus_failed(f"RPDO send: {e}")
-        self._sent_target_inc[:] = self._tgt
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics(self) -> list[dict]:
-        """diagnostic_msgs/DiagnosticStatus-like dicts: one per drive plus one for the bus."""
-        out = []
-        now = time.monotonic()
-        faults = self.faults()
-        for k, ax in enumerate(self.axes):
-            mine = [f for f in faults if f.startswith(ax.name + ":") or f.startswith(ax.name + " ")]
-            st = self._state[k]
-            level = 2 if (mine or st in (ds.FAULT, ds.FAULT_REACTION) or ax.lost) else (
-                0 if st == ds.OPERATION_ENABLED or not self._armed else 1)
-            hb_age = (now - ax.hb_time) if ax.hb_time is not None else float("nan")
-            values = {
-                "node_id": str(ax.node_id), "state": st, "statusword": f"0x{int(self._statusword[k]):04X}",
-                "nmt": NMT_NAMES.get(ax.hb_state, str(ax.hb_state)), "heartbeat_age_s": f"{hb_age:.3f}",
-                "heartbeat_lost": str(ax.lost), "position_m": f"{float(self.scaling.inc_to_position(self._pos_inc)[k]):.6f}",
-                "missed_tpdo": str(ax.missed_tpdo), "identity": ax.identity,
-                "error_control": ax.facts.error_control if ax.facts else "?",
-                "units": ax.facts.units if ax.facts else "?",
-                "quick_stop_option": str(int(self._qso[k])),
-                "workarounds": "; ".join(ax.facts.notes) if ax.facts and ax.facts.notes else "none",
-                "emcy_history": "; ".join(f"0x{c:04X} {t}" for (_, c, _, t) in list(ax.emcy)[-8:]) or "none",
-            }
-            out.append({"name": ax.name, "hardware_id": f"canopen node {ax.node_id}",
-                        "level": level, "message": "; ".join(mine) if mine else st, "values": values})
-        bvals = {"bus": self.cfg.bus.describe(), "bus_load_percent": f"{100 * self.budget.load:.1f}",
-                 "bus_load_max_percent": f"{100 * self.budget.max_load:.0f}",
-                 "cycle_period_ms": f"{self.cfg.cycle_period * 1e3:g}", "homed": str(self.homed),
-                 "halted": str(self._halted), "halt_reason": self._halt_reason or "none",
-                 "transport_error": self.bus_error or "none"}
-        out.append({"name": "bus", "hardware_id": f"can bus {self.cfg.bus.interface} {self.cfg.bus.channel}",
-                    "level": 2 if (self._halted or self.bus_error) else 0,
-                    "message": ("halted: " + self._halt_reason) if self._halted else "ok", "values": bvals})
-        return out
+        """diagnostic_msgs/DiagnosticStatus-like dicts: one per drive plus one for the bus (diagnostics.py)."""
+        return drive_diagnostics(self)
+
+    @property
+    def armed(self) -> bool:
+        """Drive states are supervised (an enable was requested and not revoked)."""
+        return self.seq.armed
+
+    @property
+    def quick_stop_options(self) -> np.ndarray:
+        """The quick stop option code 0x605A each drive holds (configured, or the fallback it accepted)."""
+        return self._qso
 
     # ------------------------------------------------------------------ teardown
     def shutdown(self, deadline_s: float | None = None) -> None:
-        """Disable the drives (best effort), stop the heartbeats and close the bus.
+        """Disable the drives (best effort), release their watch over the master, stop the heartbeats and close
+        the bus. Releasing the watch (heartbeat consumer 0x1016 / life guarding 0x100C set to 0) after the
+        disable keeps a deliberate exit from tripping every drive's abort connection reaction (0x6007) and EMCY
+        0x8130; the next configure() arms it again. A master that dies without shutdown() still trips it.
 
         Bounded: each SDO gets ``SHUTDOWN_SDO_TIMEOUT`` and one retry (canopen 2.4.1 retries forever with
         MAX_RETRIES = 0), and the whole shutdown gives up on the drives after ``deadline_s`` (default 1 s per
@@ -841,6 +533,7 @@ class DriveMaster:
                 sdo.RESPONSE_TIMEOUT = min(SHUTDOWN_SDO_TIMEOUT, max(0.05, t_end - time.monotonic()))
                 try:
                     self.sdo.write(k, ds.CONTROLWORD, None, ds.CW_SHUTDOWN)
+                    self.setup.release_watch(k)
                 except DriveError as e:
                     log.warning("shutdown: %s", e)
         self.configured = False
@@ -858,13 +551,3 @@ class DriveMaster:
 
     def __exit__(self, *exc) -> None:
         self.shutdown()
-
-
-def _sleep_until(target_ns: int, spin_ns: int, mono: Callable[[], int], sleep: Callable[[float], None]) -> int:
-    """Sleep until ``target_ns`` (monotonic): coarse sleep, then the last ``spin_ns`` yielding; returns now."""
-    while True:
-        now = mono()
-        rem = target_ns - now
-        if rem <= 0:
-            return now
-        sleep((rem - spin_ns) * 1e-9 if rem > spin_ns else 0)

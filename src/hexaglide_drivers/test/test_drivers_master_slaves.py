@@ -213,7 +213,7 @@ class Slave:
                 continue
             off = 0
             for e in entries:
-                index, sub, bits = e >> 16, (e >> 8) & 0xFF, e & 0xFF
+                index, bits = e >> 16, e & 0xFF
                 chunk = data[off:off + bits // 8]
                 off += bits // 8
                 if index == 0x6040:
@@ -368,7 +368,7 @@ def test_boot_configure_run_halt_recover_shutdown(tmp_path, closer):
     assert any("RPDO3 cannot be disabled" in n for n in master.axes[0].facts.notes)
     master.home()
     np.testing.assert_allclose(master.last_feedback.position if master.last_feedback else
-                               master.scaling.inc_to_position(master._pos_inc), 0.0, atol=1e-6)
+                               master.scaling.inc_to_position(master.image.pos), 0.0, atol=1e-6)
     master.enable()
     assert all(s.state == "OE" for s in slaves.slaves.values())
     start = {}

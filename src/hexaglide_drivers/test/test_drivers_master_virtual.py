@@ -205,7 +205,7 @@ def test_drive_homing_method(rig):
     master.configure()
     master.home()
     assert master.homed
-    assert np.allclose(master.scaling.inc_to_position(master._pos_inc), 0.0, atol=1e-6)
+    assert np.allclose(master.scaling.inc_to_position(master.image.pos), 0.0, atol=1e-6)
     assert sum("homed (method 37)" in e for e in mock.events) == 6
     master.enable()
     assert all(d.state == ds.OPERATION_ENABLED and d.mode == ds.MODE_CSP for d in mock.drives)
@@ -313,13 +313,13 @@ def test_mixed_bus_second_drive_profile_ip_user_units_node_guarding():
         assert len({ax.identity for ax in master.axes}) == 6                      # a serial number of its own each
         np.testing.assert_allclose(master.scaling.inc_per_m[3:], 1e6)             # micrometres
         np.testing.assert_allclose(master.scaling.inc_per_m[:3], 131072 * 3 / 0.125)
-        assert list(master._qso) == [6, 6, 6, 2, 2, 2]                            # 6 refused by nodes 4-6
+        assert list(master.quick_stop_options) == [6, 6, 6, 2, 2, 2]                            # 6 refused by nodes 4-6
         assert any("0x1006" in n for n in facts[4].notes)                          # no 0x60C2 there
         d5 = mock.drives[4]
         assert d5.store.get(0x1006) == 10000 and d5.store.get(0x100C) == 800 and d5.guard.active
         assert not any(c.valid for c in d5.tpdo[1:]) and not any(c.valid for c in d5.rpdo[1:])
         master.home()
-        np.testing.assert_allclose(master.scaling.inc_to_position(master._pos_inc), 0.0, atol=2e-6)
+        np.testing.assert_allclose(master.scaling.inc_to_position(master.image.pos), 0.0, atol=2e-6)
         master.enable()
         start = {}
 
