@@ -67,6 +67,7 @@ class Session:
         self.ns = "/" + args.namespace.strip("/")
         self.ctl_services = f"{self.ns}/controller"
         self.source: Proc | None = None
+        self.bag: Path | None = None        # the bag this session records (None: not recorded)
 
     def say(self, text: str) -> None:
         print(f"[hil_session] {text}", flush=True)
@@ -92,6 +93,19 @@ class Session:
         for p in self.procs:
             if not p.alive():
                 raise RuntimeError(f"{p.name} exited with {p.popen.returncode}:\n{p.tail()}")
+
+    def _replay_ended(self) -> None:
+        """The re-drive's replay exited: its own lines (the checks it made) into the session's output; an exit
+        other than 0 means it refused the bag (or failed) and ends the session with an error."""
+        src = self.source
+        lines = [ln for ln in src.log_path.read_text(errors="replace").splitlines() if ln.startswith("replay:") or "[replay]: " in ln]
+        for ln in lines[-8:]:
+            self.say(ln)
+        self.procs.remove(src)
+        rc = src.stop()
+        if rc != 0:
+            raise RuntimeError(f"replay exited with {rc}:\n{src.tail(5)}")
+        self.say("the re-driven setpoints ended")
 
     # -------------------------------------------------------------------- bring-up
     def _bus(self) -> tuple[dict, dict]:
@@ -139,8 +153,10 @@ class Session:
         ctl.update(c["controller_params"])
         self.start("hexaglide_hil", "controller", ros_params(ctl, self.ns))
         if c["record"] and not a.no_record:
-            rec = {"bag_dir": str(Path(c["bags_dir"]).resolve()),
+            rec = {"bag_dir": str(Path(a.bags_dir or c["bags_dir"]).resolve()),
                    "session": time.strftime("hil_%Y%m%d_%H%M%S", time.gmtime())}
+            self.bag = Path(rec["bag_dir"]) / rec["session"]
+            self.say(f"recording every topic to {self.bag}")
             if a.note:
                 rec["note"] = a.note
             self.start("hexaglide_hil", "recorder", ros_params(rec, self.ns))
@@ -225,16 +241,13 @@ class Session:
         st.collecting = True
         cpu = CpuMeter([p.pid for p in self.procs] + [os.getpid()])
         cpu.start()
-        t_run = time.monotonic() + a.duration
-        next_note = time.monotonic() + 10.0
+        t_start = time.monotonic()
+        t_run = t_start + a.duration
+        next_note = t_start + 10.0
         while time.monotonic() < t_run:
             spin_for(min(1.0, t_run - time.monotonic()))
             if a.replay and not self.source.alive():
-                if self.source.popen.returncode != 0:
-                    raise RuntimeError(f"replay refused the bag:\n{self.source.tail(3)}")
-                self.say("the re-driven setpoints ended")
-                self.procs.remove(self.source)
-                self.source.stop()
+                self._replay_ended()
                 break
             self.check_alive()
             if time.monotonic() >= next_note:
@@ -244,16 +257,18 @@ class Session:
                          f"RMS x {rms[0] * 1e3:.3f} mm, z {rms[2] * 1e3:.3f} mm, "
                          f"missed deadlines {st.timing.get('missed_deadlines', '?')}")
         st.collecting = False
+        ran = time.monotonic() - t_start
         usage = cpu.stop()
         spin_for(1.5)      # the last diagnostics
-        print(st.report(f"HIL session: {a.duration:.0f} s, mode {a.mode}, {a.feedforward or 'configured'} "
+        mode = f"re-drive of {Path(a.replay).name}" if a.replay else f"mode {a.mode}"
+        print(st.report(f"HIL session: {ran:.0f} s, {mode}, {a.feedforward or 'configured'} "
                         f"feedforward, transport {self.transport}"), flush=True)
         print("CPU per process over the run (% of one core): "
               + ", ".join(f"{name} {pct:.0f}" for name, _, pct in usage), flush=True)
         if a.stats_json:
             import json
             Path(a.stats_json).write_text(json.dumps({
-                "duration_s": a.duration, "mode": a.mode, "feedforward": a.feedforward, "transport": self.transport,
+                "duration_s": ran, "mode": a.mode, "replay": a.replay, "feedforward": a.feedforward, "transport": self.transport,
                 "timing": st.timing, "tracking": st.tracking, "controller": st.controller, "setpoints": st.setpoints,
                 "states": st.states, "cpu_percent": [{"process": n, "pid": pid, "cpu": c} for n, pid, c in usage],
                 "load_average": os.getloadavg()}, indent=1))
@@ -306,6 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--feedforward", choices=("none", "merlet", "full"), default=None)
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: random 120..230)")
     ap.add_argument("--no-record", action="store_true", help="do not start the recorder")
+    ap.add_argument("--bags-dir", default="", help="where the session's bag goes (default: session.bags_dir)")
     ap.add_argument("--note", default="", help="operator's note, recorded in the bag's campaign metadata")
     ap.add_argument("--net", choices=("auto", "private", "hub"), default="auto",
                     help="simulated CAN/DDS isolation: private namespace (auto falls back to the hub)")

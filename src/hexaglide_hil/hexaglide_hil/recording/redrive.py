@@ -11,7 +11,11 @@ supervisor stay in charge of the motion; arm it first):
 - every setpoint is in the frame the controller expects (``header.frame_id``; checked on the first message of each
   topic before anything is published, and on every message while playing);
 - header stamps are moved by one constant shift per playback anchor (scheduled publish time - log time), so the
-  stream is fresh and keeps its recorded spacing even when a message goes out late.
+  stream is fresh and keeps its recorded spacing even when a message goes out late;
+- the recorded sea clock (the sea-state / sea-model status on /diagnostics that carries the sea's own time) is
+  re-published with the same shift under the replay's status name (:class:`SeaClockRelay`), so the re-driven
+  session's bag places the sea's t = 0 exactly where its setpoints put it and ``report A B`` compares the two
+  sessions sample for sample.
 """
 from __future__ import annotations
 
@@ -95,6 +99,45 @@ class Restamper:
         ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec + shift_ns
         header.stamp.sec, header.stamp.nanosec = divmod(max(0, ns), 1_000_000_000)
         return self._ser(msg)
+
+
+DIAGNOSTICS_TOPIC = '/diagnostics'
+
+
+class SeaClockRelay:
+    """Recorded /diagnostics -> the sea-clock statuses only, renamed to ``status_name``, stamped with the recorded
+    stamp (the log time when the stamp is not on the bag's clock, as the report reads it) moved by ``shift_ns``;
+    None when the array carries no sea clock."""
+
+    def __init__(self, status_name: str, bag_name: str):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+        from .session_data import SEA_TIME_KEYS, STAMP_ON_BAG_CLOCK_NS
+        self.cls = DiagnosticArray
+        self.status_name = status_name
+        self.bag_name = bag_name
+        self.keys = set(SEA_TIME_KEYS)
+        self._deser = deserialize_message
+        self._on_bag_clock_ns = STAMP_ON_BAG_CLOCK_NS
+
+    def __call__(self, raw: bytes, log_ns: int, shift_ns: int) -> Optional[Any]:
+        msg = self._deser(raw, self.cls)
+        kept = [st for st in msg.status if any(v.key in self.keys for v in st.values)]
+        if not kept:
+            return None
+        for st in kept:
+            st.message = f're-drive of {self.bag_name} ({st.name}: {st.message})'
+            st.name = self.status_name
+            for v in st.values:
+                if v.key == 'source':
+                    v.value = f're-drive of {self.bag_name}: {v.value}'
+        msg.status = kept
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if not ns or abs(ns - log_ns) >= self._on_bag_clock_ns:
+            ns = log_ns
+        ns += shift_ns
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(max(0, ns), 1_000_000_000)
+        return msg
 
 
 def is_setpoint(topic: str) -> bool:

@@ -175,8 +175,21 @@ class Replayer:
         self.restamp: Optional[redrive_checks.Restamper] = None
         if o.restamp or o.redrive:
             self.restamp = redrive_checks.Restamper(self.classes, o.frame if o.redrive else None)
+        self.sea_clock: Optional[redrive_checks.SeaClockRelay] = None
+        self._sea_clock_conns: list[Any] = []
         if o.redrive:
             redrive_checks.check_frames(self._first_messages(), o.frame)
+            self._sea_clock_conns = [c for c in self.reader.connections
+                                     if c.topic == redrive_checks.DIAGNOSTICS_TOPIC
+                                     and c.msgtype == 'diagnostic_msgs/msg/DiagnosticArray']
+            if self._sea_clock_conns:
+                from diagnostic_msgs.msg import DiagnosticArray
+                self.sea_clock = redrive_checks.SeaClockRelay(node.get_fully_qualified_name().lstrip('/'),
+                                                              Path(bag).name)
+                self._sea_clock_pub = node.create_publisher(DiagnosticArray, redrive_checks.DIAGNOSTICS_TOPIC, 10)
+            else:
+                self.log.append('the bag records no /diagnostics: no sea clock to re-publish (a report aligns the '
+                                're-driven session on its first setpoint motion)')
         self.clock = PlaybackClock(self.start_ns, o.rate, paused=o.start_paused)
         self.player = Player(self._messages, self._publish, self.clock, self.start_ns, self.end_ns, o.loop,
                              o.max_loops, topic_name=lambda conn: conn.topic)
@@ -186,7 +199,8 @@ class Replayer:
 
     # -- bag access -----------------------------------------------------------------------------------------------
     def _messages(self) -> Iterable[tuple[Any, int, Any]]:
-        return self.reader.messages(connections=self.connections, start=self.start_ns, stop=self.stop_ns)
+        return self.reader.messages(connections=self.connections + self._sea_clock_conns, start=self.start_ns,
+                                    stop=self.stop_ns)
 
     def _first_messages(self) -> dict[str, Any]:
         from rclpy.serialization import deserialize_message
@@ -200,8 +214,14 @@ class Replayer:
 
     def _publish(self, conn: Any, t_ns: int, raw: Any) -> None:
         data = bytes(raw)
+        shift_ns = self.clock.due_ns(t_ns) + self._wall_offset_ns - t_ns
+        if conn.topic not in self.publishers:            # re-drive: the recorded sea clock
+            msg = self.sea_clock(data, t_ns, shift_ns)
+            if msg is not None:
+                self._sea_clock_pub.publish(msg)
+            return
         if self.restamp is not None:
-            data = self.restamp(conn.topic, data, self.clock.due_ns(t_ns) + self._wall_offset_ns - t_ns)
+            data = self.restamp(conn.topic, data, shift_ns)
         self.publishers[conn.topic].publish(data)
 
     # -- control --------------------------------------------------------------------------------------------------

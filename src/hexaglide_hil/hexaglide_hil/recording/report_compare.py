@@ -37,7 +37,8 @@ def compare_metrics(sessions: list[Session], lim: Limits) -> dict[str, Any]:
             c.update(p50=float(np.percentile(dt, 50)), p99=float(np.percentile(dt, 99)), max=float(dt.max()))
         cyc.append(c)
     out['cycles'] = cyc
-    for name, series in (('wrench', [s.wrench for s in sessions]), ('setpoint', [s.setpoint for s in sessions])):
+    for name, series in (('wrench', [s.wrench for s in sessions]), ('setpoint', [s.setpoint for s in sessions]),
+                         ('pose', [s.pose for s in sessions])):
         al = on_sea_grid(series, offsets)
         out[name] = None if al is None else {'overlap_s': float(al.t[-1] - al.t[0]), 'rms_diff': rms_difference(al),
                                              'lag_s': residual_lag(al)}
@@ -100,6 +101,12 @@ def difference_rows(sessions: list[Session], m: dict[str, Any]) -> list[tuple[st
                      [math.sqrt(sum(x * x for x in v[3:]) / 3) * DEG if v else None for v in d], '{:.4f}'))
         rows.append(('setpoint lag after sea-time alignment, to the reference [ms]',
                      [x * 1e3 if x is not None else None for x in m['setpoint']['lag_s']], '{:.1f}'))
+    if m.get('pose'):
+        d = m['pose']['rms_diff']
+        rows.append(('measured platform pose RMS difference to the reference, position [mm]',
+                     [math.sqrt(sum(x * x for x in v[:3]) / 3) * MM if v else None for v in d], '{:.4f}'))
+        rows.append(('measured platform pose RMS difference to the reference, rotation [deg]',
+                     [math.sqrt(sum(x * x for x in v[3:]) / 3) * DEG if v else None for v in d], '{:.4f}'))
     if m['wrench']:
         for k, name in enumerate(WRENCH_DOF):
             rows.append((f'balance wrench {name}: RMS difference to the reference [{"N" if k < 3 else "N m"}]',

@@ -136,10 +136,13 @@ def _stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
+STAMP_ON_BAG_CLOCK_NS = 60_000_000_000      # a header stamp this close to the receive time is on the bag's clock
+
+
 def _time(header: Any, log_ns: int, t0: int) -> float:
     """Header stamp when it is on the bag's clock (within 60 s of the receive time), else the receive time."""
     st = _stamp_ns(header)
-    use = st if st and abs(st - log_ns) < 60_000_000_000 else log_ns
+    use = st if st and abs(st - log_ns) < STAMP_ON_BAG_CLOCK_NS else log_ns
     return (use - t0) / 1e9
 
 
