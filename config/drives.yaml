@@ -41,11 +41,23 @@ master:
 
 drives:
   node_ids: [1, 2, 3, 4, 5, 6]
+  eds: hexaglide_drive.eds           # EDS or DCF of each drive: one name for all six or a list of six. A name is looked
+                                     # up in config/ (e.g. drive_profiles/ip_user_units.eds), then in the package data;
+                                     # a DCF's ParameterValues are written before the master's own parameters
+  identity:                          # expected 0x1018 per drive (a number, a list of six, or null = not checked);
+    vendor: eds                      #   eds = the VendorNumber / ProductNumber / RevisionNumber of the drive's EDS
+    product: eds
+    revision: eds
+    serial: null                     #   e.g. [0x48470001, ...] to pin each node to its drive
+  error_control: auto                # auto (heartbeat when the drive has 0x1017, else node guarding) | heartbeat | guarding
   heartbeat_period: 0.2              # [s] 0x1017 producer time written to every drive (while cycling, a dead drive
                                      # is caught sooner by cycle.max_missed_tpdo)
   heartbeat_loss_factor: 2.5         # drive lost after this many heartbeat periods of silence (<= 3)
-  master_heartbeat_timeout: 0.5      # [s] 0x1016:01 consumer time written to the drives (master lost -> quick stop)
-  quick_stop_option: 6               # 0x605A: 6 = quick-stop ramp, stay in QUICK STOP ACTIVE (recover -> enable)
+  master_heartbeat_timeout: 0.5      # [s] 0x1016:01 consumer time written to the drives (master lost -> 0x6007)
+  quick_stop_option: 6               # 0x605A 0..8: 6 = quick-stop ramp, stay in QUICK STOP ACTIVE (recover -> enable);
+                                     # a drive that refuses it gets the nearest option it accepts (e.g. 2)
+  fault_reaction_option: 2           # 0x605E 0..4 (2 = quick-stop ramp, then FAULT); null = the drive's own
+  abort_connection_option: 3         # 0x6007 0..3 on a lost master heartbeat / life guarding / SYNC (3 = quick stop)
   quick_stop_deceleration: 20.0      # [m/s^2] 0x6085
   following_error_window: 0.015      # [m] 0x6065
   max_velocity: 3.5                  # [m/s] 0x607F (hexaglide.yaml slider_velocity_max)
@@ -55,11 +67,16 @@ drives:
   max_command_step_factor: 1.5       # a position command step > factor * max_velocity * period halts all six
 
 scaling:
+  # The master scales with what each drive reports - encoder 0x608F, gear 0x6091, rated torque 0x6076 and its
+  # position units (factor group 0x6093/94/97 or feed constant 0x6092) - and warns where that differs from the
+  # values below; the mock drives are built from the values below. Only feed_constant (metres) and sign are
+  # the master's own.
   feed_constant: 0.125       # [m/rev] EGC-120-TB class (placeholder, as config/actuators/festo_egc_120_tb_kf.yaml)
   counts_per_rev: 131072     # encoder increments per motor revolution (17-bit single-turn of a multi-turn absolute)
   gear_ratio: 3.0            # motor revolutions per pulley revolution (planetary gearbox i = 3; 3000 min^-1 = 2.08 m/s)
   sign: [1, 1, 1, 1, 1, 1]   # +1: drive positive direction = +lambda (+x along the rail)
-  offset: [1000000, 1000000, 1000000, 1000000, 1000000, 1000000]   # increments at lambda = 0 (absolute encoder)
+  offset: [1000000, 1000000, 1000000, 1000000, 1000000, 1000000]   # encoder increments at lambda = 0 (absolute
+                             # encoder; converted to the drive's position units by the master)
   rated_torque: 4.77         # [N m] 0x6076 of the motor (1.5 kW / 3000 min^-1 AC servo class: 1500 W / 314 rad/s)
 
 homing:
@@ -90,7 +107,8 @@ mock:
   substep: 0.001             # [s] max integration sub-step (semi-implicit Euler); the SYNC period is split evenly;
                              # every sub-step evaluates the exact forward dynamics of the full model (compiled kernel,
                              # docs/physics.md; the former mechanism_refresh shortcut is gone, the key is ignored)
-  sync_timeout: 0.1          # [s] no SYNC for this long while OPERATION ENABLED in CSP/IP -> quick stop + EMCY 0x8700
+  sync_timeout: 0.1          # [s] floor of the SYNC window watchdog: no SYNC for max(1.5 x 0x1006, this) while
+                             # OPERATION ENABLED in CSP/IP -> EMCY 0x8700 + the 0x6007 reaction (0x1006 = 0: off)
   following_error_timeout: 0.01  # [s] 0x6066: following error beyond 0x6065 for this long -> fault 0x8611
   initial_lambda: 0.0        # [m] slider positions at start (scalar or six values)
   servo:

@@ -1,7 +1,7 @@
 """Worst-case CAN bus load of the cyclic traffic (classic CAN, 11-bit identifiers, with bit stuffing).
 
 Frame with N data bytes: 47 + 8 N bits, plus worst-case stuffing floor((34 + 8 N - 1) / 4) bits
-(55 bits for N = 0, 135 bits for N = 8; FIELD_NOTES "CAN bus budget").
+(55 bits for N = 0, 135 bits for N = 8; docs/drivers.md, "Bus budget").
 """
 from __future__ import annotations
 

@@ -64,7 +64,7 @@ def test_frame_bits_and_field_notes_budget():
     assert frame_bits(0) == 55 and frame_bits(8) == 135
     cfg = load_drive_config(overrides={"pdo": {"rpdo": [["target_position", "torque_offset", "controlword"]]}})
     b = bus_budget(cfg)
-    assert b.bits_per_cycle == 55 + 6 * (135 + 135) == 1675     # FIELD_NOTES: SYNC + 6 x (8 B RPDO + 8 B TPDO)
+    assert b.bits_per_cycle == 55 + 6 * (135 + 135) == 1675     # docs/drivers.md: SYNC + 6 x (8 B RPDO + 8 B TPDO)
     assert 0.42 < b.load < 0.43                                # 42 % at 250 Hz (+ heartbeats)
     default = bus_budget(load_drive_config())                 # + 4-byte velocity-offset RPDO
     assert 0.55 < default.load < 0.58 and default.ok
@@ -99,3 +99,62 @@ def test_cia402_decode_and_sequencing():
     assert ds.command_of(0x06) == "shutdown" and ds.command_of(0x07) == "switch_on"
     assert ds.describe_emcy(0x2310) == "continuous over current"
     assert "current" in ds.describe_emcy(0x2399)
+
+
+def test_user_units_from_the_drives_factor_objects():
+    cfg = load_drive_config()
+    sc = cfg.scaling
+    raw = sc.inc_per_m.copy()
+    # micrometres through the factor group: 393216 increments per 125000 um
+    um = sc.for_drives(inc_per_unit=np.full(6, 393216 / 125000))
+    np.testing.assert_allclose(um.inc_per_m, 1e6)
+    np.testing.assert_allclose(um.inc_per_m_raw, raw)
+    lam = np.array([-0.5, -0.1, 0.0, 0.001, 0.2, 0.9])
+    np.testing.assert_allclose(um.inc_to_position(um.position_to_inc(lam)), lam, atol=1e-6)
+    assert um.position_to_inc(np.zeros(6))[0] == round(sc.offset[0] * 125000 / 393216)   # offset in increments
+    np.testing.assert_allclose(um.velocity_to_inc(np.full(6, 0.1)), 1e5)                    # um/s by default
+    vel = um.for_drives(vel_inc_per_unit=np.full(6, 393216 / 1250))                       # 0.1 mm/s units
+    np.testing.assert_allclose(vel.velocity_to_inc(np.full(6, 0.1)), 1e3)
+    np.testing.assert_allclose(vel.position_to_inc(lam), um.position_to_inc(lam))
+
+
+def test_drive_identity_and_eds_per_node_config():
+    cfg = load_drive_config(overrides={"drives": {"eds": ["hexaglide_drive.eds"] * 3
+                                                  + ["drive_profiles/ip_user_units.eds"] * 3,
+                                                  "identity": {"serial": [1, 2, 3, 4, 5, 6]}}})
+    assert cfg.eds[0].endswith("hexaglide_drive.eds") and cfg.eds[5].endswith("ip_user_units.eds")
+    assert cfg.identity[0].product == 0x4C02 and cfg.identity[4].product == 0x4C07
+    assert cfg.identity[4].revision == 0x00020003 and cfg.identity[2].serial == 3
+    with pytest.raises(ConfigError, match=r"drives.eds\[1\].*expected an EDS/DCF"):
+        load_drive_config(overrides={"drives": {"eds": ["hexaglide_drive.eds", "nope.eds"] + ["hexaglide_drive.eds"] * 4}})
+    with pytest.raises(ConfigError, match="drives.identity.serial"):
+        load_drive_config(overrides={"drives": {"identity": {"serial": [1, 2]}}})
+    with pytest.raises(ConfigError, match="drives.error_control"):
+        load_drive_config(overrides={"drives": {"error_control": "lss"}})
+
+
+def test_device_state_table_and_option_codes():
+    # every commanded transition of CiA 402 and its number; the automatic ones are not commands
+    got = {number for number, _ in ds.DEVICE_TRANSITIONS.values()}
+    assert got == {2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 16}
+    assert ds.DEVICE_TRANSITIONS[(ds.OPERATION_ENABLED, "quick_stop")] == (11, ds.QUICK_STOP_ACTIVE)
+    assert sorted(ds.QUICK_STOP_OPTIONS) == list(range(9))
+    assert all(then == ds.SWITCH_ON_DISABLED for o, (_, then) in ds.QUICK_STOP_OPTIONS.items() if o <= 4)
+    assert all(then == ds.QUICK_STOP_ACTIVE for o, (_, then) in ds.QUICK_STOP_OPTIONS.items() if o >= 5)
+    assert sorted(ds.FAULT_REACTION_OPTIONS) == list(range(5)) and sorted(ds.ABORT_CONNECTION_OPTIONS) == [0, 1, 2, 3]
+
+
+def test_error_register_bits_and_restricted_can_ids():
+    from hexaglide_drivers import cia301 as co
+    assert [co.error_register_bits(c) for c in (0x0000, 0x1000, 0x2310, 0x3210, 0x4210, 0x8130, 0x8700, 0x8611,
+                                                0xFF01)] == [0, 0x01, 0x03, 0x05, 0x09, 0x11, 0x11, 0x21, 0x81]
+    assert all(co.restricted_can_id(c) for c in (0x000, 0x07F, 0x101, 0x180, 0x581, 0x67F, 0x6E0, 0x701, 0x7FF))
+    assert not any(co.restricted_can_id(c) for c in (0x080, 0x181, 0x201, 0x4FF, 0x57F, 0x680))
+    assert co.split_map_entry(co.pdo_map_entry(0x6041, 0, 16)) == (0x6041, 0, 16)
+
+
+def test_budget_counts_node_guarding_unless_heartbeat_only():
+    b_auto = bus_budget(load_drive_config())
+    b_hb = bus_budget(load_drive_config(overrides={"drives": {"error_control": "heartbeat"}}))
+    assert "node guarding" in b_auto.table() and "node guarding" not in b_hb.table()
+    assert b_auto.bits_per_second - b_hb.bits_per_second == pytest.approx(6 / 0.2 * frame_bits(0))
