@@ -100,6 +100,7 @@ def split_map_entry(value: int) -> tuple[int, int, int]:
 # ---------------------------------------------------------------- EMCY codes and the error register 0x1001
 EMCY_ERROR_RESET = 0x0000
 EMCY_GENERIC = 0x1000
+EMCY_INTERNAL_SOFTWARE = 0x6100
 EMCY_CAN_OVERRUN = 0x8110
 EMCY_LIFE_GUARD_HEARTBEAT = 0x8130      # life guard error or heartbeat error
 EMCY_PROTOCOL = 0x8200                  # protocol error (e.g. a PDO mapping the device cannot serve)

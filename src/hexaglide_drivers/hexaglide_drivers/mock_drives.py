@@ -8,7 +8,8 @@ snapshot. One thread serves everything (:meth:`MockDriveSet.serve`); nothing els
 Timing on each SYNC: (1) the plant has already been integrated up to this SYNC (catch up if the SYNC is late),
 (2) synchronous TPDOs go out with that state, (3) the synchronous RPDOs received before this SYNC are applied,
 (4) the interpolator starts a new segment and the plant is integrated one interpolation period ahead. So a TPDO
-always reports the state after the previous period's integration. Asynchronous RPDOs (254 / 255) act on
+always reports the state after the previous period's integration. Every drive's handlers run isolated: an
+exception in one drive's firmware is logged and reported by that drive (EMCY 0x6100), the others go on. Asynchronous RPDOs (254 / 255) act on
 reception; event TPDOs (254 / 255) go out on a change of their data or their event timer.
 """
 from __future__ import annotations
@@ -28,6 +29,7 @@ import numpy as np
 from . import cia301 as co
 from . import cia402 as ds
 from .config import DriveConfig
+from .firmware.comm import CONDITION
 from .firmware.drive import DriveFirmware
 from .firmware.motion import RAMP_KINDS, Interpolator
 from .plant import PlantError, PlantParams, SliderPlant
@@ -235,18 +237,18 @@ class MockDriveSet:
                 if co.ERROR_CONTROL_BASE < cid < co.ERROR_CONTROL_BASE + 0x80:
                     for d in self.drives:
                         if d.node_id == cid - co.ERROR_CONTROL_BASE:
-                            d.on_guard_request(now)
+                            _isolated(d, d.on_guard_request, now)
                 return
             data = bytes(msg.data)
             if cid == co.NMT_COB:
                 if len(data) >= 2:
                     for d in self.drives:
                         if data[1] in (0, d.node_id):
-                            d.on_nmt(data[0])
+                            _isolated(d, d.on_nmt, data[0])
                 return
             if co.ERROR_CONTROL_BASE < cid < co.ERROR_CONTROL_BASE + 0x80:
                 for d in self.drives:
-                    d.on_heartbeat(cid - co.ERROR_CONTROL_BASE, now)
+                    _isolated(d, d.on_heartbeat, cid - co.ERROR_CONTROL_BASE, now)
                 return
             if self._routes_dirty:
                 self._build_routes()
@@ -261,10 +263,12 @@ class MockDriveSet:
         routes: dict[int, list] = {}
         syncs = set()
         for d in self.drives:
-            routes.setdefault(co.SDO_RX_BASE + d.node_id, []).append(lambda data, now, d=d: d.on_sdo(data))
+            routes.setdefault(co.SDO_RX_BASE + d.node_id, []).append(
+                lambda data, now, d=d: _isolated(d, d.on_sdo, data))
             for ch in d.rpdo:
                 if ch.valid:
-                    routes.setdefault(ch.cob_id, []).append(lambda data, now, d=d, ch=ch: d.on_rpdo(ch, data, now))
+                    routes.setdefault(ch.cob_id, []).append(
+                        lambda data, now, d=d, ch=ch: _isolated(d, d.on_rpdo, ch, data, now))
             syncs.add(d.sync_cob())
         for cob in syncs:
             routes.setdefault(cob, []).insert(0, lambda data, now, cob=cob: self._on_sync(cob, now))
@@ -289,9 +293,9 @@ class MockDriveSet:
                 self.plant_wall = now
         synced = [d for d in self.drives if d.sync_cob() == cob]
         for d in synced:                               # (2) TPDOs with the state after the last integration
-            d.sync_tpdos()
+            _isolated(d, d.sync_tpdos)
         for d in synced:                               # (3) the RPDOs received before this SYNC
-            d.sync_latch(now)
+            _isolated(d, d.sync_latch, now)
         self._new_segment()                            # (4) one period ahead
         T = float(np.min(self.motion.period))
         ahead = min(max(now + T - self.plant_wall, 0.5 * T), T)
@@ -374,7 +378,7 @@ class MockDriveSet:
     def _timer_tick(self, now: float) -> None:
         with self.lock:
             for d in self.drives:
-                d.tick(now)
+                _isolated(d, d.tick, now)
             # free run: no SYNC -> keep the plant moving in wall-clock time; at most two periods per tick (an
             # overloaded mock drops simulated time instead, counted)
             T = float(np.min(self.motion.period))
@@ -430,6 +434,16 @@ class MockDriveSet:
                     "states": [d.state for d in self.drives], "nmt": [d.nmt for d in self.drives],
                     "sync_count": self.sync_count, "plant_error": self.plant_error,
                     "error_codes": [d.error_code for d in self.drives]}
+
+
+def _isolated(d: DriveFirmware, fn: Callable, *args) -> None:
+    """Run one drive's handler; an exception stays with that drive (logged, EMCY 0x6100 internal software) and
+    never stops the others."""
+    try:
+        fn(*args)
+    except Exception as e:  # noqa: BLE001
+        log.exception("%s: firmware error in %s: %s", d.name, getattr(fn, "__name__", fn), e)
+        d.emcy.raise_error(co.EMCY_INTERNAL_SOFTWARE, CONDITION)
 
 
 def _fan_out(handlers: list) -> Callable[[bytes, float], None]:
