@@ -66,6 +66,6 @@ def test_status_names_are_node_colon_task_and_hardware_ids_are_stable(module):
 
 def test_master_hardware_ids_carry_no_port():
     """The bus status of the drive master (shared by controller and canopen_driver) names interface and channel."""
-    text = (REPO / "src/hexaglide_drivers/hexaglide_drivers/master.py").read_text()
+    text = (REPO / "src/hexaglide_drivers/hexaglide_drivers/diagnostics.py").read_text()
     ids = re.findall(r'"hardware_id": (f"[^"]*")', text)
     assert ids and all("port" not in i and "url" not in i.lower() for i in ids), ids

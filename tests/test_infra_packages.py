@@ -1,6 +1,7 @@
 """The three ament_python packages are real ROS 2 packages: package.xml format 3 naming every exec_depend their Python
 imports need, setup.cfg installing executables into lib/<pkg> (where `ros2 run` looks), resource marker, share files,
-and the colcon install carrying config/ into share/<pkg>/config."""
+the colcon install carrying each package's own config/ into share/<pkg>/config, and the repository's config/ made
+only of links to those files (one source per file)."""
 from __future__ import annotations
 
 import ast
@@ -43,7 +44,6 @@ ROSDISTRO_KEYS = {"python3-numpy", "python3-yaml", "python3-matplotlib", "python
                   "python3-pytest", "canopen-pip", "python3-rosbags-pip"}
 #: ROS packages of an apt Jazzy install that the PyPI wheels do not provide (the launch files need them)
 SYSTEM_ONLY = {"launch", "launch_ros"}
-SHIPPED_CONFIG_DIRS = ("", "sea_states", "raos", "floaters", "actuators")  # as globbed by the three setup.py
 ROS_PY = {"rclpy", "ament_index_python", "rosidl_runtime_py", "rpyutils", "rcl_interfaces", "builtin_interfaces",
           "lifecycle_msgs", "rosgraph_msgs", "type_description_interfaces", "service_msgs", "unique_identifier_msgs",
           "action_msgs"}
@@ -172,18 +172,40 @@ def test_install_share_has_package_marker_and_config(pkg):
     share = rosproc.INSTALL / pkg / "share"
     assert (share / "ament_index/resource_index/packages" / pkg).is_file()
     assert (share / pkg / "package.xml").is_file()
-    # config/ of the repository ships into share/<pkg>/config (same files, same content)
-    src_cfg = REPO / "config"
-    wanted = sorted(f.relative_to(src_cfg) for sub in SHIPPED_CONFIG_DIRS for ext in ("*.yaml", "*.csv")
-                    for f in (src_cfg / sub).glob(ext))
-    assert any(str(w) == "hexaglide.yaml" for w in wanted)
+    # the package's own config/ ships into share/<pkg>/config (same files, same content)
+    src_cfg = REPO / "src" / pkg / "config"
+    wanted = sorted(f.relative_to(src_cfg) for f in src_cfg.rglob("*") if f.is_file())
+    assert wanted, f"src/{pkg}/config holds no file"
     for rel in wanted:
         inst = share / pkg / "config" / rel
-        assert inst.is_file(), f"{inst} missing: rebuild with `cd ros2_ws && colcon build` (scripts/setup.sh)"
+        assert inst.is_file(), (f"{inst} missing: list its directory/extension in src/{pkg}/setup.cfg "
+                                "[options.data_files] and rebuild (scripts/setup.sh)")
         src = src_cfg / rel
         # a source edited after the last build (live shared tree) is a stale install, not a packaging fault
         if src.stat().st_mtime <= inst.stat().st_mtime:
             assert inst.read_bytes() == src.read_bytes(), f"{inst} differs from {src}: rebuild"
+    assert ".." not in (REPO / "src" / pkg / "setup.py").read_text(), "setup.py ships files from outside the package"
+
+
+def test_repository_config_links_to_the_packages():
+    """config/ at the top level is where people look and edit: every entry is a relative link to the one file a
+    package ships, and every file a package ships has its link."""
+    top = REPO / "config"
+    linked = set()
+    for f in top.rglob("*"):
+        if f.is_dir():
+            continue
+        assert f.is_symlink(), f"{f}: a real file in config/ ships with no package; move it into src/<pkg>/config"
+        target = os.readlink(f)
+        assert not os.path.isabs(target), f"{f} -> {target}: use a relative link"
+        real = f.resolve()
+        assert real.is_file(), f"{f} -> {target}: dangling"
+        rel = real.relative_to(REPO)
+        assert rel.parts[0] == "src" and rel.parts[2] == "config", f"{f} -> {rel}: not a package's config"
+        assert rel.relative_to(Path(*rel.parts[:3])) == f.relative_to(top), f"{f} -> {rel}: another name"
+        linked.add(real)
+    shipped = {f.resolve() for pkg in PACKAGES for f in (REPO / "src" / pkg / "config").rglob("*") if f.is_file()}
+    assert shipped == linked, f"package config without a config/ link: {sorted(map(str, shipped - linked))}"
 
 
 def test_installed_config_dirs_include_the_share_copy(tmp_path):

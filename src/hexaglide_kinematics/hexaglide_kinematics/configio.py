@@ -1,8 +1,9 @@
 """Config location and validation shared by every Hexaglide package.
 
-``config/`` at the repository root is the single source of truth. Installed packages carry a copy in
-``share/<package>/config``. Lookup order for a relative name: ``$HEXAGLIDE_CONFIG_DIR``, the repository's
-``config/`` (when running from a source checkout), then the ament share directories.
+Each file lives in the package that owns it (``src/<package>/config``, installed to ``share/<package>/config``);
+``config/`` at the repository root links to all of them, so a source checkout has one place to look and edit.
+Lookup order for a relative name: ``$HEXAGLIDE_CONFIG_DIR``, the repository's ``config/`` (when running from a
+source checkout), then the ament share directories of the three packages.
 
 Validation errors are :class:`ConfigError` and always name the dotted key and the expected value, e.g.
 ``hexaglide.yaml: geometry.rail_directions[2]: expected a unit vector (|u| = 1 +- 1e-6), got |u| = 0.5``.
