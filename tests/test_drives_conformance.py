@@ -395,6 +395,16 @@ def cyclic_target(p: Profile) -> tuple[int, int, int]:
     return (0x607A, 0, 32) if p.has_607a else (0x60C1, 1, 32)
 
 
+def _three_syncs(c: Client, settle: float = 0.1) -> int:
+    """Three SYNCs 30 ms apart (and a settling pause); returns the sniffer mark from before the first."""
+    mark = c.sniff.mark()
+    for _ in range(3):
+        c.sync()
+        time.sleep(0.03)
+    time.sleep(settle)
+    return mark
+
+
 def tpdos(c: Client, mark: int, nid: int, n: int = 0) -> list[Frame]:
     return c.sniff.since(mark, lambda f: f.id == 0x180 + 0x100 * n + nid and not f.rtr)
 
@@ -710,10 +720,7 @@ def _start(c, nid: int = 1) -> None:
 def test_pdo_tpdo_every_sync(c):
     configure_pdo(c, 1, False, 0, [(0x6041, 0, 16)], 1)
     _start(c)
-    mark = c.sniff.mark()
-    for _ in range(3):
-        c.sync()
-        time.sleep(0.03)
+    mark = _three_syncs(c, settle=0.0)
     got = c.sniff.wait(mark, lambda f: f.id == 0x181, count=3)
     assert len(got) == 3 and all(len(f.data) == 2 for f in got)
 
@@ -734,10 +741,7 @@ def test_pdo_tpdo_acyclic_synchronous_on_change(c):
     _start(c)
     c.sync()
     time.sleep(0.05)
-    mark = c.sniff.mark()
-    for _ in range(3):
-        c.sync()
-        time.sleep(0.03)
+    mark = _three_syncs(c, settle=0.0)
     assert not tpdos(c, mark, 1)                    # nothing changed: nothing sent
     c.controlword(1, 0x06)
     time.sleep(0.05)
@@ -780,11 +784,7 @@ def test_pdo_tpdo_length_and_content(c):
 def test_pdo_disabled_tpdo_silent(c):
     disable_pdo(c, 1, False, 0)
     _start(c)
-    mark = c.sniff.mark()
-    for _ in range(3):
-        c.sync()
-        time.sleep(0.03)
-    time.sleep(0.1)
+    mark = _three_syncs(c)
     assert not tpdos(c, mark, 1)
 
 
@@ -848,10 +848,7 @@ def test_pdo_length_error_cleared_by_a_correct_rpdo(c):
 def test_pdo_none_in_pre_operational(c):
     configure_pdo(c, 1, False, 0, [(0x6041, 0, 16)], 1)
     configure_pdo(c, 1, True, 0, [(0x6040, 0, 16)], 255)
-    mark = c.sniff.mark()
-    for _ in range(3):
-        c.sync()
-        time.sleep(0.03)
+    mark = _three_syncs(c, settle=0.0)
     c.send(0x201, struct.pack("<H", 0x06))
     time.sleep(0.15)
     assert not tpdos(c, mark, 1) and c.state(1) == SOD
@@ -953,11 +950,7 @@ def test_nmt_stopped_no_tpdo(c):
     time.sleep(0.05)
     c.nmt(0x02, 1)
     time.sleep(0.05)
-    mark = c.sniff.mark()
-    for _ in range(3):
-        c.sync()
-        time.sleep(0.03)
-    time.sleep(0.1)
+    mark = _three_syncs(c)
     assert not tpdos(c, mark, 1)
 
 
