@@ -347,3 +347,49 @@ def test_driver_node_joint_states_jog_services_diagnostics(bus, proc_manager):
         keys = {kv.key for kv in drives[0].values}
         assert {"emcy_history", "heartbeat_age_s", "nmt", "statusword"} <= keys
     assert drv.stop() is not None
+
+
+def test_mixed_bus_second_drive_profile_over_the_real_bus(proc_manager, can_bus):
+    """mock_drives with nodes 4-6 on the second drive profile (config/drive_profiles/ip_user_units.eds: IP only,
+    micrometres, node guarding only) and the master in this process: configure, IP motion, halt, recover."""
+    from hexaglide_drivers import cia402 as ds
+    from hexaglide_drivers.master import CycleCommand, DriveMaster
+    profile = ('"{drives: {eds: [hexaglide_drive.eds, hexaglide_drive.eds, hexaglide_drive.eds, '
+               'drive_profiles/ip_user_units.eds, drive_profiles/ip_user_units.eds, drive_profiles/ip_user_units.eds]}, '
+               'cycle: {mode: ip}, pdo: {rpdo: [[ip_data, controlword]], tpdo: [[position_actual, statusword]]}, '
+               'mock: {sync_timeout: 1.0}}"')
+    mock = proc_manager.start("hexaglide_drivers", "mock_drives",
+                              ros_args=params(**can_bus.mock_params()) + ["-p", f"overrides:={profile}"])
+    mock.wait_for_log(r"mock drives up", timeout=60)
+    eds = ["hexaglide_drive.eds"] * 3 + ["drive_profiles/ip_user_units.eds"] * 3
+    cfg = _master_cfg(can_bus, drives={"eds": eds}, cycle={"mode": "ip"},
+                      pdo={"rpdo": [["ip_data", "controlword"]], "tpdo": [["position_actual", "statusword"]]})
+    master = DriveMaster(cfg)
+    try:
+        master.configure()
+        assert [ax.facts.error_control for ax in master.axes] == ["heartbeat"] * 3 + ["guarding"] * 3
+        master.home()
+        master.enable()
+        start = {}
+
+        def fn(fb, i):
+            start.setdefault("p0", fb.position.copy())
+            return CycleCommand(position=start["p0"] + 0.004 * min(1.0, i / 100))
+
+        th, stop, log = _run_cycles(master, fn, int(2.0 / PERIOD))
+        th.join(120)
+        assert not master.faults(), master.faults()
+        np.testing.assert_allclose(log[-1].position - start["p0"], 0.004, atol=1e-3)
+        th, stop, log = _run_cycles(master, lambda fb, i: None, None)
+        try:
+            wait_for(lambda: len(log) > 20, 60)
+            master.halt("test halt")
+            want = [ds.QUICK_STOP_ACTIVE] * 3 + [ds.SWITCH_ON_DISABLED] * 3     # quick stop 6 here, 2 there
+            wait_for(lambda: log[-1].state == want, 30)
+            master.recover(timeout=30)
+            wait_for(lambda: log[-1].all_enabled and not log[-1].halted, 30)
+        finally:
+            stop.set()
+            th.join(30)
+    finally:
+        master.shutdown()
