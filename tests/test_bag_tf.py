@@ -1,13 +1,12 @@
 """A recorded bag carries what RViz / Foxglove need to show the robot: robot_description, /tf_static, /tf in one
 tree rooted at hexaglide_base, joint_states; bag_view renders it. The bag is recorded here by the installed
-recorder from RobotStatePublisher (the class the controller sends TF with); bags/sample_hil_session is checked the
-same way once it is re-recorded with TF."""
+recorder from RobotStatePublisher (the class the controller sends TF with); bags/sample_hil_session (a real
+simulated session) is checked the same way."""
 from __future__ import annotations
 
 import time
 
 import numpy as np
-import pytest
 
 import rosproc
 from rosproc import RosTestNode, params
@@ -71,12 +70,6 @@ def test_recorded_bag_has_a_connected_tf_tree_description_and_joint_states(proc_
 
 
 def test_sample_bag_has_a_connected_tf_tree():
-    from hexaglide_hil.recording.bagread import open_bag
-
-    reader = open_bag(SAMPLE)
-    topics = {c.topic for c in reader.connections}
-    reader.close()
-    if "/tf" not in topics:
-        pytest.skip("bags/sample_hil_session predates TF: re-record it (hil_session --duration 30) once the "
-                    "controller publishes TF (docs/ros_interfaces.md)")
+    """The shipped sample (a real simulated session, hil_session --duration 15) carries /tf, /tf_static,
+    /robot_description and the joint states: a viewer opening it sees the robot move."""
     _check(SAMPLE)

@@ -1,9 +1,11 @@
 """The shipped sample bag (bags/sample_hil_session): small, valid for independent tools, and the installed `report`
 turns it into plots, a Markdown summary (with the campaign table and the balance wrench on the sea's time) and an HTML
 page."""
+import re
 from pathlib import Path
 
 import pytest
+
 import yaml
 
 from hexaglide_hil.recording import bag_check
@@ -38,13 +40,13 @@ def test_report_runs_on_sample_bag(proc_manager, tmp_path):
                     '## Faults', '## Topics'):
         assert section in md
     assert 'sea time 0 at bag time' in md and 'sea clock on /diagnostics' in md       # the sea_state's clock
-    assert '| sea state (/diagnostics) | JONSWAP Hs = 6 m' in md                       # old bag: no custom_data
+    assert '| sea state (/diagnostics) | JONSWAP Hs = 6 m' in md                       # the sea_state's status
     html = (out / 'index.html').read_text()
     assert '<table>' in html and all(f'src="{png}"' in html for png in PLOTS)
     rows = [line for line in md.splitlines() if line.startswith(('| x |', '| y |', '| z |', '| rot_'))]
     assert len(rows) == 6 and all('mm' in r or 'deg' in r for r in rows)
     assert sum(line.startswith('| slider_') for line in md.splitlines()) == 6
     for topic in ('/hexaglide/platform/pose', '/hexaglide/sliders/state', '/hexaglide/tracking_error'):
-        assert f'`{topic}` (' not in md          # not listed as missing
+        assert not re.search(rf'`{re.escape(topic)}` \([^)]*\) not in the bag', md)     # not listed as missing
     assert 'missed deadlines: ' in md and 'missed deadlines: unknown' not in md
     assert 'report:' in p.log_text() and 'msg' in p.log_text()          # tqdm progress bar on stderr

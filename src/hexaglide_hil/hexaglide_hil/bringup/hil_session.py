@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import re
 import shutil
 import signal
 import sys
@@ -98,7 +99,8 @@ class Session:
         """The re-drive's replay exited: its own lines (the checks it made) into the session's output; an exit
         other than 0 means it refused the bag (or failed) and ends the session with an error."""
         src = self.source
-        lines = [ln for ln in src.log_path.read_text(errors="replace").splitlines() if ln.startswith("replay:") or "[replay]: " in ln]
+        own = re.compile(r"^replay:|\[(\w+\.)*replay\]: ")
+        lines = [ln for ln in src.log_path.read_text(errors="replace").splitlines() if own.search(ln)]
         for ln in lines[-8:]:
             self.say(ln)
         self.procs.remove(src)
@@ -222,7 +224,7 @@ class Session:
         if a.replay:
             remap = [] if self.ns == "/hexaglide" else ["--remap", f"{SETPOINT_TOPIC}:={self.ns}/setpoint/trajectory"]
             self.source = self.start("hexaglide_hil", "replay", [a.replay, "--redrive", "--wait-subscribers", "10",
-                                                                  *remap])
+                                                                  *remap, "--ros-args", "-r", f"__ns:={self.ns}"])
             what = f"the setpoints recorded in {a.replay}"
         elif a.mode == "closed_loop":
             self.source = self.start("hexaglide_hil", "sea_model", ros_params(dict(c["sea_state_params"]), self.ns))
