@@ -201,17 +201,29 @@ def installed_executable(pkg: str, exe: str) -> Path:
     path = INSTALL / pkg / "lib" / pkg / exe
     if not path.is_file() or not os.access(path, os.X_OK):
         raise FileNotFoundError(f"installed executable {path} not found: {SETUP_HINT} "
-                                f"(and check the console_scripts entry '{exe}' in src/{pkg}/setup.py)")
+                                f"(and check the console_scripts entry '{exe}' in src/{pkg}/setup.cfg)")
     return path
 
 
+def console_scripts(pkg: str) -> dict[str, tuple[str, str]]:
+    """exe -> (module, function) of the console_scripts src/<pkg>/setup.cfg declares."""
+    import configparser
+    cfg = configparser.ConfigParser()
+    cfg.read(REPO / "src" / pkg / "setup.cfg", encoding="utf-8")
+    out = {}
+    for line in cfg.get("options.entry_points", "console_scripts", fallback="").splitlines():
+        m = re.fullmatch(r"\s*(\w+)\s*=\s*([\w.]+)\s*:\s*(\w+)\s*", line)
+        if m:
+            out[m.group(1)] = (m.group(2), m.group(3))
+    return out
+
+
 def entry_module(pkg: str, exe: str) -> str:
-    """The module named by the console_scripts entry ``exe`` in src/<pkg>/setup.py (e.g. 'hexaglide_hil.bringup.hil_session')."""
-    text = (REPO / "src" / pkg / "setup.py").read_text(encoding="utf-8")
-    m = re.search(rf"['\"]\s*{re.escape(exe)}\s*=\s*([\w.]+)\s*:\s*\w+\s*['\"]", text)
-    if not m:
-        raise KeyError(f"src/{pkg}/setup.py declares no console_scripts entry '{exe}'")
-    return m.group(1)
+    """The module named by the console_scripts entry ``exe`` in src/<pkg>/setup.cfg (e.g. 'hexaglide_hil.bringup.hil_session')."""
+    try:
+        return console_scripts(pkg)[exe][0]
+    except KeyError:
+        raise KeyError(f"src/{pkg}/setup.cfg declares no console_scripts entry '{exe}'") from None
 
 
 def module_source(module: str) -> Path:

@@ -2,7 +2,6 @@
 bag is recorded); a bad config path is one line on stderr naming it, exit 2, never a traceback."""
 from __future__ import annotations
 
-import re
 import subprocess
 
 import pytest
@@ -16,8 +15,7 @@ NOT_YET = {("hexaglide_hil", "sea_model"): "sea_model_node.py starts the node on
 def _executables() -> list[tuple[str, str]]:
     out = []
     for pkg in rosproc.PACKAGES:
-        text = (rosproc.REPO / "src" / pkg / "setup.py").read_text()
-        out += [(pkg, exe) for exe in re.findall(r"['\"]\s*(\w+)\s*=\s*[\w.]+:\w+\s*['\"]", text)]
+        out += [(pkg, exe) for exe in rosproc.console_scripts(pkg)]
     return out
 
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 import ast
 import configparser
 import os
-import re
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -158,10 +157,9 @@ def test_setup_installs_executables_for_ros2_run(pkg):
     assert cfg.get("install", "install_scripts") == f"$base/lib/{pkg}"
     assert cfg.get("develop", "script_dir") == f"$base/lib/{pkg}"
     assert (REPO / "src" / pkg / "resource" / pkg).is_file(), "ament resource marker missing"
-    text = (REPO / "src" / pkg / "setup.py").read_text(encoding="utf-8")
-    entries = re.findall(r"['\"]\s*(\w+)\s*=\s*([\w.]+):(\w+)\s*['\"]", text)
-    assert entries, f"src/{pkg}/setup.py declares no console_scripts"
-    for exe, module, func in entries:
+    entries = rosproc.console_scripts(pkg)
+    assert entries, f"src/{pkg}/setup.cfg declares no console_scripts"
+    for exe, (module, func) in entries.items():
         # the colcon install holds every declared executable where `ros2 run <pkg> <exe>` looks
         path = rosproc.installed_executable(pkg, exe)
         assert f"'{exe}'" in path.read_text() and module.startswith(pkg + ".")
@@ -184,7 +182,7 @@ def test_install_share_has_package_marker_and_config(pkg):
         # a source edited after the last build (live shared tree) is a stale install, not a packaging fault
         if src.stat().st_mtime <= inst.stat().st_mtime:
             assert inst.read_bytes() == src.read_bytes(), f"{inst} differs from {src}: rebuild"
-    assert ".." not in (REPO / "src" / pkg / "setup.py").read_text(), "setup.py ships files from outside the package"
+    assert ".." not in (REPO / "src" / pkg / "setup.cfg").read_text(), "setup.cfg ships files from outside the package"
 
 
 def test_repository_config_links_to_the_packages():

@@ -26,10 +26,8 @@ import threading
 from typing import Any, Callable
 
 import numpy as np
-import rclpy
 from canopen_interfaces.srv import CORead, COWrite
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -37,9 +35,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from hexaglide_kinematics import names
-from hexaglide_kinematics.configio import ConfigError
-from hexaglide_kinematics.ros_node import (Param, declare_params, help_text, own_arguments, reject_unless,
-                                           yaml_defaults)
+from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
 
 from .config import SLIDER_NAMES, load_drive_config, parse_overrides
 from .master import NMT_NAMES, CycleCommand, CycleFeedback, DriveMaster
@@ -174,14 +170,15 @@ class CanopenDriverNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self._teardown()
+        self.shutdown()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self._teardown()
+        self.shutdown()
         return TransitionCallbackReturn.SUCCESS
 
-    def _teardown(self) -> None:
+    def shutdown(self) -> None:
+        """Quick stop if running, stop the cycle, release the drives (also run by :func:`run_node` at exit)."""
         if self.master is not None and self._thread is not None:
             self.master.halt("shutdown")
         self._stop_cycle()
@@ -374,34 +371,7 @@ class CanopenDriverNode(LifecycleNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    own = own_arguments(sys.argv if args is None else [NODE, *args])
-    if any(a in ("-h", "--help") for a in own):
-        print(help_text(NODE, __doc__, PARAMS))
-        return 0
-    if own:
-        print(f"{NODE}: unexpected argument {own[0]!r}: parameters go after --ros-args; see {NODE} --help",
-              file=sys.stderr)
-        return 2
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = CanopenDriverNode()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        print(f"{NODE}: configuration error: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            try:
-                node._teardown()
-            finally:
-                node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
+    return run_node(CanopenDriverNode, args, NODE, params=PARAMS)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -36,11 +36,12 @@ class Param:
     range: tuple[float, float] | None = None
     choices: tuple[str, ...] = ()
     read_only: bool = True            # False: the node applies changes at runtime (its callback validates them)
+    text: bool = False                # free text: any YAML scalar is taken as its text (a note "42" stays "42")
 
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(description=self.description + (f" (one of {', '.join(self.choices)})"
                                                                   if self.choices else ""),
-                                read_only=self.read_only)
+                                read_only=self.read_only, dynamic_typing=self.text)
         if self.range is not None:
             lo, hi = self.range
             if isinstance(self.default, bool):
@@ -108,6 +109,10 @@ def declare_params(node: Node, params: Iterable[Param], yaml: dict | None = None
             continue
         if isinstance(default, (list, tuple)):
             default = [float(x) for x in default] if all(isinstance(x, (int, float)) for x in default) else default
+        if p.text:
+            value = node.declare_parameter(p.name, default, p.descriptor()).value
+            values[p.name] = "" if value is None else str(value)
+            continue
         try:
             value = node.declare_parameter(p.name, default, p.descriptor()).value
         except InvalidParameterTypeException as exc:     # e.g. -p rate:=100 for a double: name the expected type
@@ -190,17 +195,25 @@ def own_arguments(argv: Sequence[str]) -> list[str]:
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: str = "",
              executor_factory: Callable[[], Any] = SingleThreadedExecutor,
-             params: Sequence[Param] | None = None) -> int:
-    """init -> construct -> spin -> shutdown. SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs
-    before the node is destroyed. Returns ``node.exit_code`` (when set) or 0; a ConfigError exits 2 with its
-    message and no traceback. ``--help`` prints :func:`help_text` (``params``, default: every Param tuple of the
-    factory's module) and exits 0; any other argument before ``--ros-args`` is refused (exit 2)."""
+             params: Sequence[Param] | None = None, errors: tuple[type[BaseException], ...] = (),
+             usage: Callable[[], str] | None = None, ros_args_hint: str = "") -> int:
+    """The one ``main()`` of every node: init -> construct -> spin -> shutdown.
+
+    SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs before the node is destroyed, also after an
+    error. Returns ``node.exit_code`` (when set), the code of a ``SystemExit`` raised in a callback, or 0. A
+    ConfigError (or one of ``errors``) while constructing or spinning exits 2 with its one-line message, never a
+    traceback. ``--help`` prints ``usage()`` or :func:`help_text` (``params``, default: every Param tuple of the
+    factory's module) and exits 0; any other argument before ``--ros-args`` is refused (exit 2); a bad
+    ``--ros-args`` value exits 2 with ``ros_args_hint``."""
     argv = sys.argv if args is None else [name or "node", *args]
     own = own_arguments(argv)
     prog = name or "node"
     if any(a in ("-h", "--help") for a in own):
-        doc = sys.modules[factory.__module__].__doc__ if factory.__module__ in sys.modules else factory.__doc__
-        print(help_text(prog, doc or factory.__doc__ or "", _module_params(factory) if params is None else params))
+        if usage is not None:
+            print(usage())
+        else:
+            doc = sys.modules[factory.__module__].__doc__ if factory.__module__ in sys.modules else factory.__doc__
+            print(help_text(prog, doc or factory.__doc__ or "", _module_params(factory) if params is None else params))
         return 0
     if own:
         print(f"{prog}: unexpected argument {own[0]!r}: parameters go after --ros-args (-p name:=value); "
@@ -209,16 +222,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: s
     try:
         rclpy.init(args=argv)
     except RuntimeError as exc:          # rcl's argument parser: e.g. a -p value that is not YAML
-        print(f"{prog}: bad --ros-args ({str(exc).split(', at ')[0]})", file=sys.stderr)
+        print(f"{prog}: bad --ros-args ({str(exc).split(', at ')[0]}){'; ' + ros_args_hint if ros_args_hint else ''}",
+              file=sys.stderr)
         return 2
     node = None
     code = 0
     try:
-        try:
-            node = factory()
-        except ConfigError as exc:
-            print(f"{name or 'node'}: configuration error: {exc}", file=sys.stderr)
-            return 2
+        node = factory()
         executor = executor_factory()
         executor.add_node(node)
         signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
@@ -227,13 +237,20 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: s
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
-            shutdown = getattr(node, "shutdown", None)
-            if callable(shutdown):
-                shutdown()
             executor.shutdown(timeout_sec=1.0)
-        code = int(getattr(node, "exit_code", 0) or 0)
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    except (ConfigError, *errors) as exc:
+        print(f"{prog}: {'configuration error: ' if isinstance(exc, ConfigError) else ''}{exc}", file=sys.stderr)
+        code = 2
     finally:
         if node is not None:
-            node.destroy_node()
+            try:
+                shutdown = getattr(node, "shutdown", None)
+                if callable(shutdown):
+                    shutdown()
+            finally:
+                code = int(getattr(node, "exit_code", None) or code)
+                node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -51,10 +51,9 @@ def node_params() -> dict[str, list[Param]]:
     from ..recording import recorder_node
     from ..sea import sea_state_node
 
-    rec = [Param(k, d, text) for k, (d, text) in recorder_node.PARAMS.items()]
     return {"mock_drives": list(mock_node.PARAMS), "controller": list(CONTROLLER_PARAMS + NODE_PARAMS),
             "sea_state": list(sea_state_node.PARAMS), "ik_solver": list(ik_node.PARAMS),
-            "canopen_driver": list(driver_node.PARAMS), "robot_state": list(robot_state.PARAMS), "recorder": rec}
+            "canopen_driver": list(driver_node.PARAMS), "robot_state": list(robot_state.PARAMS), "recorder": list(recorder_node.PARAMS)}
 
 
 def _graph(node: Any, name: str, ns: str) -> dict[str, list[tuple[str, str]]]:

@@ -30,10 +30,8 @@ import time
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from std_srvs.srv import Trigger
@@ -41,7 +39,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics import names
 from hexaglide_kinematics.configio import ConfigError, deep_merge
-from hexaglide_kinematics.ros_node import Param, declare_params, help_text, own_arguments, reject_unless, yaml_defaults
+from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
 
 from ..setpoint_msgs import BASE_FRAME, make_pose_stamped, make_trajectory
 from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
@@ -360,33 +358,7 @@ class SeaStateNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    own = own_arguments(sys.argv if args is None else [NODE, *args])
-    if any(a in ("-h", "--help") for a in own):
-        print(help_text(NODE, __doc__, PARAMS))
-        return 0
-    if own:
-        print(f"{NODE}: unexpected argument {own[0]!r}: parameters go after --ros-args; see {NODE} --help",
-              file=sys.stderr)
-        return 2
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = SeaStateNode()
-        rclpy.spin(node)
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 0
-    finally:
-        if node is not None:
-            if node.exit_code is not None:
-                code = node.exit_code
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
-
+    return run_node(SeaStateNode, args, NODE, params=PARAMS)
 
 if __name__ == "__main__":
     sys.exit(main())
