@@ -197,6 +197,7 @@ def main() -> int:
     ap.add_argument("--batch", type=int, default=200000)
     ap.add_argument("--baseline", default=BASELINE, help="git revision of the numpy core ('' = none)")
     ap.add_argument("--no-startup", action="store_true", help="skip the cold/warm start-up measurement")
+    ap.add_argument("--startup-only", action="store_true", help="only the cold/warm start-up measurement")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--json", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -209,6 +210,10 @@ def main() -> int:
 
     print(f"physics-core benchmark, {args.cycles} cycles of motion law 1 at 250 Hz (Python {sys.version.split()[0]}, "
           f"numpy {np.__version__}); before: {load()}")
+    if args.startup_only:
+        print_startup()
+        print(f"after: {load()}")
+        return 0
     common = ["--cycles", str(args.cycles), "--batch", str(args.batch)]
     new = worker("measure", SRC, common)
     old = None
@@ -237,14 +242,19 @@ def main() -> int:
           f"thousandth {f['thousandth']:.1f} us (median of 1000: {f['median']:.1f} us); without warmup() the first "
           f"cycle takes {f0['first'] / 1e3:.1f} ms (kernels loaded from the cache on first use)")
     if not args.no_startup:
-        with tempfile.TemporaryDirectory() as cache:
-            cold = worker("startup", SRC, [], {"NUMBA_CACHE_DIR": cache})
-            warm = worker("startup", SRC, [], {"NUMBA_CACHE_DIR": cache})
-        for name, s in (("cold cache (compile)", cold), ("warm cache (load)", warm)):
-            print(f"  start-up, {name:20s}: import {s['import']:.2f} s, core warmup() {s['core']:.2f} s "
-                  f"({s['kernels']} kernels), plant kernel {s['plant']:.2f} s")
+        print_startup()
     print(f"after: {load()}")
     return 0
+
+
+def print_startup() -> None:
+    """warmup() of the core and the plant kernel in fresh processes: an empty kernel cache, then the filled one."""
+    with tempfile.TemporaryDirectory() as cache:
+        cold = worker("startup", SRC, [], {"NUMBA_CACHE_DIR": cache})
+        warm = worker("startup", SRC, [], {"NUMBA_CACHE_DIR": cache})
+    for name, s in (("cold cache (compile)", cold), ("warm cache (load)", warm)):
+        print(f"  start-up, {name:20s}: import {s['import']:.2f} s, core warmup() {s['core']:.2f} s "
+              f"({s['kernels']} kernels), plant kernel {s['plant']:.2f} s")
 
 
 if __name__ == "__main__":
