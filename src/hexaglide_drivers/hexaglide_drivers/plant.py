@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Callable, Optional
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from hexaglide_kinematics.kernels import fk as KF
 from hexaglide_kinematics.kernels.layout import SL_M
 
 from .config import DriveConfig, per_axis
+
+if TYPE_CHECKING:  # pragma: no cover
+    from hexaglide_kinematics import Robot
 
 FK_TOL, FK_ITER = 1e-12, 30                 # forward kinematics of the plant (as robot.fk_solve's defaults)
 # rows of the plant state SliderPlant._x (6 values each)
@@ -118,8 +121,9 @@ def _sign(x: float) -> float:
 
 
 @kernel
-def plant_step(kc, kg, servo, x, x_ref, v_ff, v_off, f_off, powered, h: float, t: float, full: bool, lam_lo, lam_hi,
-               ws) -> tuple:
+def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray, x_ref: np.ndarray, v_ff: np.ndarray,
+               v_off: np.ndarray, f_off: np.ndarray, powered: np.ndarray, h: float, t: float, full: bool,
+               lam_lo: np.ndarray, lam_hi: np.ndarray, ws: np.ndarray) -> tuple:
     """Integrate len(x_ref) sub-steps of length h (module docstring); returns (status bits, plant time).
 
     x: the plant state rows (LAM .. WRENCH) updated in place; x_ref, v_ff (nsub, 6); v_off, f_off (6);
@@ -200,7 +204,7 @@ class SliderPlant:
     lam, lamd, xm, vm, integ, force, tau = (_StateRow(r) for r in (LAM, LAMD, XM, VM, INTEG, FORCE, TAU))
     pose, twist, accel, wrench = (_StateRow(r) for r in (POSE, TWIST, ACCEL, WRENCH))
 
-    def __init__(self, params: PlantParams, robot, aero: Optional[Callable] = None):
+    def __init__(self, params: PlantParams, robot: "Robot", aero: Optional[Callable] = None):
         self.p = params
         self.robot = robot
         self.aero = aero                     # aero(pose (6,), twist (6,), t) -> TCP wrench (6,) on the platform
@@ -242,7 +246,8 @@ class SliderPlant:
         self._servo[S_VMAX] = value
 
     # ------------------------------------------------------------------ integration
-    def _run(self, x_ref, v_ff, v_off, f_off, powered, h: float) -> None:
+    def _run(self, x_ref: np.ndarray, v_ff: np.ndarray, v_off: np.ndarray, f_off: np.ndarray, powered: np.ndarray,
+             h: float) -> None:
         r = self.robot
         status, self.t = plant_step(r.chain_table, r.const_table, self._servo, self._x, x_ref, v_ff, v_off, f_off,
                                     powered, h, self.t, self.full, self.lam_min, self.lam_max, r.data.ws)
