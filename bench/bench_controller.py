@@ -32,7 +32,8 @@ for sub in ("src/hexaglide_kinematics", "src/hexaglide_drivers", "src/hexaglide_
     sys.path.insert(0, str(REPO / sub))
 
 from hexaglide_drivers.cycle import CycleFeedback  # noqa: E402
-from hexaglide_hil.control.controller import Controller, ControllerConfig  # noqa: E402
+from hexaglide_hil.control.controller import Controller  # noqa: E402
+from hexaglide_hil.control.controller_config import ControllerConfig  # noqa: E402
 from hexaglide_hil.control.supervisor import Setpoint  # noqa: E402
 from hexaglide_kinematics import load_robot  # noqa: E402
 

@@ -14,7 +14,8 @@ import pytest
 
 from hexaglide_drivers.cycle import CycleFeedback
 
-from hexaglide_hil.control.controller import Controller, ControllerConfig
+from hexaglide_hil.control.controller import Controller
+from hexaglide_hil.control.controller_config import ControllerConfig
 from hexaglide_hil.control.supervisor import Setpoint
 from hexaglide_kinematics import load_robot
 

@@ -15,7 +15,7 @@ REPO = rosproc.REPO
 MODULES = ["src/hexaglide_kinematics/hexaglide_kinematics/ik_node.py",
            "src/hexaglide_drivers/hexaglide_drivers/driver_node.py",
            "src/hexaglide_drivers/hexaglide_drivers/mock_node.py",
-           "src/hexaglide_hil/hexaglide_hil/control/controller_node.py",
+           "src/hexaglide_hil/hexaglide_hil/control/controller_diagnostics.py",
            "src/hexaglide_hil/hexaglide_hil/sea/sea_state_node.py",
            "src/hexaglide_hil/hexaglide_hil/recording/recorder_node.py"]
 SLIDERS = [f"slider_{i}" for i in range(1, 7)]

@@ -20,7 +20,8 @@ from hexaglide_drivers.mock_drives import MockDriveSet
 from hexaglide_drivers.rt_process import EXIT_PEER_LOST
 from hexaglide_drivers.shm import SharedRegion
 from hexaglide_hil.control import channels as ch
-from hexaglide_hil.control.controller import Controller, ControllerConfig
+from hexaglide_hil.control.controller import Controller
+from hexaglide_hil.control.controller_config import ControllerConfig
 from hexaglide_hil.control.core import Core
 from hexaglide_hil.control.setpoints import SetpointValidator, pack_setpoint, setpoint_capacity
 from hexaglide_hil.control.supervisor import Setpoint, Supervisor

@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hexaglide_hil.control.controller import Controller, ControllerConfig, load_controller_config
+from hexaglide_hil.control.controller import Controller
+from hexaglide_hil.control.controller_config import ControllerConfig, load_controller_config
 from hexaglide_hil.control.supervisor import Setpoint, SupervisorConfig
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
@@ -225,7 +226,7 @@ def test_fuzzed_setpoints_never_produce_a_command_outside_the_limits(robot):
 def test_pose_stamped_setpoints_are_differentiated_and_yield_to_trajectories(robot):
     """PoseStamped stream (velocity/acceleration estimated by backward differences) is tracked; while a
     trajectory stream is fresh, pose messages are ignored."""
-    from hexaglide_hil.control.controller import PoseDifferentiator
+    from hexaglide_hil.control.setpoints import PoseDifferentiator
     rig = Rig(robot)
     diff = PoseDifferentiator()
     rig.step(2, stream=False)

@@ -38,19 +38,20 @@ from __future__ import annotations
 import collections
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
 from hexaglide_kinematics import rotations as rot
-from hexaglide_kinematics.configio import ConfigError, Section, load_yaml
 
 from hexaglide_drivers.cycle import CycleCommand, CycleFeedback
+from hexaglide_kinematics.configio import ConfigError
 
+from .controller_config import ControllerConfig
 from .setpoints import FEEDFORWARD_MODES, SetpointValidator, feedforward_forces
-from .slider_trajectory import SliderLimits, SliderTrajectory
-from .supervisor import Setpoint, Supervisor, SupervisorConfig, Verdict
+from .slider_trajectory import SliderTrajectory
+from .supervisor import Setpoint, Supervisor, Verdict
 
 N = 6
 
@@ -59,104 +60,6 @@ DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, EST
 MOVING_STATES = (SOFT_START, TRACKING, STOPPING, PARKING)
 STATES = (DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, ESTOP, FAULT)
 STATE_CODE = {name: i for i, name in enumerate(STATES)}
-
-
-# ----------------------------------------------------------------------------------------------- config
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Parameters of the controller (``controller.ros__parameters`` in config/controller.yaml)."""
-
-    robot_config: str = "hexaglide.yaml"
-    include_payload: bool = True
-    feedforward: str = "full"
-    velocity_feedforward: bool = True
-    command_lead: float = 0.0035        # setpoint sampled this far ahead: the known command loop delay [s]
-    feedback_delay: float = 0.004       # age of the slider feedback relative to the cycle start [s]
-    soft_start_scale: float = 0.1       # fraction of the a/j limits used by soft start and resume
-    soft_start_velocity_scale: float = 0.3  # fraction of the velocity limit for the soft start's offset (it rides on
-                                        # the moving setpoint: their sum must stay within the full limits)
-    park_scale: float = 0.1
-    park_pose: tuple = ()               # () = robot home pose
-    synchronization: str = "time"
-    limit_scale: float = 1.0            # commanded v/a/j limits = limit_scale x hexaglide.yaml limits
-    velocity_limit: tuple = ()          # optional per-slider overrides (6 values) [m/s, m/s^2, m/s^3]
-    acceleration_limit: tuple = ()
-    jerk_limit: tuple = ()
-    belt_stiffness: float = 0.0         # [N/m] belt compliance compensation (0 = off)
-    feedforward_midpoint: bool = True   # velocity/force offsets at the middle of the interpolated SYNC period
-    transition_dynamics_every: int = 1  # off the setpoint: FK + inverse dynamics every N cycles (held between)
-    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
-
-    @classmethod
-    def from_dict(cls, data: dict, where: str = "controller.yaml") -> "ControllerConfig":
-        sec = Section(data, where, "controller.ros__parameters")
-        d = cls()                                   # the defaults: the dataclass is their one source
-
-        def vec(key: str) -> tuple:
-            if not sec.has(key) or sec.raw(key) in (None, [], ()):
-                return ()
-            v = sec.vector(key, N)
-            if min(v) <= 0.0:
-                raise sec.fail(key, "6 numbers > 0", v)
-            return tuple(v)
-
-        park = () if not sec.has("park_pose") or sec.raw("park_pose") in (None, [], ()) else tuple(
-            sec.vector("park_pose", N))
-        return cls(
-            robot_config=sec.string("robot_config", d.robot_config),
-            include_payload=sec.boolean("include_payload", d.include_payload),
-            feedforward=sec.string("feedforward", d.feedforward, choices=FEEDFORWARD_MODES),
-            velocity_feedforward=sec.boolean("velocity_feedforward", d.velocity_feedforward),
-            command_lead=sec.number("command_lead", d.command_lead, min=0.0, max=0.5),
-            feedback_delay=sec.number("feedback_delay", d.feedback_delay, min=0.0, max=0.5),
-            soft_start_scale=sec.number("soft_start_scale", d.soft_start_scale, min=0.01, max=1.0),
-            soft_start_velocity_scale=sec.number("soft_start_velocity_scale", d.soft_start_velocity_scale, min=0.01,
-                                                 max=1.0),
-            park_scale=sec.number("park_scale", d.park_scale, min=0.01, max=1.0),
-            park_pose=park,
-            synchronization=sec.string("synchronization", d.synchronization, choices=("time", "phase", "none")),
-            limit_scale=sec.number("limit_scale", d.limit_scale, min=0.01, max=1.0),
-            velocity_limit=vec("velocity_limit"),
-            acceleration_limit=vec("acceleration_limit"),
-            jerk_limit=vec("jerk_limit"),
-            belt_stiffness=sec.number("belt_stiffness", d.belt_stiffness, min=0.0),
-            feedforward_midpoint=sec.boolean("feedforward_midpoint", d.feedforward_midpoint),
-            transition_dynamics_every=sec.integer("transition_dynamics_every", d.transition_dynamics_every,
-                                                  min=1, max=100),
-            supervisor=SupervisorConfig.from_section(sec.section("supervisor", {})),
-        )
-
-    def slider_limits(self, robot: Any) -> SliderLimits:
-        """Commanded limits: hexaglide.yaml limits x limit_scale, or the per-slider overrides (never above)."""
-        out = []
-        for over, base, name in ((self.velocity_limit, robot.v_max, "velocity_limit"),
-                                 (self.acceleration_limit, robot.a_max, "acceleration_limit"),
-                                 (self.jerk_limit, robot.j_max, "jerk_limit")):
-            base = np.asarray(base, dtype=float) * self.limit_scale
-            if over:
-                o = np.asarray(over, dtype=float)
-                if np.any(o > np.asarray(base) / self.limit_scale + 1e-12):
-                    raise ConfigError(f"controller.yaml: controller.ros__parameters.{name}: expected values <= the "
-                                      f"robot limits {list(np.asarray(base) / self.limit_scale)}, got {list(o)}")
-                base = o
-            out.append(base)
-        return SliderLimits(*out)
-
-
-def load_controller_config(path: str = "controller.yaml", overrides: dict | None = None) -> ControllerConfig:
-    """Read ``controller: ros__parameters:`` from config/controller.yaml (overrides merged over it)."""
-    data, resolved = load_yaml(path)
-    try:
-        params = dict(data["controller"]["ros__parameters"])
-    except (KeyError, TypeError):
-        raise ConfigError(f"{resolved.name}: controller.ros__parameters: missing required key") from None
-    if overrides:
-        for k, v in overrides.items():
-            if isinstance(v, dict) and isinstance(params.get(k), dict):
-                params[k] = {**params[k], **v}
-            else:
-                params[k] = v
-    return ControllerConfig.from_dict(params, resolved.name)
 
 
 # ----------------------------------------------------------------------------------------------- records
@@ -182,35 +85,6 @@ class CycleRecord:
     reason: str
     setpoint_published: float = math.nan  # DDS source timestamp of the setpoint in use (wall clock) [s]
     setpoint_received: float = math.nan   # ... and when the adapter received it [s]
-
-
-# ----------------------------------------------------------------------------------------------- pose setpoints
-class PoseDifferentiator:
-    """Velocity/acceleration estimate for ``PoseStamped`` setpoints (backward differences of the stamps)."""
-
-    def __init__(self, max_gap: float = 0.1):
-        self.max_gap = max_gap
-        self._prev: tuple[float, np.ndarray, np.ndarray, bool] | None = None
-
-    def __call__(self, t: float, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(twist, accel) at ``t``; zero until two (twist) / three (accel) samples within ``max_gap`` exist."""
-        pose = np.asarray(pose, dtype=float)
-        twist = np.zeros(N)
-        accel = np.zeros(N)
-        prev = self._prev
-        valid = False
-        if prev is not None and 0.0 < t - prev[0] <= self.max_gap and np.all(np.isfinite(pose)):
-            h = t - prev[0]
-            rates = (pose - prev[1]) / h
-            rates[3:] = (rates[3:] * h + math.pi) % (2 * math.pi) / h - math.pi / h   # wrap angle steps
-            twist[:3] = rates[:3]
-            twist[3:] = rot.omega_from_rpy_rates(pose[3:], rates[3:])
-            valid = True
-            if prev[3]:                      # the previous twist was an estimate too: difference it
-                accel = (twist - prev[2]) / h
-        self._prev = (t, pose, twist, valid)
-        # the backward difference is the velocity half a sample ago: bring it to t with the acceleration
-        return twist + accel * (0.5 * (t - prev[0]) if valid else 0.0), accel
 
 
 # ----------------------------------------------------------------------------------------------- controller
@@ -417,7 +291,6 @@ class Controller:
         self.last_feedback = fb
         self.homed = bool(fb.homed)
         self.enabled = bool(fb.all_enabled)
-        lam_meas = np.asarray(fb.position, dtype=float)
         self._handle_requests(fb, now)
 
         # 1. drive health: a fault or a drive leaving Operation Enabled ends the motion

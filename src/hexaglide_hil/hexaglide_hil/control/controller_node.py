@@ -19,14 +19,13 @@ in the cycle. It
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from typing import Any
 
 import numpy as np
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -44,34 +43,28 @@ from hexaglide_kinematics import load_robot, warmup
 from hexaglide_kinematics import names
 from hexaglide_kinematics import rotations as rot
 from hexaglide_kinematics.configio import ConfigError
-from hexaglide_kinematics.ros_node import (Param, declare_params, reject_unless, run_node, unflatten,
-                                           yaml_defaults)
+from hexaglide_kinematics.ros_node import declare_params, reject_unless, run_node, unflatten, yaml_defaults
 
 from .. import setpoint_msgs as spm
 from . import channels as ch
-from .controller import ESTOP, FAULT, ControllerConfig, PoseDifferentiator
+from . import controller_diagnostics as diag
+from .controller_config import ControllerConfig
 from .controller_params import CONTROLLER_KEYS, CONTROLLER_PARAMS, NODE_PARAMS
 from .markers import robot_markers
 from .robot_state import RobotStatePublisher
-from .setpoints import FEEDFORWARD_MODES, SetpointValidator, pack_setpoint, setpoint_capacity
+from .setpoints import FEEDFORWARD_MODES, PoseDifferentiator, SetpointValidator, pack_setpoint, setpoint_capacity
 from .supervisor import Setpoint, Supervisor
-from .telemetry import DOF, TimingStats, TrackingStats, pose_error
+from .telemetry import TimingStats, TrackingStats, pose_error
 
-NODE = "controller"
+NODE = diag.NODE
 EXIT_CORE_DIED = 3
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-MISSED_WARN, MISSED_ERROR = 0.0005, 0.01        # missed-deadline fractions: WARN above 0.05 %, ERROR above 1 %
 
 
 def _type_name(msg_type: Any) -> str:
     """ROS type name of a message class: geometry_msgs/msg/PoseStamped."""
     module = msg_type.__module__.split(".")
     return f"{module[0]}/{module[1]}/{msg_type.__name__}"
-
-
-def _kv(d: dict[str, Any]) -> list[KeyValue]:
-    return [KeyValue(key=str(k), value=(f"{v:.6g}" if isinstance(v, float) else str(v))) for k, v in d.items()]
 
 
 class ControllerNode(Node):
@@ -410,76 +403,15 @@ class ControllerNode(Node):
         self._read_text_status()
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [self._diag_state(), self._diag_timing(), self._diag_setpoints(), self._diag_tracking()]
-        arr.status += self._diag_drives()
-        self.pub_diag.publish(arr)
-
-    def _status(self, task: str, hardware_id: str, level: bytes | int, message: str, values: dict
-                ) -> DiagnosticStatus:
-        return DiagnosticStatus(name=f"{NODE}: {task}", hardware_id=hardware_id,
-                                level=level if isinstance(level, bytes) else bytes([level]),
-                                message=message[:500], values=_kv(values))
-
-    def _diag_state(self) -> DiagnosticStatus:
         s, t = self.status, self.text
-        alive = self.core.alive()
-        state = s.get("state", "unknown")
-        boot = t.get("boot_error", "")
-        if not alive:
-            level, msg = ERROR, f"real-time core exited with {self.core.returncode}: drives stopped"
-        elif state in (ESTOP, FAULT) or boot or s.get("phase") == "failed":
-            level, msg = ERROR, f"{state}: {boot or t.get('reason', '')}"
-        elif state in ("stopping", "holding"):
-            level, msg = WARN, f"{state}: {t.get('reason', '')}"
-        else:
-            level, msg = OK, f"{state}: {t.get('reason', '')}"
-        values = {"state": state, "reason": t.get("reason", ""), "phase": s.get("phase", "starting"),
-                  "feedforward": s.get("feedforward", self.cfg.feedforward), "homed": s.get("homed", False),
-                  "enabled": s.get("all_enabled", False), "command_backstop_hits": s.get("violations", 0),
-                  "trajectory_fallbacks": s.get("trajectory_fallbacks", 0), "core_pid": self.core.pid,
-                  "core_alive": alive, "boot_error": boot, "last_command": t.get("command_message", ""),
-                  "adapter_lost": t.get("peer_lost", "")}
-        return self._status("state", "hexaglide controller", level, msg, values)
-
-    def _diag_timing(self) -> DiagnosticStatus:
-        tim = self.timing.summary()
-        frac = tim["missed_fraction"]
-        level = ERROR if frac > MISSED_ERROR else WARN if frac > MISSED_WARN else OK
-        tim.update({"transport": self.dcfg.bus.interface, "realtime": self.status.get("realtime", False),
-                    "records_dropped": self.status.get("records_dropped", 0),
-                    "compute_lead_ms": self.text.get("lead_ms", math.nan)})
-        return self._status("timing", "hexaglide core", level,
-                            f"{tim['missed_deadlines']} of {tim['cycles']} deadlines missed ({100 * frac:.3f} %) "
-                            f"at {self.dt * 1e3:g} ms", tim)
-
-    def _diag_setpoints(self) -> DiagnosticStatus:
-        c = dict(self.supervisor.counters)
-        rejected = c.get("rejected", 0)
-        values = {f"setpoints_{k}": v for k, v in c.items()}
-        values["last_rejection"] = self.supervisor.last_reason
-        values.update({f"core_{k}": v for k, v in self.text.get("supervisor", {}).items()})
-        values["refused_publishers"] = ", ".join(self._strangers) or "none"
-        level = ERROR if self._strangers else (
-            WARN if rejected and time.monotonic() - self._last_reject_log < 5.0 else OK)
-        msg = (f"refusing every setpoint: not allowed to publish: {', '.join(self._strangers)}" if self._strangers
-               else f"{c.get('accepted', 0)} accepted, {rejected} rejected"
-               + (f" (last: {self.supervisor.last_reason})" if rejected else ""))
-        return self._status("setpoints", "hexaglide controller", level, msg, values)
-
-    def _diag_tracking(self) -> DiagnosticStatus:
-        tr = self.tracking.summary()
-        for k, f in enumerate(self.dcfg.max_force):
-            tr[f"max_force_slider_{k + 1}"] = float(f)
-        rms = self.tracking.rms
-        msg = ", ".join(f"{d} {rms[i] * (1e3 if i < 3 else 57.29578):.3f}{' mm' if i < 3 else ' deg'}"
-                        for i, d in enumerate(DOF))
-        return self._status("tracking", "hexaglide controller", OK, f"RMS {msg} ({tr['samples']} samples)", tr)
-
-    def _diag_drives(self) -> list[DiagnosticStatus]:
-        out = []
-        for d in self.text.get("drives", []):
-            out.append(self._status(d["name"], d["hardware_id"], int(d["level"]), d["message"], d["values"]))
-        return out
+        arr.status = [
+            diag.state_status(s, t, self.core.alive(), self.core.returncode, self.core.pid, self.cfg.feedforward),
+            diag.timing_status(self.timing.summary(), self.dcfg.bus.interface, s, t, self.dt),
+            diag.setpoints_status(self.supervisor.counters, self.supervisor.last_reason, t, self._strangers,
+                                  time.monotonic() - self._last_reject_log < 5.0),
+            diag.tracking_status(self.tracking, self.dcfg.max_force),
+            *diag.drive_statuses(t)]
+        self.pub_diag.publish(arr)
 
     # -------------------------------------------------------------------- shutdown
     def shutdown(self) -> None:

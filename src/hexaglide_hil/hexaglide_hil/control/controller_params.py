@@ -1,13 +1,13 @@
 """Parameters of the ``controller`` node: name, default, description, range (config/controller.yaml overrides the
 defaults; ``-p`` / ``--params-file`` override both). ``CONTROLLER_KEYS`` go to the real-time core as the
-controller's configuration (:class:`hexaglide_hil.control.controller.ControllerConfig`); the rest belong to the
+controller's configuration (:class:`hexaglide_hil.control.controller_config.ControllerConfig`); the rest belong to the
 adapter. Only ``feedforward`` can change at runtime; everything else is read-only once the node runs.
 """
 from __future__ import annotations
 
 from hexaglide_kinematics.ros_node import Param
 
-from .controller import ControllerConfig
+from .controller_config import ControllerConfig
 from .setpoints import FEEDFORWARD_MODES
 from .supervisor import SupervisorConfig
 

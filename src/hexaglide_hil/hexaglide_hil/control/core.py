@@ -39,7 +39,8 @@ from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import unflatten
 
 from . import channels as ch
-from .controller import DISARMED, ESTOP, FAULT, MOVING_STATES, PARKED, STATE_CODE, Controller, ControllerConfig
+from .controller import DISARMED, ESTOP, FAULT, MOVING_STATES, PARKED, STATE_CODE, Controller
+from .controller_config import ControllerConfig
 from .setpoints import FEEDFORWARD_MODES, SetpointReader
 
 log = logging.getLogger("hexaglide_hil.core")

@@ -3,15 +3,19 @@
 :class:`SetpointValidator` runs in the controller adapter (ROS side): it validates a setpoint message with the
 safety supervisor (frame, NaN, stamps, reach, stroke, passive joints, clearance, conditioning, v/a/step limits,
 every point), evaluates the inverse dynamics of every point for the feedforward and the quintic slider
-polynomials the cycle interpolates. :func:`pack_setpoint` / :class:`SetpointReader` carry the result through a
+polynomials the cycle interpolates; :class:`PoseDifferentiator` gives a ``PoseStamped`` stream the twist and
+acceleration a trajectory message carries. :func:`pack_setpoint` / :class:`SetpointReader` carry the result through a
 :class:`hexaglide_drivers.shm.LatestSlot` to the real-time core, which only samples it.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any, Callable
 
 import numpy as np
+
+from hexaglide_kinematics import rotations as rot
 
 from .supervisor import Setpoint, Supervisor, Verdict
 
@@ -153,3 +157,31 @@ class SetpointReader:
     def commit(self) -> None:
         """The setpoint of the last poll is in use: keep its buffer, fill the other one next."""
         self._next ^= 1
+
+
+class PoseDifferentiator:
+    """Velocity/acceleration estimate for ``PoseStamped`` setpoints (backward differences of the stamps)."""
+
+    def __init__(self, max_gap: float = 0.1):
+        self.max_gap = max_gap
+        self._prev: tuple[float, np.ndarray, np.ndarray, bool] | None = None
+
+    def __call__(self, t: float, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(twist, accel) at ``t``; zero until two (twist) / three (accel) samples within ``max_gap`` exist."""
+        pose = np.asarray(pose, dtype=float)
+        twist = np.zeros(N)
+        accel = np.zeros(N)
+        prev = self._prev
+        valid = False
+        if prev is not None and 0.0 < t - prev[0] <= self.max_gap and np.all(np.isfinite(pose)):
+            h = t - prev[0]
+            rates = (pose - prev[1]) / h
+            rates[3:] = (rates[3:] * h + math.pi) % (2 * math.pi) / h - math.pi / h   # wrap angle steps
+            twist[:3] = rates[:3]
+            twist[3:] = rot.omega_from_rpy_rates(pose[3:], rates[3:])
+            valid = True
+            if prev[3]:                      # the previous twist was an estimate too: difference it
+                accel = (twist - prev[2]) / h
+        self._prev = (t, pose, twist, valid)
+        # the backward difference is the velocity half a sample ago: bring it to t with the acceleration
+        return twist + accel * (0.5 * (t - prev[0]) if valid else 0.0), accel

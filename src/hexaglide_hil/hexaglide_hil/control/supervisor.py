@@ -12,7 +12,7 @@ the last valid target, jerk-limited stop); this module decides *whether* somethi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
