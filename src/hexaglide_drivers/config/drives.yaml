@@ -60,10 +60,12 @@ drives:
   abort_connection_option: 3         # 0x6007 0..3 on a lost master heartbeat / life guarding / SYNC (3 = quick stop)
   quick_stop_deceleration: 20.0      # [m/s^2] 0x6085
   following_error_window: 0.015      # [m] 0x6065
-  max_velocity: 3.5                  # [m/s] 0x607F (hexaglide.yaml slider_velocity_max)
   max_force: 1000.0                  # [N] torque-offset feedforward is clamped to this (axis max feed force)
-  position_min: -0.99                # [m] 0x607D:01 software limit (stroke +-1.0 m, supervisor margin 0.02 m)
-  position_max: 0.99                 # [m] 0x607D:02
+  # 0x607F max velocity and 0x607D software position limits derive from the robot config (one source per limit):
+  # max_velocity = limits.slider_velocity_max, position_min/max = the stroke -/+ half the supervisor margin
+  # (+-0.99 m for +-1.0 m, margin 0.02 m). Set them here only to differ; the load checks they stay between the
+  # commanded range and the stroke ends, and not below the velocity limit.
+  robot_config: hexaglide.yaml
   max_command_step_factor: 1.5       # a position command step > factor * max_velocity * period halts all six
 
 scaling:

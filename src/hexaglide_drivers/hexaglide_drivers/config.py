@@ -176,6 +176,53 @@ def per_axis(sec: Section, key: str, default: Any = ..., *, n: int = N_AXES, min
     return np.asarray(out, dtype=float)
 
 
+@dataclass(frozen=True)
+class RobotLimits:
+    """The slider limits of the robot config (hexaglide.yaml ``limits``): the one source the drive limits derive
+    from."""
+
+    source: str
+    slider_min: np.ndarray
+    slider_max: np.ndarray
+    slider_margin: float
+    velocity_max: np.ndarray
+
+
+def robot_limits(name: str = "hexaglide.yaml") -> RobotLimits:
+    data, p = load_yaml(name)
+    lim = Section(data, Path(p).name).section("limits")
+    return RobotLimits(p.name, per_axis(lim, "slider_min"), per_axis(lim, "slider_max"),
+                       lim.number("slider_margin", min=0.0), per_axis(lim, "slider_velocity_max", min=0.0,
+                                                                          min_exclusive=True))
+
+
+def drive_limits(d: Section, robot: RobotLimits) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position_min, position_max, max_velocity) of the drives: derived from the robot's limits unless drives.yaml
+    sets them, and then checked against them.
+
+    Derived: the software position limits 0x607D half a supervisor margin inside the stroke (between the commanded
+    range, stroke - margin, and the end stops), the velocity limit 0x607F the robot's slider velocity limit. Given
+    values must keep that order: inside the stroke, outside the commanded range, not below the velocity limit (a
+    drive that clips a commanded motion is a following error, not a safety margin)."""
+    half = 0.5 * robot.slider_margin
+    pmin = robot.slider_min + half if d.raw("position_min", None) is None else per_axis(d, "position_min")
+    pmax = robot.slider_max - half if d.raw("position_max", None) is None else per_axis(d, "position_max")
+    vmax = robot.velocity_max if d.raw("max_velocity", None) is None else per_axis(d, "max_velocity", min=0.0,
+                                                                                     min_exclusive=True)
+    eps = 1e-9
+    src = f"{robot.source} limits"
+    if np.any(pmin < robot.slider_min - eps) or np.any(pmin > robot.slider_min + robot.slider_margin + eps):
+        raise d.fail("position_min", f"values in [slider_min, slider_min + slider_margin] of {src} "
+                     f"({robot.slider_min.tolist()}, margin {robot.slider_margin}), or null to derive them", pmin.tolist())
+    if np.any(pmax > robot.slider_max + eps) or np.any(pmax < robot.slider_max - robot.slider_margin - eps):
+        raise d.fail("position_max", f"values in [slider_max - slider_margin, slider_max] of {src} "
+                     f"({robot.slider_max.tolist()}, margin {robot.slider_margin}), or null to derive them", pmax.tolist())
+    if np.any(vmax < robot.velocity_max - eps):
+        raise d.fail("max_velocity", f"values >= slider_velocity_max of {src} ({robot.velocity_max.tolist()}), or "
+                     "null to derive them", vmax.tolist())
+    return pmin, pmax, vmax
+
+
 def _pdo_maps(sec: Section, key: str, direction: str, max_maps: int = 4) -> list[list[PdoEntry]]:
     raw = sec.raw(key)
     if not isinstance(raw, list) or not raw or len(raw) > max_maps:
@@ -261,10 +308,8 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
     aco = None if d.raw("abort_connection_option", None) is None else d.integer("abort_connection_option", min=0, max=3)
     eds = _per_node_eds(d, len(node_ids))
     identity = _identities(d, eds)
-    pmin = per_axis(d, "position_min")
-    pmax = per_axis(d, "position_max")
-    if np.any(pmin >= pmax):
-        raise d.fail("position_max", "each position_max > position_min", list(pmax))
+    robot = robot_limits(d.string("robot_config", "hexaglide.yaml"))
+    pmin, pmax, vmax = drive_limits(d, robot)
 
     s = root.section("scaling")
     sign = per_axis(s, "sign", 1)
@@ -333,7 +378,7 @@ def load_drive_config(path: str | os.PathLike | None = None, overrides: Mapping[
         eds=eds, identity=identity,
         quick_stop_deceleration=per_axis(d, "quick_stop_deceleration", 20.0, min=0.0, min_exclusive=True),
         following_error_window=per_axis(d, "following_error_window", 0.015, min=0.0, min_exclusive=True),
-        max_velocity=per_axis(d, "max_velocity", min=0.0, min_exclusive=True),
+        max_velocity=vmax,
         max_force=per_axis(d, "max_force", min=0.0),
         position_min=pmin, position_max=pmax,
         max_command_step_factor=d.number("max_command_step_factor", 1.5, min=1.0),

@@ -21,8 +21,10 @@ controller:
     velocity_limit: []               # optional per-slider overrides [m/s] (6 values, <= robot limits)
     acceleration_limit: []           # [m/s^2]
     jerk_limit: []                   # [m/s^3]
-    belt_stiffness: 1.0e+6           # [N/m] belt compliance compensation: the motor side leads the carriage by
-                                     # F_ff / k (drives.yaml mock.belt.stiffness; identify on the rig; 0 = off)
+    belt_stiffness: 1.0e+6           # [N/m] the controller's model of the belt for compliance compensation: the
+                                     # motor side leads the carriage by F_ff / k (0 = off). Not a copy of the
+                                     # simulated belt (drives.yaml mock.belt.stiffness is the mock plant's truth,
+                                     # which `identify` must find): on the rig this comes from `identify`.
     feedforward_midpoint: true       # velocity/force offsets taken at the middle of the interpolated SYNC period
     transition_dynamics_every: 1     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
     publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command,
