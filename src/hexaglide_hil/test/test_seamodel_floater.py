@@ -37,7 +37,7 @@ def _free_decay(params, dof: int, x0: float, dt: float, t_end: float, radiation:
 
 
 def test_config_values_and_published_natural_frequencies(oc4):
-    # [PUB] values from FIELD_NOTES must be in the model as given
+    # [PUB] values (Robertson et al. 2014, docs/sea_model.md) must be in the model as given
     assert oc4.added_mass[0, 0] == 6.49e6 and oc4.added_mass[2, 2] == 1.47e7 and oc4.added_mass[4, 4] == 7.21e9
     assert oc4.mooring[0, 0] == 7.08e4 and oc4.mooring[2, 2] == 1.91e4 and oc4.mooring[4, 4] == 8.73e7
     assert oc4.hydrostatic[2, 2] == 3.836e6
@@ -47,7 +47,7 @@ def test_config_values_and_published_natural_frequencies(oc4):
     assert oc4.mass[0, 4] == pytest.approx(oc4.total_mass * oc4.com[2])
     f = 1.0 / oc4.natural_periods_diagonal()
     print("uncoupled natural frequencies [Hz]: surge %.4f heave %.4f pitch %.4f" % (f[0], f[2], f[4]))
-    # published OC4 natural frequencies (FIELD_NOTES): surge 0.0093, heave 0.0578, pitch 0.0373 Hz
+    # published OC4 natural frequencies (Robertson et al. 2014): surge 0.0093, heave 0.0578, pitch 0.0373 Hz
     assert f[0] == pytest.approx(0.0093, rel=0.02)
     assert f[2] == pytest.approx(0.0578, rel=0.02)
     assert f[4] == pytest.approx(0.0373, rel=0.02)

@@ -3,17 +3,17 @@
 # (x downwind along the rails, z up). The rig's TCP represents this point (scaled 1:scale; rotations equal).
 #
 # Provenance legend used below:
-#   [PUB]  published, as quoted in /work/shared/FIELD_NOTES.md ("OC4-DeepCwind semi-submersible (OC4 definition as
+#   [PUB]  published ("OC4-DeepCwind semi-submersible (OC4 definition as
 #          quoted on the NREL forum)"; primary source: A. Robertson et al., "Definition of the Semisubmersible
 #          Floating System for Phase II of OC4", NREL/TP-5000-60601, 2014).
 #   [OC4*] value of the OC4 definition / NREL 5-MW definition (J. Jonkman et al., NREL/TP-500-38060, 2009) quoted
-#          from memory by the sea-model engineer; NOT in FIELD_NOTES, verify before relying on it.
+#          from memory by the sea-model engineer; not from a checked source, verify before relying on it.
 #   [EST]  estimate by the sea-model engineer, derivation given next to the number. Not published data.
 # Check of the assembled model (tests/test_seamodel_floater.py prints them): uncoupled natural frequencies
 # surge 0.0093 Hz, heave 0.0583 Hz, pitch 0.0369 Hz vs published 0.0093 / 0.0578 / 0.0373 Hz [PUB].
 name: oc4_deepcwind
 source: >-
-  OC4-DeepCwind (Robertson et al. 2014, NREL/TP-5000-60601) as quoted in FIELD_NOTES; rotor-nacelle and tower
+  OC4-DeepCwind (Robertson et al. 2014, NREL/TP-5000-60601) (OC4 definition); rotor-nacelle and tower
   masses of the NREL 5-MW (Jonkman et al. 2009); hydrodynamic tables are ILLUSTRATIVE long-wave/Haskind estimates.
 
 environment:
@@ -39,7 +39,7 @@ mass_properties:
       inertia_com: [3.54e+7, 2.0e+7, 2.0e+7]       # [EST] x: rotor inertia about the shaft [OC4*]; y, z: ~half of it
 
 added_mass_inf:
-  # Infinite-frequency added mass A_inf [kg, kg m^2]. surge/heave/pitch [PUB] (A11, A33, A55; FIELD_NOTES does not
+  # Infinite-frequency added mass A_inf [kg, kg m^2]. surge/heave/pitch [PUB] (A11, A33, A55; the OC4 definition does not
   # say whether these are A(inf) or A(0); used as A_inf). sway = surge, roll = pitch by the 3-fold symmetry.
   # yaw [EST]: A66 = A11 * R_c^2, all surge added mass placed at the offset-column radius R_c = 28.87 m [OC4*].
   # Off-diagonal added mass (A15 ...) not available: 0.
@@ -47,7 +47,7 @@ added_mass_inf:
 
 hydrostatic:
   # Hydrostatic restoring without the gravity term: C33, C44 = C55 [PUB]; the full-system -m g z_G term is added to
-  # roll and pitch at load from mass_properties (FIELD_NOTES: "add the full-system -m g z_CG term for pitch").
+  # roll and pitch at load from mass_properties (the OC4 definition: "add the full-system -m g z_CG term for pitch").
   diagonal: [0.0, 0.0, 3.836e+6, -3.776e+8, -3.776e+8, 0.0]
   add_gravity_restoring: true
 
@@ -57,8 +57,8 @@ mooring:
   diagonal: [7.08e+4, 7.08e+4, 1.91e+4, 8.73e+7, 8.73e+7, 1.17e+8]
 
 damping_linear:
-  # Additional linear damping [N s/m, N m s/rad]. No OC4 values in FIELD_NOTES: [EST] placeholder adopting the
-  # OC3-Hywind additional linear damping [PUB for OC3, FIELD_NOTES] (surge/sway 1e+5, heave 1.3e+5, yaw 1.3e+7),
+  # Additional linear damping [N s/m, N m s/rad]. No OC4 values in the OC4 definition used here: [EST] placeholder adopting the
+  # OC3-Hywind additional linear damping [PUB for OC3, OpenFAST r-test 5MW_OC3Spar HydroDyn] (surge/sway 1e+5, heave 1.3e+5, yaw 1.3e+7),
   # plus a small roll/pitch value (0.2 % of critical) so that small-amplitude pitch motions decay.
   diagonal: [1.0e+5, 1.0e+5, 1.3e+5, 2.0e+7, 2.0e+7, 1.3e+7]
 

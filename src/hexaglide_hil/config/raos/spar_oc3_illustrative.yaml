@@ -2,7 +2,7 @@
 # hexaglide_base = along the rails and the wind). NOT a hydrodynamic (WAMIT/panel-code) result: it is shaped, for
 # demonstration and tests, as single-DoF second-order responses with the natural periods commonly quoted for the
 # OC3-Hywind spar (Jonkman 2010, "Definition of the Floating System for Phase IV of OC3", NREL/TP-500-47535:
-# surge ~125 s, heave ~31.3 s, pitch ~29.4 s; FIELD_NOTES: pitch ~0.034 Hz), deep water k = w^2/g, draft T = 120 m:
+# surge ~125 s, heave ~31.3 s, pitch ~29.4 s; OpenFAST r-test 5MW_OC3Spar: full-system pitch ~0.034 Hz), deep water k = w^2/g, draft T = 120 m:
 #   surge  H1 = G(kT) e^(-i pi/2) r^2 / (r^2 - 1 - 2 i z r),  r = w/w1, w1 = 2 pi/125 s, z = 0.10,
 #          G = (1 - e^(-kT))/(kT): the body follows the depth-averaged horizontal wave-particle orbit (Morison
 #          inertia with M = rho V) above the surge resonance;

@@ -1,4 +1,4 @@
-"""The HIL motion controller: one ``cycle(feedback) -> command`` per SYNC period (ARCHITECTURE.md, "The one loop").
+"""The HIL motion controller: one ``cycle(feedback) -> command`` per SYNC period (docs/ARCHITECTURE.md).
 
 Pure numpy + ruckig, no ROS. It runs in the real-time core process (:mod:`hexaglide_hil.control.core`), where
 :meth:`Controller.accept` takes setpoints that the ROS adapter validated and prepared

@@ -2,7 +2,7 @@
 
 One :class:`SliderTrajectory` owns one ``ruckig.Ruckig`` instance with a fixed ``delta_time`` (the SYNC period)
 and feeds back the *generated* state every cycle (never the measured one: ruckig is an online generator of
-the reference, the drives close the loop). Pitfalls handled here (FIELD_NOTES, ruckig 0.19.4):
+the reference, the drives close the loop). Pitfalls of ruckig 0.19.4 handled here (docs/controller.md, "Trajectory generation"):
 
 - ``max_velocity`` defaults to 0: the limits are always set from config.
 - Target velocity/acceleration must lie within the limits: they are clamped to ``|v| <= v_max`` and

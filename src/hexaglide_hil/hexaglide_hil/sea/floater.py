@@ -226,7 +226,7 @@ def load_floater(name: str = "floaters/oc4_deepcwind.yaml") -> FloaterParams:
     added = _mat6(root, "added_mass_inf")
     hydro = _mat6(root, "hydrostatic")
     if root.section("hydrostatic").boolean("add_gravity_restoring", default=True):
-        # -m g z_G for roll and pitch (gravity term not contained in C_hs of a panel code, FIELD_NOTES OC4)
+        # -m g z_G for roll and pitch (gravity term not contained in C_hs of a panel code; docs/sea_model.md, "Floater parameters")
         hydro[3, 3] += -m_tot * g * com[2]
         hydro[4, 4] += -m_tot * g * com[2]
     moor = _mat6(root, "mooring")

@@ -4,7 +4,7 @@ Cummins (1962): the radiation force is ``A_inf x'' + int_0^t K(t - tau) x'(tau) 
 
     K(t) = (2 / pi) int_0^inf B(omega) cos(omega t) d omega                                   (1)
 
-(FIELD_NOTES "Sea states"). The convolution is replaced by a linear state-space model ``z' = A z + B u``,
+(Cummins 1962; docs/sea_model.md, "Radiation memory"). The convolution is replaced by a linear state-space model ``z' = A z + B u``,
 ``F_r = C z`` whose impulse response is ``K(t) = C exp(A t) B``. Method used here (impulse-invariant Kung /
 Hankel-SVD realization, Kung 1978; see Taghipour, Perez & Moan 2008 for its use on radiation kernels):
 

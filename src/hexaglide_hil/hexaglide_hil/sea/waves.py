@@ -1,7 +1,7 @@
 """Wave library: JONSWAP spectrum, random-phase components, dispersion, cosine ramp, Froude scaling.
 
 Plain numpy, no ROS (docs/CONTRACTS.md, "Wave library"); used by the ``sea_state`` setpoint sources and the HIL
-sea model. Conventions (FIELD_NOTES, "Sea states"):
+sea model. Conventions (docs/sea_states.md, "Waves"):
 
 * JONSWAP as coded in OpenFAST (modules/seastate/src/Waves.f90, IEC 61400-3 form)::
 
