@@ -27,34 +27,10 @@ from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-try:  # the physics core's rotations (the single source of the convention); private fallback until it lands
-    from hexaglide_kinematics import rotations as _rot  # type: ignore
-    _rpy_to_quat = _rot.rpy_to_quat
-    _quat_to_rpy = _rot.quat_to_rpy
-except Exception:  # pragma: no cover - exercised only while the core is missing
-    _rot = None
-
-    def _rpy_to_quat(rpy):
-        """Quaternion (x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-        rpy = np.asarray(rpy, dtype=float)
-        hr, hp, hy = 0.5 * rpy[..., 0], 0.5 * rpy[..., 1], 0.5 * rpy[..., 2]
-        cr, sr, cp, sp, cy, sy = np.cos(hr), np.sin(hr), np.cos(hp), np.sin(hp), np.cos(hy), np.sin(hy)
-        return np.stack([sr * cp * cy - cr * sp * sy,
-                         cr * sp * cy + sr * cp * sy,
-                         cr * cp * sy - sr * sp * cy,
-                         cr * cp * cy + sr * sp * sy], axis=-1)
-
-    def _quat_to_rpy(q):
-        """roll, pitch, yaw of a unit quaternion (x, y, z, w) for R = Rz(yaw) Ry(pitch) Rx(roll)."""
-        q = np.asarray(q, dtype=float)
-        x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        return np.stack([roll, pitch, yaw], axis=-1)
+from hexaglide_kinematics.names import BASE_FRAME
+from hexaglide_kinematics.rotations import quat_to_rpy, rpy_to_quat
 
 PLATFORM_JOINT = "hexaglide_platform"
-BASE_FRAME = "hexaglide_base"
 TRAJECTORY_TOPIC = "/hexaglide/setpoint/trajectory"
 POSE_TOPIC = "/hexaglide/setpoint/pose"
 
@@ -93,7 +69,7 @@ def duration_to_s(d: Duration) -> float:
 def pose_to_quat(pose) -> np.ndarray:
     """(..., 4) quaternion (x, y, z, w) of the orientation part of pose(s) (..., 6)."""
     pose = np.asarray(pose, dtype=float)
-    return np.asarray(_rpy_to_quat(pose[..., 3:6]), dtype=float)
+    return np.asarray(rpy_to_quat(pose[..., 3:6]), dtype=float)
 
 
 def quat_to_pose_rpy(q) -> np.ndarray:
@@ -103,7 +79,7 @@ def quat_to_pose_rpy(q) -> np.ndarray:
     bad = ~np.isfinite(n) | (n < 1e-9)
     with np.errstate(invalid="ignore", divide="ignore"):
         qn = np.where(bad, np.nan, q / np.where(bad, 1.0, n))
-    rpy = np.asarray(_quat_to_rpy(qn), dtype=float)
+    rpy = np.asarray(quat_to_rpy(qn), dtype=float)
     return np.where(bad, np.nan, rpy)
 
 

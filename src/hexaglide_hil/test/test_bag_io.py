@@ -229,10 +229,10 @@ def test_report_missing_topics_still_writes_plots(tmp_path):
 def test_report_computes_tracking_error_when_topic_missing(tmp_path):
     """Setpoint and measured pose only: error = measured - setpoint (controller's sign), known offset recovered."""
     import numpy as np
-    from hexaglide_hil.recording import report
+    from hexaglide_hil.recording import report, session_data
     w = BagWriter(tmp_path / 'err')
-    tm = w.add_topic(report.T_POSE, 'geometry_msgs/msg/PoseStamped', [qos()])
-    ts = w.add_topic(report.T_SP_POSE, 'geometry_msgs/msg/PoseStamped', [qos()])
+    tm = w.add_topic(session_data.T_POSE, 'geometry_msgs/msg/PoseStamped', [qos()])
+    ts = w.add_topic(session_data.T_SP_POSE, 'geometry_msgs/msg/PoseStamped', [qos()])
     t0 = 1_700_000_000_000_000_000
     for i in range(500):
         t = t0 + i * 4_000_000

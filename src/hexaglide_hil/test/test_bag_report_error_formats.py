@@ -10,7 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.serialization import serialize_message
 
-from hexaglide_hil.recording import report
+from hexaglide_hil.recording import report, session_data
 from hexaglide_hil.recording.bagio import INFINITE, BagWriter
 from hexaglide_hil.recording.session_data import load_session
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
@@ -27,7 +27,7 @@ def qos():
 
 def _write(path, new_format: bool, timing_name: str):
     w = BagWriter(path)
-    te = w.add_topic(report.T_ERR, 'geometry_msgs/msg/PoseStamped' if new_format else 'geometry_msgs/msg/TwistStamped',
+    te = w.add_topic(session_data.T_ERR, 'geometry_msgs/msg/PoseStamped' if new_format else 'geometry_msgs/msg/TwistStamped',
                      [qos()])
     tdiag = w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', [qos()])
     tstate = w.add_topic('/hexaglide/controller/state', 'std_msgs/msg/String', [qos()]) if new_format else None

@@ -10,8 +10,8 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hexaglide_kinematics import rotations as rot
+from hexaglide_kinematics.names import BASE_FRAME
 
-BASE_FRAME = "hexaglide_base"
 
 
 def _pt(v) -> Point:

@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from hexaglide_kinematics.configio import Section
+from hexaglide_kinematics.names import BASE_FRAME
 
 from .slider_trajectory import SliderLimits
 
-BASE_FRAME = "hexaglide_base"
 
 
 # ----------------------------------------------------------------------------------------------- setpoints

@@ -23,7 +23,9 @@ import numpy as np
 
 from .bagread import open_bag
 from .bagio import BagError
-from .session_data import _deserializer, quat_to_matrix
+from hexaglide_kinematics.rotations import quat_to_matrix
+
+from .session_data import _deserializer
 
 FIXED_FRAME = "hexaglide_base"
 

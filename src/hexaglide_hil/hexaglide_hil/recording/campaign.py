@@ -24,6 +24,8 @@ from typing import Any, Callable, Iterable, Mapping, Optional
 
 import yaml
 
+from hexaglide_kinematics.ros_node import flatten
+
 from .bagio import CUSTOM_DATA_RECORD as RECORD
 KEYS = ('note', 'git_revision', 'robot_config', 'robot_config_hash', 'sea_state', 'sea_state_seed',
         'sea_state_origin', 'started_utc')
@@ -103,7 +105,7 @@ def robot_config_hash(config: str | os.PathLike | None = None) -> tuple[str, str
 def seed_of(spec: Mapping[str, Any]) -> str:
     """The random seed of a sea-state spec (flat dotted keys or nested): '<source>.seed' when the spec names its
     source, else the first key ending in 'seed' ('' when there is none, e.g. a regular wave)."""
-    flat = _flatten(spec)
+    flat = flatten(spec)
     source = flat.get('source')
     if isinstance(source, str) and f'{source}.seed' in flat:
         return str(flat[f'{source}.seed'])
@@ -113,16 +115,6 @@ def seed_of(spec: Mapping[str, Any]) -> str:
         if k == 'seed' or k.endswith('.seed'):
             return str(flat[k])
     return ''
-
-
-def _flatten(d: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out.update(_flatten(v, f'{prefix}{k}.'))
-        else:
-            out[f'{prefix}{k}'] = v
-    return out
 
 
 # ---------------------------------------------------------------------------------------------------------

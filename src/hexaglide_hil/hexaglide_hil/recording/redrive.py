@@ -22,11 +22,12 @@ from __future__ import annotations
 import re
 from typing import Any, Callable, Iterable, Mapping, Optional
 
+from hexaglide_kinematics.names import BASE_FRAME
+
 from .bagio import BagError
 from .campaign import robot_config_hash
 
 SETPOINT_PATTERN = r'^/hexaglide/setpoint/'
-BASE_FRAME = 'hexaglide_base'
 
 
 class RedriveRefused(BagError):

@@ -23,11 +23,7 @@ from typing import Any, Optional
 from .bagio import BagError
 from .report_html import write_html
 from .report_single import make_plots, summarize, write_markdown
-# (names kept for the callers of the former single-module report)
-from .session_data import (DOF, ERR_DOF, EXPECTED, SLIDERS, STATE_ORDER, T_CMD, T_DIAG, T_ERR, T_FF,  # noqa: F401
-                           T_POSE, T_SP_POSE, T_SP_TRAJ, T_STATE, T_WRENCH, TIMING_STATUS, Joint, Limits, Session,
-                           computed_error, load_limits, load_session, matrix_to_rotvec, matrix_to_rpy,
-                           quat_to_matrix)
+from .session_data import Limits, Session, load_limits, load_session
 
 
 def _default_out(bags: list[Path]) -> Path:

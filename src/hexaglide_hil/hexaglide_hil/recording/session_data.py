@@ -14,6 +14,8 @@ from typing import Any, Optional
 
 import numpy as np
 
+from hexaglide_kinematics.rotations import matrix_to_rotvec, matrix_to_rpy, quat_to_matrix, rpy_to_matrix
+
 T_POSE = '/hexaglide/platform/pose'
 T_SP_TRAJ = '/hexaglide/setpoint/trajectory'
 T_SP_POSE = '/hexaglide/setpoint/pose'
@@ -54,37 +56,6 @@ ERR_DOF = ['x', 'y', 'z', 'rot_x', 'rot_y', 'rot_z']
 WRENCH_DOF = ['Fx', 'Fy', 'Fz', 'Mx', 'My', 'Mz']
 STATE_ORDER = ['NOT READY TO SWITCH ON', 'SWITCH ON DISABLED', 'READY TO SWITCH ON', 'SWITCHED ON',
                'OPERATION ENABLED', 'QUICK STOP ACTIVE', 'FAULT REACTION ACTIVE', 'FAULT']
-
-
-# ---------------------------------------------------------------------------------------------------------
-# rotations (same convention as hexaglide_kinematics.rotations: R = Rz(yaw) Ry(pitch) Rx(roll), q = x,y,z,w)
-# ---------------------------------------------------------------------------------------------------------
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, float)
-    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-300)
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
-
-
-def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
-    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
-    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
-    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
-    return np.stack([roll, pitch, yaw], -1)
-
-
-def matrix_to_rotvec(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle) of R, vectorized (angle < pi)."""
-    cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    ang = np.arccos(cos)
-    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    s = np.sin(ang)
-    scale = np.where(s > 1e-9, ang / np.where(s > 1e-9, 2 * s, 1.0), 0.5)
-    return v * scale[..., None]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -334,14 +305,6 @@ def _sea_clock(s: Session, t: float, kv: dict[str, str]) -> None:
         return
 
 
-def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-                     np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-                     np.stack([-sp, cp * sr, cp * cr], -1)], -2)
-
-
 def computed_error(setpoint: tuple[np.ndarray, np.ndarray], pose: tuple[np.ndarray, np.ndarray]
                    ) -> Optional[tuple[np.ndarray, np.ndarray]]:
     """Measured minus setpoint (interpolated to the measurement times), as the controller defines
@@ -354,7 +317,7 @@ def computed_error(setpoint: tuple[np.ndarray, np.ndarray], pose: tuple[np.ndarr
     tm, pm = tm[keep], pm[keep]
     sp = np.stack([np.interp(tm, ts, np.unwrap(ps[:, k]) if k >= 3 else ps[:, k]) for k in range(6)], -1)
     lin = pm[:, :3] - sp[:, :3]
-    rot = matrix_to_rotvec(_rpy_matrix(pm[:, 3:]) @ np.swapaxes(_rpy_matrix(sp[:, 3:]), -1, -2))
+    rot = matrix_to_rotvec(rpy_to_matrix(pm[:, 3:]) @ np.swapaxes(rpy_to_matrix(sp[:, 3:]), -1, -2))
     return tm, np.concatenate([lin, rot], -1)
 
 
