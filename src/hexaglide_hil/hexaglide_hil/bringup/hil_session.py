@@ -333,6 +333,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="re-drive the setpoints recorded in BAG (replay --redrive) instead of sea_state / sea_model")
     ap.add_argument("--can-channel", default="can0", help="SocketCAN interface of the rig (--rig)")
     ap.add_argument("--stats-json", default="", help="write the session's figures (timing, tracking, CPU) here")
+    ap.add_argument("--overlay", default="", metavar="YAML",
+                    help="identify's overlay.yaml: its controller.ros__parameters over session.controller_params")
     ap.add_argument("--drive-overrides", default=None,
                     help="YAML mapping merged over drives.yaml (default: session.drive_overrides)")
     args = ap.parse_args(argv)
@@ -341,6 +343,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"hil_session: configuration error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
+    if args.overlay:        # identify's overlay: the controller runs the identified payload, lead and belt
+        try:
+            data, _ = load_yaml(args.overlay)
+            cfg["controller_params"].update(Section(data, args.overlay).section("controller").section(
+                "ros__parameters").data)
+        except ConfigError as exc:
+            print(f"hil_session: --overlay: {exc}", file=sys.stderr)
+            return EXIT_CONFIG
     args.duration = cfg["duration"] if args.duration is None else args.duration
     args.mode = cfg["mode"] if args.mode is None else args.mode
     if args.duration <= 0:

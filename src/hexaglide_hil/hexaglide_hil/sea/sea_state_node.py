@@ -62,10 +62,11 @@ DEFAULTS: dict[str, Any] = {
     "jonswap": {"hs": 6.0, "tp": 10.0, "gamma": 0.0, "seed": 1, "depth": 320.0, "f_min": 0.0, "f_max": 0.0,
                 "n_components": 0},
     "csv": {"file": "", "angle_unit": "rad", "smoothing_window": 0.05, "scale": 1.0},
+    "identification": {"design": "", "seed": 1, "period": 10.0, "per_dof": 3, "force_limit": 1000.0},
 }
 #: description and range of every parameter (config/sea_state.yaml explains them at length; docs/sea_states.md)
 _DOC: dict[str, tuple[str, tuple[float, float] | None]] = {
-    "source": ("motion_law | regular | jonswap | csv", None),
+    "source": ("motion_law | regular | jonswap | csv | identification", None),
     "preset": ("config/sea_states/<name>.yaml whose keys replace the defaults ('' = none)", None),
     "rate_hz": ("[Hz] publish rate of the setpoint topics", (0.5, 2000.0)),
     "preview_horizon_s": ("[s] future points in each trajectory message up to this far ahead (0 = none)", (0.0, 5.0)),
@@ -110,10 +111,17 @@ _DOC: dict[str, tuple[str, tuple[float, float] | None]] = {
     "csv.angle_unit": ("rad | deg", None),
     "csv.smoothing_window": ("[s] Savitzky-Golay window for derivatives not in the file", None),
     "csv.scale": ("1: model scale; n > 1: full scale, Froude scaled 1:n", None),
+    "identification.design": ("excitation design file ('' = design at start-up from the seed; docs/identification.md)",
+                              None),
+    "identification.seed": ("seed of the excitation design", (0, 2**31 - 1)),
+    "identification.period": ("[s] period of the Fourier series (design at start-up)", (1.0, 3600.0)),
+    "identification.per_dof": ("harmonics per pose coordinate (design at start-up)", (1, 10)),
+    "identification.force_limit": ("[N] slider force the design keeps 70 % of (drives.yaml drives.max_force)",
+                                   (1.0, 1.0e6)),
 }
 #: keys describing the sea state itself (what a preset may replace)
 SEA_KEYS = ("source", "duration", "ramp_time", "ramp_out_time", "offset", "scale", "rao", "reference_point_offset",
-            "motion_law", "regular", "jonswap", "csv")
+            "motion_law", "regular", "jonswap", "csv", "identification")
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:

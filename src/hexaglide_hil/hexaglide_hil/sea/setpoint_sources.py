@@ -47,7 +47,7 @@ except Exception:  # pragma: no cover - configio is part of the skeleton; keep t
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 POSE_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
-SOURCES = ("motion_law", "regular", "jonswap", "csv")
+SOURCES = ("motion_law", "regular", "jonswap", "csv", "identification")
 
 __all__ = ["SetpointSource", "MotionLawSource", "WaveMotionSource", "CsvSource", "RAOTable", "MotionRefused",
            "FeasibilityReport", "check_feasibility", "ensure_feasible", "build_source", "regular_wave_source",
@@ -646,6 +646,9 @@ def build_source(spec: Mapping[str, Any], robot, where: str = "sea_state") -> Se
         except ValueError as exc:
             raise ConfigError(f"{where}: motion_law.name: {exc}") from None
         return MotionLawSource(law, duration, ramp, ramp_out)
+    if kind == "identification":        # the excitation for identification (identification_source.py)
+        from .identification_source import identification_source
+        return identification_source(sec, robot, base, duration, ramp, ramp_out, where)
     if kind == "csv":
         c = sec.section("csv", {})
         fname = c.string("file")

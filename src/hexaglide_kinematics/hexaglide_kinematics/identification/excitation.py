@@ -189,3 +189,57 @@ def scaled_condition(Y: np.ndarray) -> float:
         return math.inf
     s = np.linalg.svd(Y / norms, compute_uv=False)
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
+# ---------------------------------------------------------------------- design file
+def design_to_dict(design: Design) -> dict:
+    """The YAML form of a design (config/identification/excitation.yaml)."""
+    return {"excitation": {"seed": int(design.seed), "base_pose": np.asarray(design.base_pose).tolist(),
+                           "condition": float(design.condition),
+                           "limit_ratio": {k: float(v) for k, v in design.limit_ratio.items()},
+                           "trajectory": design.trajectory.to_dict()}}
+
+
+def design_from_dict(data: dict, where: str = "excitation") -> Design:
+    """Inverse of :func:`design_to_dict`; a missing key is a ValueError that names it."""
+    try:
+        ex = data["excitation"]
+        return Design(FourierTrajectory.from_dict(ex["trajectory"]), np.asarray(ex["base_pose"], float),
+                      float(ex["condition"]), dict(ex.get("limit_ratio", {})), int(ex["seed"]))
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"{where}: excitation.{exc.args[0] if exc.args else '?'}: missing or malformed key") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Design an excitation for the robot config and write it (``python -m
+    hexaglide_kinematics.identification.excitation --seed 1 --out config/identification/excitation.yaml``)."""
+    import argparse
+    import time
+
+    import yaml
+
+    from .. import load_robot
+    ap = argparse.ArgumentParser(prog="excitation", description=main.__doc__.split("\n")[0])
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--robot-config", default="")
+    ap.add_argument("--period", type=float, default=10.0)
+    ap.add_argument("--per-dof", type=int, default=3)
+    ap.add_argument("--force-limit", type=float, default=1000.0, help="[N] drives.yaml drives.max_force")
+    ap.add_argument("--out", default="", help="YAML file to write ('' = print)")
+    a = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    robot = load_robot(a.robot_config or None)
+    d = ExcitationDesigner(robot, period=a.period, per_dof=a.per_dof, force_limit=a.force_limit).design(a.seed)
+    text = yaml.safe_dump(design_to_dict(d), sort_keys=False, default_flow_style=None, width=118)
+    head = (f"# Identification excitation (hexaglide_kinematics.identification.excitation, seed {a.seed}, "
+            f"{time.perf_counter() - t0:.1f} s): scaled condition number {d.condition:.3f}\n")
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(head + text)
+    else:
+        print(head + text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

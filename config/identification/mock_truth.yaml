@@ -1,0 +1,1 @@
+../../src/hexaglide_hil/config/identification/mock_truth.yaml

@@ -1,0 +1,1 @@
+../src/hexaglide_hil/config/session_identification.yaml
