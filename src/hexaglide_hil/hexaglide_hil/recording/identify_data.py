@@ -108,7 +108,7 @@ def load(bag: str | Path, belt_stiffness: float, min_duration: float = 20.0, f_p
         s = load_session(bag, progress=False)
     except BagError as exc:
         raise IdentifyError(str(exc)) from None
-    missing = [t for t in REQUIRED if t in s.missing]
+    missing = [t for t in REQUIRED if t in s.missing or not s.topics.get(t, ("", 0))[1]]
     if missing or s.state is None or s.command is None or s.wrench is None:
         raise IdentifyError(f"{bag}: missing topics {', '.join(missing or list(REQUIRED))} (record a session with "
                             f"hil_session or the recorder running)")
@@ -137,9 +137,7 @@ def load(bag: str | Path, belt_stiffness: float, min_duration: float = 20.0, f_p
     k = belt_stiffness if belt_stiffness > 0 else np.inf
     xm_f, xmd_f, xmdd_f = smooth(resample(ts, lam + force / k))
     force_f, forced_f, forcedd_f = smooth(resample(ts, force))
-    # the belt stretch's rates (F-dot / k, F-ddot / k: < 1 % of the slider rates below 2 Hz) would carry the force
-    # noise into the accelerations: the carriage rates are the motor side's
-    lam_f, lamd_f, lamdd_f = xm_f - force_f / k, xmd_f, xmdd_f
+    lam_f, lamd_f, lamdd_f = xm_f - force_f / k, xmd_f - forced_f / k, xmdd_f - forcedd_f / k
     carriage = read_carriage(bag)
     if carriage is not None and use_carriage:
         # a carriage-side measurement: the mechanism (and the balance) move with the carriage, not with the

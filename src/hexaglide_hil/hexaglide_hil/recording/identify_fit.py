@@ -51,13 +51,28 @@ def _shifted(ser: Series, shift: float) -> np.ndarray:
     return lowpass(res, r["h"], r["f_pass"], r["f_stop"])[0][r["cut"]]
 
 
-def balance_shift(Yb: np.ndarray, ser: Series, span: float = 0.04, step: float = 0.002) -> float:
+class _parallel_filter:
+    """The series' low-pass applied along the grid to any (N, ...) array; ``keep`` drops its edge transients."""
+
+    def __init__(self, ser: Series, trim: float = 1.5):
+        from .identify_data import lowpass
+        self.lowpass, self.r = lowpass, ser.raw
+        n, m = ser.t.size, int(round(trim / ser.raw["h"]))
+        self.keep = np.zeros(n, dtype=bool)
+        self.keep[m:n - m] = True
+
+    def __call__(self, a: np.ndarray) -> np.ndarray:
+        flat = a.reshape(a.shape[0], -1)
+        return self.lowpass(flat, self.r["h"], self.r["f_pass"], self.r["f_stop"])[0].reshape(a.shape)[self.keep]
+
+
+def balance_shift(Yb: np.ndarray, ser: Series, keep: np.ndarray, span: float = 0.04, step: float = 0.002) -> float:
     """The time shift of the balance stamps that best fits a payload-only least squares (grid, parabolic refine)."""
     A = Yb[..., :10].reshape(-1, 10)
     shifts = np.arange(-span, span + 0.5 * step, step)
     cost = []
     for s in shifts:
-        y = _shifted(ser, s).reshape(-1)
+        y = _shifted(ser, s)[keep].reshape(-1)
         sol, *_ = np.linalg.lstsq(A, y, rcond=None)
         cost.append(float(np.sum((y - A @ sol) ** 2)))
     cost = np.asarray(cost)
@@ -75,15 +90,21 @@ def fit_parameters(robot, ser: Series, force_limit: float = 1000.0, use_balance:
     reg = Regressor(robot)
     pose, twist, accel = platform_states(robot, ser)
     tau_known, Y = reg.forces(pose, twist, accel, ser.lamd, ser.lamdd)
+    # the regressor is nonlinear in the (filtered) state: its products carry content above the pass band that the
+    # filtered measurements do not have, so it is filtered with the same low-pass (and both lose the new edges)
+    lp = _parallel_filter(ser)
+    tau_known, Y = lp(tau_known), lp(Y)
+    keep = lp.keep
     blocks = []
+    lamd, force = ser.lamd[keep], ser.force[keep]
     for i in range(6):
-        ok = (np.abs(ser.lamd[:, i]) > dead_velocity) & (np.abs(ser.force[:, i]) < FORCE_MARGIN * force_limit)
-        blocks.append(Block(f"slider_{i + 1}", Y[ok, i, :], ser.force[ok, i] - tau_known[ok, i]))
+        ok = (np.abs(lamd[:, i]) > dead_velocity) & (np.abs(force[:, i]) < FORCE_MARGIN * force_limit)
+        blocks.append(Block(f"slider_{i + 1}", Y[ok, i, :], force[ok, i] - tau_known[ok, i]))
     shift = math.nan
     if use_balance:
-        Yb = reg.balance(pose, twist, accel, "platform")
-        shift = balance_shift(Yb, ser)
-        w = _shifted(ser, shift)
+        Yb = lp(reg.balance(pose, twist, accel, "platform"))
+        shift = balance_shift(Yb, ser, keep)
+        w = _shifted(ser, shift)[keep]
         blocks.append(Block("balance_force", Yb[:, 0:3, :].reshape(-1, Y.shape[-1]), w[:, 0:3].reshape(-1)))
         blocks.append(Block("balance_moment", Yb[:, 3:6, :].reshape(-1, Y.shape[-1]), w[:, 3:6].reshape(-1)))
     if sum(b.y.size for b in blocks) < 10 * Y.shape[-1]:
@@ -93,9 +114,9 @@ def fit_parameters(robot, ser: Series, force_limit: float = 1000.0, use_balance:
     if not math.isfinite(est.condition) or est.condition > 1e4:
         raise IdentifyError(f"not exciting: the regressor of this session is rank deficient (condition number "
                             f"{est.condition:.3g}); run the identification excitation")
-    model = {"pose": pose, "tau_known": tau_known, "force_model": tau_known + Y @ est.pi}
+    model = {"t": ser.t[keep], "force": force, "tau_known": tau_known, "force_model": tau_known + Y @ est.pi}
     if use_balance:
-        model["wrench"] = _shifted(ser, shift)
+        model["wrench"] = w
         model["wrench_model"] = Yb @ est.pi
     return Fit(est, consistency(est.pi[:10]), shift, est.condition, est.rows, model)
 

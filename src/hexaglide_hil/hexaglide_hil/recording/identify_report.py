@@ -70,11 +70,11 @@ def write_report(res: dict, out: Path, plots: bool = True) -> Path:
         lines.append(f"| {k} | {est.rows[k]} | {v:.3g} |")
     if plots:
         m = fit.model
-        _plot(out / "forces.png", ser.t, ser.force, m["force_model"], [f"slider_{i + 1} [N]" for i in range(6)],
+        _plot(out / "forces.png", m["t"], m["force"], m["force_model"], [f"slider_{i + 1} [N]" for i in range(6)],
               "slider forces: measured motor force vs tau_known + Y pi")
         lines += ["", "![slider forces](forces.png)"]
         if "wrench" in m:
-            _plot(out / "balance.png", ser.t, m["wrench"], m["wrench_model"], WRENCH,
+            _plot(out / "balance.png", m["t"], m["wrench"], m["wrench_model"], WRENCH,
                   "balance wrench (platform axes, about the TCP): measured vs Y_b pi")
             lines += ["", "![balance wrench](balance.png)"]
     path = out / "report.md"
