@@ -5,7 +5,7 @@
 # and are Froude scaled by 1:scale. "0" means "automatic / not set" where noted (ROS parameters cannot be null).
 sea_state:
   ros__parameters:
-    source: jonswap            # motion_law | regular | jonswap | csv
+    source: jonswap            # motion_law | regular | jonswap | csv | identification
     preset: ""                 # optional config/sea_states/<name>.yaml: its keys replace the defaults below;
                                # parameters given with non-default values still win over the preset
     rate_hz: 100.0             # publish rate of /hexaglide/setpoint/trajectory and /pose [Hz]
@@ -57,3 +57,9 @@ sea_state:
       angle_unit: rad          # rad | deg
       smoothing_window: 0.05   # [s] Savitzky-Golay window for derivatives not given in the file
       scale: 1.0               # 1: the file is model scale; n > 1: full scale, Froude scaled 1:n
+    identification:            # the excitation for `identify` (docs/identification.md)
+      design: ""               # design file, e.g. identification/excitation.yaml ("": design at start-up from the seed)
+      seed: 1                  # seed of the design at start-up
+      period: 10.0             # [s] period of the Fourier series (design at start-up)
+      per_dof: 3               # harmonics per pose coordinate (design at start-up)
+      force_limit: 1000.0      # [N] drives.yaml drives.max_force; the design keeps 70 % of it
