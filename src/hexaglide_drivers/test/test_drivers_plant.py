@@ -108,3 +108,32 @@ def test_obsolete_mechanism_refresh_key_warns():
     with pytest.warns(FutureWarning, match="mechanism_refresh is obsolete"):
         plant, _ = _plant(mechanism_refresh=0.02)
     assert plant.full
+
+
+def test_plant_kernel_runs_as_plain_python_with_the_same_result(tmp_path):
+    """NUMBA_DISABLE_JIT=1: the plant's step kernel is the same source as plain Python (agreement to 1e-12)."""
+    import os
+    import subprocess
+    import sys
+    code = """
+import sys
+import numpy as np
+from hexaglide_kinematics import load_robot
+from hexaglide_drivers.config import load_drive_config
+from hexaglide_drivers.plant import PlantParams, SliderPlant
+p = SliderPlant(PlantParams.from_config(load_drive_config()), load_robot())
+for k in range(5):
+    p.step(0.004, np.tile(p.xm, (4, 1)) + 0.002, np.zeros((4, 6)), np.zeros(6), np.zeros(6), np.ones(6, bool))
+np.save(sys.argv[1], np.concatenate([p.lam, p.lamd, p.xm, p.vm, p.force, p.tau, p.pose, p.twist, p.accel]))
+"""
+    from pathlib import Path
+    src = Path(__file__).resolve().parents[2]                        # src/: this tree's packages, not an install
+    path = os.pathsep.join([str(src / "hexaglide_kinematics"), str(src / "hexaglide_drivers"),
+                            os.environ.get("PYTHONPATH", "")])
+    outs = []
+    for name, extra in (("compiled", {}), ("python", {"NUMBA_DISABLE_JIT": "1"})):
+        out = tmp_path / f"{name}.npy"
+        subprocess.run([sys.executable, "-c", code, str(out)], env=dict(os.environ, PYTHONPATH=path, **extra),
+                       check=True, timeout=600)
+        outs.append(np.load(out))
+    np.testing.assert_allclose(outs[0], outs[1], rtol=1e-12, atol=1e-12)

@@ -50,6 +50,12 @@ with np.errstate(all="ignore"):
     single = [robot.inverse_dynamics(P[i], T[i], A[i], wrench=W[i]) for i in range(0, 1000, 50)]
     out["tau_single"] = np.array(single)
     out["check_single"] = np.array([robot.check(P[i]).ok for i in range(0, 1000, 50)])
+from hexaglide_kinematics.study_engine import run_study
+from hexaglide_kinematics.study_laws import LAWS, StudySpec
+res = run_study(robot, StudySpec(ny=1, nz=3, samples_per_period=8), LAWS[2:4])   # the design-study kernel
+for lr in res.laws:
+    for k, v in list(lr.red.absmax.items()) + list(lr.red.worst_margin.items()):
+        out[f"study{lr.law.number}.{k}"] = v
 np.savez(sys.argv[1], **out)
 """
 
@@ -70,7 +76,8 @@ def _env(**extra) -> dict:
 
 
 def test_plain_python_path_equals_compiled_path_on_1000_poses(tmp_path):
-    """NUMBA_DISABLE_JIT=1 runs the same kernel source as plain Python: every result agrees to 1e-12."""
+    """NUMBA_DISABLE_JIT=1 runs the same kernel source as plain Python: every result agrees to 1e-12 (the design
+    study's kernel on a small grid as well)."""
     compiled = _run(tmp_path, "compiled", _env())
     python = _run(tmp_path, "python", _env(NUMBA_DISABLE_JIT="1"))
     assert bool(compiled.pop("compiled")) and not bool(python.pop("compiled"))
