@@ -36,20 +36,15 @@ from hexaglide_hil.control.controller import Controller  # noqa: E402
 from hexaglide_hil.control.controller_config import ControllerConfig  # noqa: E402
 from hexaglide_hil.control.supervisor import Setpoint  # noqa: E402
 from hexaglide_kinematics import load_robot  # noqa: E402
+from hexaglide_hil.sea.motion_laws import thesis_law  # noqa: E402
 
 W = 2 * np.pi * 0.7
 DT = 0.004
 
 
 def law1(robot, t, amp=0.5):
-    t = np.atleast_1d(t)
-    p = np.tile(robot.home_pose, (t.shape[0], 1))
-    tw = np.zeros_like(p)
-    ac = np.zeros_like(p)
-    p[:, 0] = amp * np.sin(W * t)
-    tw[:, 0] = amp * W * np.cos(W * t)
-    ac[:, 0] = -amp * W * W * np.sin(W * t)
-    return p, tw, ac
+    """Thesis motion law 1 (Table 2-3) with x amplitude ``amp``: pose, twist, acceleration (K, 6)."""
+    return thesis_law("law1", robot.home_pose, amplitude=amp).sample(np.atleast_1d(np.asarray(t, dtype=float)))
 
 
 def pct(a):

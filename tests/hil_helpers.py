@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 
+from hexaglide_hil.sea.motion_laws import thesis_law
 from rosproc import params, wait_for
 
 W = 2 * np.pi * 0.7
@@ -16,14 +17,8 @@ TEST_NODE = "hexaglide_test_probe"          # the in-test node (RosTestNode) tha
 
 
 def law1(robot, t, amp):
-    t = np.atleast_1d(t)
-    p = np.tile(robot.home_pose, (t.shape[0], 1))
-    tw = np.zeros_like(p)
-    ac = np.zeros_like(p)
-    p[:, 0] = amp * np.sin(W * t)
-    tw[:, 0] = amp * W * np.cos(W * t)
-    ac[:, 0] = -amp * W * W * np.sin(W * t)
-    return p, tw, ac
+    """Thesis motion law 1 (Table 2-3) with x amplitude ``amp``: pose, twist, acceleration (K, 6)."""
+    return thesis_law("law1", robot.home_pose, amplitude=amp).sample(np.atleast_1d(np.asarray(t, dtype=float)))
 
 
 class SetpointStream:

@@ -37,6 +37,7 @@ from std_srvs.srv import Trigger
 from hexaglide_kinematics import names
 from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
 
+from .bus_params import BUS_PARAMS
 from .config import SLIDER_NAMES, load_drive_config, parse_overrides
 from .master import NMT_NAMES, CycleCommand, CycleFeedback, DriveMaster
 
@@ -44,11 +45,7 @@ NODE = "canopen_driver"
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NMT_RESET_NODE = 0x81            # CiA 301 NMT command specifier "reset node"
 PARAMS = (
-    Param("config", "", "drive configuration file (default: the installed config/drives.yaml)"),
-    Param("interface", "", "CAN interface override: socketcan | udp_multicast | remote | virtual ('' = drives.yaml)"),
-    Param("channel", "", "CAN channel override ('' = drives.yaml)"),
-    Param("port", 0, "hub TCP port (remote) or multicast UDP port (udp_multicast); 0 = drives.yaml", (0, 65535)),
-    Param("overrides", "", "YAML mapping deep-merged over drives.yaml, e.g. '{cycle: {period: 0.01}}'"),
+    *BUS_PARAMS,
     Param("autostart", True, "configure and activate at start-up (else: through the lifecycle services)"),
     Param("jog_velocity", 0.05, "[m/s] ramp speed towards ~/command targets", (1e-4, 1.0), read_only=False),
     Param("joint_state_rate", 50.0, "[Hz] joint_states", (0.1, 1000.0)),

@@ -30,6 +30,7 @@ from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import (DEFAULT_NAMESPACE, Param, declare_params, reject_unless, run_node,
                                           yaml_defaults)
 
+from .bus_params import BUS_PARAMS
 from .config import SLIDER_NAMES, load_drive_config, parse_overrides
 from .mock_core import COMMAND_WIDTH, SNAPSHOT_SIZE, mock_layout, unpack_snapshot
 from .mock_drives import FAULT_KINDS
@@ -38,11 +39,7 @@ from .rt_process import RtChild
 
 NODE = "mock_drives"
 PARAMS = (
-    Param("config", "", "drive configuration file (default: the installed config/drives.yaml)"),
-    Param("interface", "", "CAN interface override: socketcan | udp_multicast | remote | virtual ('' = drives.yaml)"),
-    Param("channel", "", "CAN channel override ('' = drives.yaml)"),
-    Param("port", 0, "hub TCP port (remote) or multicast UDP port (udp_multicast); 0 = drives.yaml", (0, 65535)),
-    Param("overrides", "", "YAML mapping deep-merged over drives.yaml, e.g. '{cycle: {period: 0.01}}'"),
+    *BUS_PARAMS,
     Param("mechanism", "", "plant model override: full | rigid ('' = drives.yaml mock.mechanism)"),
     Param("aero_model", "none", "rotor load on the payload", choices=("none", "rotor_thrust")),
     Param("aero_params", "{}", "JSON parameters of the aero model"),

@@ -7,6 +7,7 @@ import numpy as np
 from hexaglide_drivers.cycle import CycleFeedback
 
 from hexaglide_hil.control.supervisor import BASE_FRAME, Setpoint
+from hexaglide_hil.sea.motion_laws import thesis_law
 
 DT = 0.004
 W = 2 * np.pi * 0.7
@@ -26,15 +27,8 @@ def feedback(lam, homed=True, enabled=True, faults=()):
 
 
 def law1(robot, t, amp=0.5):
-    """Thesis motion law 1: x = amp sin(2 pi 0.7 t) (Table 2-3), pose/twist/accel (K, 6)."""
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    p = np.tile(robot.home_pose, (t.shape[0], 1))
-    tw = np.zeros_like(p)
-    ac = np.zeros_like(p)
-    p[:, 0] = amp * np.sin(W * t)
-    tw[:, 0] = amp * W * np.cos(W * t)
-    ac[:, 0] = -amp * W * W * np.sin(W * t)
-    return p, tw, ac
+    """Thesis motion law 1 (Table 2-3) with x amplitude ``amp``: pose, twist, acceleration (K, 6)."""
+    return thesis_law("law1", robot.home_pose, amplitude=amp).sample(np.atleast_1d(np.asarray(t, dtype=float)))
 
 
 def law_setpoint(robot, now, t0, n=5, step=0.01, amp=0.5, frame=BASE_FRAME):
