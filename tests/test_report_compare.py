@@ -48,7 +48,8 @@ def compared(tmp_path_factory):
                 mgr.stop_all()
     finally:
         release_domain(dom)
-    from hexaglide_hil.recording.report import load_limits, load_session, unique_labels
+    from hexaglide_hil.recording.report import unique_labels
+    from hexaglide_hil.recording.session_data import load_limits, load_session
     from hexaglide_hil.recording.report_compare import compare_metrics
     sessions = [load_session(a, False), load_session(b, False)]
     unique_labels(sessions)

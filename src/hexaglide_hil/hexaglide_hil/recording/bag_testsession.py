@@ -34,7 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from .report import SLIDERS
+from .session_data import SLIDERS
 
 CYCLE_TOPICS = {
     '/hexaglide/setpoint/trajectory': MultiDOFJointTrajectory,
