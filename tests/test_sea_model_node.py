@@ -15,6 +15,7 @@ import time
 import numpy as np
 import pytest
 
+from hexaglide_kinematics import names
 from rosproc import RosTestNode, params, wait_for
 
 pytestmark = [pytest.mark.ros]
@@ -68,14 +69,15 @@ class IdealRobot:
                                                           acc[None]))
             self.pub_pose.publish(self.spm.make_pose_stamped(ns, "hexaglide_base", pose))
             a = self.aero.wrench(pose, twist, now - self.t0)
-            w = self.robot.balance_wrench(pose, twist, acc, aero_wrench=a)
+            # as the balance measures it: about the TCP in the platform frame (the mock drives' default)
+            w = self.robot.balance_wrench(pose, twist, acc, aero_wrench=a, frame="platform")
             if self.nan_burst > 0:
                 w = w * np.nan
                 self.nan_burst -= 1
             self.true_aero.append((ns, a))
             m = self.WrenchStamped()
             m.header.stamp = self.spm.ns_to_stamp(ns)
-            m.header.frame_id = "hexaglide_base"
+            m.header.frame_id = names.PLATFORM_FRAME
             f, t = m.wrench.force, m.wrench.torque
             f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
             self.pub_w.publish(m)
