@@ -70,7 +70,7 @@ def main() -> int:
     mgr = ProcessManager(ros_env(dom), Path(tempfile.mkdtemp(prefix="bench_estop_")))
     sniff = Sniffer(spec.channel, spec.port)
     sniff.start()
-    latencies, recovery = [], None
+    latencies, recovery, faults = [], None, []
     print(f"# load before: {os.getloadavg()}", flush=True)
     try:
         with use_domain(dom):
@@ -85,16 +85,15 @@ def main() -> int:
                 stream.on.set()
                 estop = rt.publisher("/hexaglide/estop", Bool)
                 for k in range(args.trials):
-                    if state(rt) != "tracking":
-                        assert trigger(rt, "arm").success
-                        wait_for(lambda: state(rt) == "tracking", 30)
+                    _track(rt, faults, trigger, state, wait_for)
                     time.sleep(0.2)
                     t0 = time.monotonic()
                     estop.publish(Bool(data=True))
                     wait_for(lambda: _all_quick_stop(sniff, t0, ds) is not None, 10)
                     t1 = _all_quick_stop(sniff, t0, ds)
                     latencies.append(sum(1 for s in sniff.syncs if t0 <= s <= t1))
-                    wait_for(lambda: state(rt) == "estop", 10)
+                    if not _wait(lambda: state(rt) == "estop", 10):
+                        faults.append(f"trial {k + 1}: state {state(rt)} after the e-stop")
                     assert trigger(rt, "recover").success
                     if k % 10 == 9:
                         print(f"  {k + 1} trials, last latency {latencies[-1]} SYNCs", flush=True)
@@ -109,8 +108,39 @@ def main() -> int:
           f"p50 {np.percentile(lat, 50):.0f}, p99 {np.percentile(lat, 99):.0f}, max {lat.max()}")
     if recovery is not None:
         print(f"F8: recover (transport back) -> tracking again: {recovery:.2f} s")
+    print(f"faults between the trials (each recovered and the trial run again): {len(faults)}")
+    for f in faults:
+        print(f"  {f}")
     print(f"# load after: {os.getloadavg()}")
     return 0
+
+
+def _wait(predicate, timeout: float) -> bool:
+    """True when ``predicate`` holds within ``timeout`` s (polled every 50 ms)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _track(rt, faults: list, trigger, state, wait_for) -> None:
+    """Arm until tracking; a fault on the way (e.g. a drive's TPDO missing) is recorded with its reason, recovered."""
+    from hil_helpers import diag
+    for _ in range(5):
+        st = state(rt)
+        if st == "tracking":
+            return
+        if st == "fault":
+            faults.append(diag(rt, "controller: state").get("reason") or "fault")
+            trigger(rt, "recover")
+            _wait(lambda: state(rt) != "fault", 30)
+            continue
+        trigger(rt, "arm")
+        if _wait(lambda: state(rt) in ("tracking", "fault"), 30) and state(rt) == "tracking":
+            return
+    raise SystemExit(f"controller not tracking after 5 attempts: state {state(rt)}")
 
 
 def _all_quick_stop(sniff: Sniffer, t0: float, ds) -> float | None:

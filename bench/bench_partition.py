@@ -37,7 +37,8 @@ def main() -> int:
     from netlab import NetLab
     from rosproc import ProcessManager, RosTestNode, installed_executable, params, udp_port, wait_for
 
-    mgr = ProcessManager(rosproc.ros_env(rosproc.allocate_domain()), Path(tempfile.mkdtemp(prefix="bench_f9_")))
+    dom = rosproc.allocate_domain()
+    mgr = ProcessManager(rosproc.ros_env(dom), Path(tempfile.mkdtemp(prefix="bench_f9_")))
 
     def start(host, pkg: str, exe: str, **values):
         cmd = [*host.prefix, str(installed_executable(pkg, exe)), "--ros-args", *params(**values)]
@@ -55,7 +56,7 @@ def main() -> int:
                 "mock drives up", timeout=60)
             start(rig, "hexaglide_hil", "controller", **{f"bus_{k}": v for k, v in bus.items()})
             start(tunnel, "hexaglide_hil", "sea_state", duration=args.seconds + 120.0, ramp_time=2.0)
-            with RosTestNode(netns_pid=rig.pid, discovery_range="SUBNET") as rt:
+            with rosproc.use_domain(dom), RosTestNode(netns_pid=rig.pid, discovery_range="SUBNET") as rt:
                 rt.subscribe_collect("/diagnostics", DiagnosticArray)
                 wait_for(lambda: diag(rt, "controller: state").get("homed") == "True", 90)
                 assert trigger(rt, "arm").success
@@ -81,6 +82,7 @@ def main() -> int:
                       "(DDS rediscovery + soft start)")
     finally:
         mgr.stop_all()
+        rosproc.release_domain(dom)
     print(f"# load after: {os.getloadavg()}")
     return 0
 
