@@ -3,15 +3,17 @@ import yaml
 
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import find_config
-from hexaglide_hil.sea.sea_state_node import DEFAULTS, SEA_KEYS, deep_merge, _flatten
-from hexaglide_hil.sea.setpoint_sources import build_source, check_feasibility
+from hexaglide_kinematics.ros_node import flatten
+from hexaglide_hil.sea.feasibility import check_feasibility
+from hexaglide_hil.sea.sea_state_node import DEFAULTS, SEA_KEYS, deep_merge
+from hexaglide_hil.sea.setpoint_sources import build_source
 
 
 def test_config_file_equals_embedded_defaults():
     with open(find_config("sea_state.yaml")) as fh:
         data = yaml.safe_load(fh)
     params = data["sea_state"]["ros__parameters"]
-    assert _flatten(params) == _flatten(DEFAULTS)
+    assert flatten(params) == flatten(DEFAULTS)
 
 
 def test_embedded_default_sea_state_fits_the_workspace():
@@ -46,7 +48,7 @@ def test_preset_precedence_defaults_preset_then_given_parameters():
 
 def test_controller_limits_follow_the_controller_config(tmp_path):
     import numpy as np
-    from hexaglide_hil.sea.setpoint_sources import controller_limits
+    from hexaglide_hil.sea.feasibility import controller_limits
     robot = load_robot()
     v, a, where = controller_limits(robot)                 # the repository's config/controller.yaml
     assert np.all(v <= robot.v_max) and np.all(a <= robot.a_max) and "controller.yaml" in where

@@ -1,4 +1,5 @@
-"""hexaglide_hil.sea.setpoint_sources: RAO application, ramps, Froude scaling, lever arm, CSV playback, refusal."""
+"""hexaglide_hil.sea setpoint sources (setpoint_sources, wave_source, csv_source, feasibility): RAO application,
+ramps, Froude scaling, lever arm, CSV playback, refusal."""
 import math
 from dataclasses import replace
 
@@ -9,9 +10,10 @@ from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
 from hexaglide_hil.sea import waves
 from hexaglide_hil.sea.motion_laws import thesis_law
-from hexaglide_hil.sea.setpoint_sources import (CsvSource, MotionLawSource, MotionRefused, RAOTable, WaveMotionSource,
-                                            build_source, check_feasibility, ensure_feasible, jonswap_source,
-                                            regular_wave_source, savgol_derivatives)
+from hexaglide_hil.sea.csv_source import CsvSource, savgol_derivatives
+from hexaglide_hil.sea.feasibility import MotionRefused, check_feasibility, ensure_feasible
+from hexaglide_hil.sea.setpoint_sources import MotionLawSource, build_source
+from hexaglide_hil.sea.wave_source import RAOTable, WaveMotionSource, jonswap_source, regular_wave_source
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ drives (hexaglide_kinematics.identification.excitation; docs/identification.md).
 The trajectory is either read from a design file (``identification.design``, e.g. config/identification/
 excitation.yaml written by ``python -m hexaglide_kinematics.identification.excitation``) or designed at start-up
 from ``identification.seed`` (a few seconds). Like every source it starts and ends at rest through the cosine
-ramps (soft start) and the whole motion is checked against the limits before it starts (setpoint_sources.py).
+ramps (soft start) and the whole motion is checked against the limits before it starts (feasibility.py).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import numpy as np
 from hexaglide_kinematics.configio import ConfigError, load_yaml
 from hexaglide_kinematics.identification.excitation import Design, ExcitationDesigner, design_from_dict
 
-from .setpoint_sources import SetpointSource
+from .source_base import SetpointSource
 
 
 class IdentificationSource(SetpointSource):

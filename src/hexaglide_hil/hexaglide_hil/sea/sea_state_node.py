@@ -39,10 +39,13 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics import names
 from hexaglide_kinematics.configio import ConfigError, deep_merge
-from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
+from hexaglide_kinematics.ros_node import (Param, declare_params, flatten, reject_unless, run_node, unflatten,
+                                          yaml_defaults)
 
 from ..setpoint_msgs import BASE_FRAME, make_pose_stamped, make_trajectory
-from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
+from .feasibility import MotionRefused, controller_limits, ensure_feasible
+from .setpoint_sources import build_source
+from .source_base import SetpointSource
 
 EXIT_REFUSED = 2
 EXIT_CONFIG = 3
@@ -124,20 +127,10 @@ SEA_KEYS = ("source", "duration", "ramp_time", "ramp_out_time", "offset", "scale
             "motion_law", "regular", "jonswap", "csv", "identification")
 
 
-def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def _given(cfg: dict) -> dict[str, Any]:
     """Sea-state parameters whose values differ from the embedded defaults (flattened, dotted keys)."""
-    flat_def = _flatten(DEFAULTS)
-    return {k: v for k, v in _flatten({k: cfg[k] for k in SEA_KEYS}).items() if v != flat_def.get(k)}
+    flat_def = flatten(DEFAULTS)
+    return {k: v for k, v in flatten({k: cfg[k] for k in SEA_KEYS}).items() if v != flat_def.get(k)}
 
 
 def sea_spec(cfg: dict, preset: dict | None = None, where: str = "preset") -> dict:
@@ -152,7 +145,7 @@ def sea_spec(cfg: dict, preset: dict | None = None, where: str = "preset") -> di
     return deep_merge(merged, SeaStateNode._nest(_given(cfg)))
 
 
-PARAMS = tuple(Param(name, default, *_DOC[name]) for name, default in _flatten(DEFAULTS).items())
+PARAMS = tuple(Param(name, default, *_DOC[name]) for name, default in flatten(DEFAULTS).items())
 NODE = "sea_state"
 
 
@@ -183,14 +176,9 @@ class SeaStateNode(Node):
     # ------------------------------------------------------------------ setup
     @staticmethod
     def _nest(flat: dict[str, Any]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for name, v in flat.items():
-            parts = name.split(".")
-            d = out
-            for part in parts[:-1]:
-                d = d.setdefault(part, {})
-            d[parts[-1]] = list(v) if isinstance(v, (list, tuple)) or hasattr(v, "tolist") else v
-        return out
+        """Dotted parameters -> nested spec; array values (tuples, array.array) as lists."""
+        return unflatten({k: list(v) if isinstance(v, (list, tuple)) or hasattr(v, "tolist") else v
+                          for k, v in flat.items()})
 
     def _setup(self) -> None:
         from hexaglide_kinematics import load_robot
