@@ -413,15 +413,12 @@ def run_study(robot, spec: StudySpec, laws: Sequence[MotionLaw] = LAWS, *, chunk
         results.append(LawResult(law, lc, t_all, red, spec.frequency, n_evaluated_poses=len(canon) * n_t))
     margin_names = list(results[0].red.worst_margin.keys()) if results else []
     info = {
-        "name": getattr(robot, "name", ""), "source": getattr(robot, "source", ""),
-        "mass_set": getattr(robot, "mass_set", ""),
-        "payload_mass": float(getattr(getattr(robot, "payload", None), "mass", float("nan"))),
+        "name": robot.name, "source": robot.source, "mass_set": robot.mass_set,
+        "payload_mass": float(robot.payload.mass),
         "home_pose": [float(v) for v in np.asarray(robot.home_pose)],
     }
-    res = StudyResult(spec, results, info, time.perf_counter() - t0, periodic_shortcut, exclude_limit_violations,
-                      margin_names)
-    res.symmetry_used = bool(use_sym)
-    return res
+    return StudyResult(spec, results, info, time.perf_counter() - t0, periodic_shortcut, exclude_limit_violations,
+                       margin_names, symmetry_used=bool(use_sym))
 
 
 def run_case_loop(robot, law: MotionLaw, offset: np.ndarray, amplitude: float, frequency: float,

@@ -81,7 +81,7 @@ def build_report(res: StudyResult, actuator_rows: list[dict] | None = None, actu
                            "gamma_deg": math.degrees(spec.amplitudes[5])},
             "periods": spec.periods, "samples_per_period": spec.samples_per_period,
             "periodic_shortcut": res.periodic_shortcut,
-            "mirror_symmetry_used": getattr(res, "symmetry_used", False),
+            "mirror_symmetry_used": res.symmetry_used,
             "exclude_limit_violations": ex,
             "laws": [lr.law.label for lr in res.laws],
             "cases": res.n_cases,

@@ -1,8 +1,6 @@
 """visualization_msgs/MarkerArray of the Hexaglide for Foxglove/RViz: rails, sliders, legs, platform and payload."""
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
@@ -11,6 +9,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hexaglide_kinematics import rotations as rot
 from hexaglide_kinematics.names import BASE_FRAME
+from hexaglide_kinematics.robot import Robot
 
 
 
@@ -41,7 +40,7 @@ def _marker(stamp, ns: str, mid: int, mtype: int, color: ColorRGBA, scale=(0.01,
     return m
 
 
-def robot_markers(robot: Any, lam: np.ndarray, pose: np.ndarray, stamp) -> MarkerArray:
+def robot_markers(robot: Robot, lam: np.ndarray, pose: np.ndarray, stamp) -> MarkerArray:
     """Markers of the robot at slider positions ``lam`` and platform pose ``pose`` (FK of ``lam``)."""
     lam = np.asarray(lam, dtype=float)
     pose = np.asarray(pose, dtype=float)
@@ -74,7 +73,7 @@ def robot_markers(robot: Any, lam: np.ndarray, pose: np.ndarray, stamp) -> Marke
     tcp.pose.position = _pt(p)
     arr.markers.append(tcp)
 
-    for k, body in enumerate(getattr(robot, "payload_bodies", ()) or ()):
+    for k, body in enumerate(robot.payload_bodies):
         # the uniform box with the body's mass and principal inertia (a^2 = 6 (Iy + Iz - Ix) / m, ...)
         m_b = float(body.mass)
         if m_b <= 0.0:

@@ -343,7 +343,7 @@ def load_limits(config: Optional[str] = None, force_limit: Optional[float] = Non
         robot = load_robot(config) if config else load_robot()
         lim.lam_min, lim.lam_max = np.asarray(robot.lam_min), np.asarray(robot.lam_max)
         lim.v_max = np.asarray(robot.v_max)
-        lim.source = str(getattr(robot, 'source', config or 'hexaglide.yaml'))
+        lim.source = robot.source
     except Exception as exc:  # noqa: BLE001 - report still runs without a model, and says so
         lim.source = f'robot model not loaded ({exc})'
     if force_limit:
