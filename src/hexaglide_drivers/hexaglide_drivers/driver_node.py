@@ -37,9 +37,10 @@ from std_srvs.srv import Trigger
 from hexaglide_kinematics import names
 from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
 
+from . import cia301 as co
 from .bus_params import BUS_PARAMS
 from .config import SLIDER_NAMES, load_drive_config, parse_overrides
-from .master import NMT_NAMES, CycleCommand, CycleFeedback, DriveMaster
+from .master import CycleCommand, CycleFeedback, DriveMaster
 
 NODE = "canopen_driver"
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -343,7 +344,7 @@ class CanopenDriverNode(LifecycleNode):
         m = self.master
         for k, pub in enumerate(self.pub_nmt):
             st = m.axes[k].hb_state if m is not None else None
-            text = "UNKNOWN" if st is None else NMT_NAMES.get(st, f"0x{st:02X}")
+            text = "UNKNOWN" if st is None else co.NMT_STATE_NAMES.get(st, f"0x{st:02X}")
             if text != self._nmt_sent[k]:
                 self._nmt_sent[k] = text
                 pub.publish(String(data=text))

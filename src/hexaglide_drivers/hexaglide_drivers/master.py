@@ -12,6 +12,11 @@ The controlword of every drive is sequenced inside that cycle, so a fault seen o
 command into the RPDOs of all six before the same SYNC (synchronized halt). Outside ``run`` the drives are
 configured and sequenced over SDO (:mod:`hexaglide_drivers.sdo_setup`), with a service thread for the master
 heartbeat, the heartbeat consumer and node guarding (drives without a heartbeat producer).
+
+The master keeps the bus, the loop and the state-change API; the objects with state of their own live beside it:
+the process image (``process_image.py``), the CiA 402 sequencer (``sequencer.py``), the latched faults, the halt
+latch and the cycle's checks (``supervision.py``), the last valid command and its limits (``command_gate.py``),
+error control (``error_control.py``) and the SYNC clock (``cycle_clock.py``).
 """
 from __future__ import annotations
 
@@ -24,9 +29,9 @@ import can
 import canopen
 import numpy as np
 
-from . import cia301 as co
 from . import cia402 as ds
 from .budget import BusBudget, BusBudgetError, bus_budget, check_budget  # noqa: F401  (BusBudgetError re-exported)
+from .command_gate import CommandGate
 from .config import DriveConfig
 from .cycle import CycleCommand, CycleFeedback, CycleTiming, DriveError
 from .cycle_clock import CycleClock
@@ -35,15 +40,13 @@ from .error_control import DriveLink, ErrorControl
 from .process_image import ProcessImage
 from .sdo_setup import DriveSetup, SdoAccess
 from .sequencer import Sequencer
+from .supervision import Supervision
 from .transport import open_bus
 
 log = logging.getLogger("hexaglide_drivers.master")
 
 __all__ = ["DriveMaster", "CycleFeedback", "CycleCommand", "BusBudgetError", "DriveError", "CycleTiming"]
 
-NMT_OPERATIONAL = co.NMT_OPERATIONAL
-NMT_PRE_OPERATIONAL = co.NMT_PRE_OPERATIONAL
-NMT_NAMES = co.NMT_STATE_NAMES
 NOTIFIER_CYCLE = 0.05          # [s] canopen notifier poll: bounds how long pausing it for run() takes
 SHUTDOWN_SDO_TIMEOUT = 0.3     # [s] per SDO transfer during shutdown (a silent drive costs at most ~2x this)
 
@@ -74,9 +77,11 @@ class DriveMaster:
         self.sdo = SdoAccess(self.nodes, self.names, cfg.node_ids)
         self.setup = DriveSetup(cfg, self.nodes, self.sdo)
         self.axes = [DriveLink(name, nid, len(cfg.tpdo)) for name, nid in zip(self.names, cfg.node_ids)]
-        self._lock = threading.RLock()
         self.image = ProcessImage(cfg, self.axes)    # TPDO values in, RPDO values out (drive units)
-        self.errors = ErrorControl(cfg, self.bus, self.network, self.axes, self._add_fault, self._bus_failed)
+        self.supervision = Supervision(cfg)          # latched faults, halt latch, the cycle's checks
+        self.gate = CommandGate(cfg, self.names)     # the last valid command, its way into the RPDOs
+        self.errors = ErrorControl(cfg, self.bus, self.network, self.axes, self.supervision.add_fault,
+                                   self._bus_failed)
         self._qso = np.full(self.n, cfg.quick_stop_option)   # the quick stop option each drive holds
         # --- state
         self.configured = False
@@ -84,19 +89,8 @@ class DriveMaster:
         self._running = False
         self._cycle = 0
         self.seq = Sequencer()                # target state and request of the cycle's CiA 402 sequencing
-        self._halted = False
-        self._halt_reason = ""
-        self._halt_cycle = -1
-        self._halt_request: str | None = None
-        self._faults: dict[str, str] = {}     # key -> text (latched until recover)
         self._cycle_event = threading.Event()
-        z = np.zeros(self.n)
-        self._cmd_pos = z.copy()
-        self._cmd_vel = z.copy()
-        self._cmd_force = z.copy()
-        self._have_cmd = False
         self.last_feedback: CycleFeedback | None = None
-        self.halt_log: list[dict] = []        # every synchronized halt: cycle, reason, commanded controlwords
         self.realtime = False                 # the last run() got SCHED_FIFO
         self.lead_ns = 0                      # current compute lead before the SYNC deadline [ns]
         self.bus_error = ""                   # the last send/receive error of the transport ('' = healthy)
@@ -135,18 +129,14 @@ class DriveMaster:
     def _bus_failed(self, why: str) -> None:
         if not self.bus_error:
             self.bus_error = why
-        self._add_fault("bus", f"CAN transport failed ({why})")
+        self.supervision.add_fault("bus", f"CAN transport failed ({why})")
 
     # ------------------------------------------------------------------ heartbeats
     def _service_loop(self) -> None:
         tick = min(self.cfg.master_heartbeat_period, self.cfg.heartbeat_period / 4.0, 0.025)
         while not self._service_stop.wait(tick):
             if not self._running:                 # while running, the cycle does this itself
-                self._heartbeat_tick(time.monotonic())
-
-    def _heartbeat_tick(self, now: float) -> None:
-        """Error control (heartbeat, node guarding, the drives' watch) - the service thread or the cycle."""
-        self.errors.tick(now, self.configured)
+                self.errors.tick(time.monotonic(), self.configured)   # heartbeat, guarding, the drives' watch
 
     @property
     def lost_detected_at(self) -> float | None:
@@ -157,12 +147,6 @@ class DriveMaster:
     def lost_last_heartbeat(self) -> float | None:
         """... and the time of that drive's last heartbeat / guarding answer."""
         return self.errors.lost_last_heartbeat
-
-    def _add_fault(self, key: str, text: str) -> None:
-        with self._lock:
-            if key not in self._faults:
-                self._faults[key] = text
-                log.error("fault: %s", text)
 
     # ------------------------------------------------------------------ configure / home (SDO, not running)
     def reconnect(self) -> None:
@@ -195,11 +179,10 @@ class DriveMaster:
             raise RuntimeError("configure() while run() is active")
         budget = check_budget(self.cfg)
         log.info("%s", budget.table())
-        self.configured = self.homed = self._halted = False
+        self.configured = self.homed = self.supervision.halted = False
         self.seq.settled("disabled")
         self.bus_error = ""
-        with self._lock:
-            self._faults.clear()
+        self.supervision.clear()
         self.scaling = self.setup.bring_up(self.errors, self.axes)
         self._qso = self.setup.quick_stop_options()
         self._refresh_states_sdo()
@@ -250,25 +233,18 @@ class DriveMaster:
         if target == "enabled":
             if not self.homed:
                 raise DriveError("enable before homing: no motion command is accepted before homing")
-            with self._lock:
-                self._faults.clear()
-                for ax in self.axes:
-                    ax.emcy_pending.clear()
-                    ax.missed_tpdo = 0
-                    ax.lost = False
-            self._halted = False
-            self._halt_reason = ""
+            self.supervision.rearm(self.axes)
         self.seq.begin(target, reset_fault, self._cycle, timeout if timeout is not None else self.cfg.state_timeout)
 
     def poll_request(self) -> tuple[bool, str] | None:
         """Outcome of the state change started by :meth:`begin_request`: None while it runs, else (ok, message)."""
-        out = self.seq.poll(self.image.state, self._cycle, self._halted, self._running)
+        out = self.seq.poll(self.image.state, self._cycle, self.supervision.halted, self._running)
         if out is None or out[0]:
             return out
         text = (out[1] + ": " + ", ".join(f"{a}={s}" for a, s in zip(self.names, self.image.state))
                 + (f"; faults: {'; '.join(self.faults())}" if self.faults() else ""))
         if self._running:
-            self._add_fault("request", text)
+            self.supervision.add_fault("request", text)
         return False, text
 
     def _wait_request(self) -> None:
@@ -304,10 +280,7 @@ class DriveMaster:
             self._wait_request()
             return
         if target == "enabled":
-            with self._lock:
-                self._faults.clear()
-            self._halted = False
-            self._halt_reason = ""
+            self.supervision.rearm()
         self._sdo_state_machine(target, reset_fault)
         if target == "enabled":
             self._read_positions_sdo()
@@ -320,7 +293,7 @@ class DriveMaster:
         in :attr:`halt_log`), or after ``timeout``."""
         if self._running:
             logged = len(self.halt_log)
-            already = self._halted
+            already = self.supervision.halted
             self.request_halt(reason)
             deadline = time.monotonic() + timeout
             while not already and len(self.halt_log) == logged and time.monotonic() < deadline:
@@ -335,26 +308,26 @@ class DriveMaster:
 
     def request_halt(self, reason: str) -> None:
         """Ask the running cycle for a synchronized halt at its next SYNC; never blocks."""
-        self._halt_request = reason
+        self.supervision.halt_request = reason
 
     def _latch_halt(self, reason: str) -> None:
-        if not self._halted:
-            self._halted = True
-            self._halt_reason = reason
-            self._halt_cycle = self._cycle
-            log.warning("synchronized halt at cycle %d: %s", self._cycle, reason)
+        self.supervision.latch_halt(reason, self._cycle)
 
     def faults(self) -> list[str]:
-        with self._lock:
-            return list(self._faults.values())
+        return self.supervision.faults()
 
     @property
     def halted(self) -> bool:
-        return self._halted
+        return self.supervision.halted
 
     @property
     def halt_reason(self) -> str:
-        return self._halt_reason
+        return self.supervision.halt_reason
+
+    @property
+    def halt_log(self) -> list[dict]:
+        """Every synchronized halt: cycle, reason, the controlwords sent and the cycle that sent them."""
+        return self.supervision.halt_log
 
     @property
     def running(self) -> bool:
@@ -397,7 +370,7 @@ class DriveMaster:
                             cmd = cycle_fn(fb)
                         except Exception as e:  # noqa: BLE001 - a crashing controller must stop the robot
                             log.exception("cycle_fn raised")
-                            self._add_fault("cycle_fn", f"cycle function raised {type(e).__name__}: {e}")
+                            self.supervision.add_fault("cycle_fn", f"cycle function raised {type(e).__name__}: {e}")
                             cmd = None
                     self._apply_command(cmd, fb)
                     self._write_rpdos()
@@ -408,7 +381,7 @@ class DriveMaster:
                     except (can.CanError, OSError) as e:
                         self._bus_failed(f"SYNC: {e}")
                     t_sync = mono()
-                    self._heartbeat_tick(t_sync * 1e-9)
+                    self.errors.tick(t_sync * 1e-9, self.configured)
                     late = t_sync - clock.deadline
                     clock.record(t_sync, done, wake)
                     if post_sync is not None:
@@ -427,104 +400,37 @@ class DriveMaster:
         for k, ax in enumerate(self.axes):
             got, errors = img.decode(k, self.cfg.cycle_period)
             for text in errors:
-                self._add_fault(f"tpdo_len:{ax.name}", text)
+                self.supervision.add_fault(f"tpdo_len:{ax.name}", text)
             fresh[k] = got
             if got:
                 ax.missed_tpdo = 0
             elif not first:
                 ax.missed_tpdo += 1
-        self._supervise(fresh, first)
+        self.supervision.check(self.axes, img, sc, self.seq, fresh, first, self._cycle)
         fb = CycleFeedback(t=t, cycle=self._cycle, position=sc.inc_to_position(img.pos),
                            velocity=sc.inc_to_velocity(img.vel), force=sc.permille_to_force(img.torque),
                            statusword=img.statusword.copy(), state=list(img.state), fresh=fresh,
                            faults=self.faults(), all_enabled=all(s == ds.OPERATION_ENABLED for s in img.state),
-                           homed=self.homed, halted=self._halted,
+                           homed=self.homed, halted=self.supervision.halted,
                            following_error=(img.fe / np.abs(sc.inc_per_m)) if img.has_following_error else None)
         self.last_feedback = fb
         return fb
 
-    def _supervise(self, fresh: np.ndarray, first: bool) -> None:
-        cfg, img = self.cfg, self.image
-        sequencing = self.seq.request is not None   # a reset / enable sequence: states lag by two cycles
-        for k, ax in enumerate(self.axes):
-            if ax.emcy_pending:
-                pend, ax.emcy_pending = ax.emcy_pending, []
-                for (_, code, reg, text) in pend:
-                    self._add_fault(f"emcy:{ax.name}:{code:04X}", f"{ax.name}: EMCY 0x{code:04X} {text} "
-                                    f"(error register 0x{reg:02X})")
-            st = img.state[k]
-            if sequencing:
-                pass
-            elif st == ds.FAULT or st == ds.FAULT_REACTION:
-                self._add_fault(f"state:{ax.name}", f"{ax.name}: drive in {st} (statusword 0x{int(img.statusword[k]):04X})")
-            elif self.seq.armed and st == ds.QUICK_STOP_ACTIVE and not self._halted:
-                self._add_fault(f"state:{ax.name}", f"{ax.name}: drive quick-stopped on its own")
-            if self.seq.armed and ax.hb_state is not None and ax.hb_state != NMT_OPERATIONAL:
-                self._add_fault(f"nmt:{ax.name}", f"{ax.name}: NMT state {NMT_NAMES.get(ax.hb_state, ax.hb_state)}")
-            if ax.missed_tpdo >= cfg.max_missed_tpdo:
-                self._add_fault(f"tpdo:{ax.name}", f"{ax.name}: no TPDO for {ax.missed_tpdo} cycles")
-            if fresh[k] and self.seq.armed and not first:
-                step = abs(img.pos[k] - img.prev_pos[k]) / abs(self.scaling.inc_per_m[k])
-                lim = cfg.max_command_step_factor * cfg.max_velocity[k] * cfg.cycle_period + cfg.following_error_window[k]
-                if step > lim:
-                    self._add_fault(f"jump:{ax.name}", f"{ax.name}: implausible position step {step * 1e3:.2f} mm "
-                                    f"in one cycle (> {lim * 1e3:.2f} mm)")
-                    img.pos[k] = img.prev_pos[k]     # reject the sample, keep the last plausible one
-                    if not img.has_velocity_actual:
-                        img.vel[k] = 0.0
-        if self._halt_request is not None:
-            self._latch_halt(self._halt_request)
-            self._halt_request = None
-        if self._faults and not self._halted and (self.seq.armed or self.seq.target == "enabled"):
-            self._latch_halt("; ".join(self.faults()))
-
     def _apply_command(self, cmd: CycleCommand | None, fb: CycleFeedback) -> None:
-        cfg = self.cfg
+        sup, img = self.supervision, self.image
         if cmd is not None:
-            try:
-                pos = np.asarray(cmd.position, dtype=float).reshape(self.n)
-                vel = (np.zeros(self.n) if cmd.velocity is None
-                       else np.asarray(cmd.velocity, dtype=float).reshape(self.n))
-                frc = np.zeros(self.n) if cmd.force is None else np.asarray(cmd.force, dtype=float).reshape(self.n)
-                if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel)) and np.all(np.isfinite(frc))):
-                    raise ValueError("non-finite value")
-                self._cmd_pos = pos
-                self._cmd_vel = vel
-                self._cmd_force = frc
-                self._have_cmd = True
-            except (ValueError, TypeError) as e:
-                self._add_fault("command", f"invalid cycle command ({e}): {cmd!r}"[:300])
-                if not self._halted:
-                    self._latch_halt(f"invalid cycle command ({e})")
-        motion = (self.homed and fb.all_enabled and not self._halted and self.seq.target == "enabled"
-                  and self._have_cmd)
-        sc, img = self.scaling, self.image
-        if motion:
-            pos = np.clip(self._cmd_pos, cfg.position_min, cfg.position_max)
-            tgt = sc.position_to_inc(pos)
-            step = np.abs(tgt - img.sent) / np.abs(sc.inc_per_m)
-            lim = cfg.max_command_step_factor * cfg.max_velocity * cfg.cycle_period
-            if np.any(step > lim):
-                k = int(np.argmax(step - lim))
-                self._add_fault("command_step", f"{self.names[k]}: command step {step[k] * 1e3:.2f} mm > "
-                                f"{lim[k] * 1e3:.2f} mm per cycle (start from the feedback position)")
-                self._latch_halt(self.faults()[-1])
-                motion = False
-        if motion:
-            img.tgt[:] = tgt
-            img.vel_off[:] = sc.velocity_to_inc(np.clip(self._cmd_vel, -cfg.max_velocity, cfg.max_velocity))
-            img.trq_off[:] = sc.force_to_permille(np.clip(self._cmd_force, -cfg.max_force, cfg.max_force))
-        else:
-            # hold, no feed-forward: an enabled drive keeps its last target (never chase a possibly glitched
-            # measurement); a drive that is not enabled tracks its actual position so enabling starts there
-            oe = np.array([s == ds.OPERATION_ENABLED for s in img.state])
-            img.tgt[:] = np.where(oe, img.sent, img.pos)
-            img.vel_off[:] = 0
-            img.trq_off[:] = 0
-        self.seq.controlwords(img.state, img.cw, self._halted, self._qso, cfg.mode == "ip")
-        if self._halted and (not self.halt_log or self.halt_log[-1]["cycle"] != self._halt_cycle):
-            self.halt_log.append({"cycle": self._halt_cycle, "reason": self._halt_reason,
-                                  "controlwords": [int(c) for c in img.cw], "sent_cycle": self._cycle})
+            invalid = self.gate.take(cmd)
+            if invalid is not None:
+                sup.add_fault("command", f"invalid cycle command ({invalid}): {cmd!r}"[:300])
+                self._latch_halt(f"invalid cycle command ({invalid})")
+        motion = (self.homed and fb.all_enabled and not sup.halted and self.seq.target == "enabled"
+                  and self.gate.have_command)
+        refused = self.gate.write(img, self.scaling, motion)
+        if refused is not None:
+            sup.add_fault("command_step", refused)
+            self._latch_halt(self.faults()[-1])
+        self.seq.controlwords(img.state, img.cw, sup.halted, self._qso, self.cfg.mode == "ip")
+        sup.log_halt(img.cw, self._cycle)
 
     def _write_rpdos(self) -> None:
         try:
