@@ -172,6 +172,29 @@ def _note(ax: Any, text: str) -> None:
     ax.text(0.5, 0.5, text, ha='center', va='center', transform=ax.transAxes, fontsize=9, color='0.4')
 
 
+def _save(plt: Any, fig: Any, path: Path, files: list[str]) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    files.append(path.name)
+
+
+def _per_dof(plt: Any, series: tuple[np.ndarray, np.ndarray] | None, scale: list[float], ylabels: list[str],
+             missing: str, xlabel: str, figsize: tuple[float, float], lw: float) -> Any:
+    """A 3 x 2 figure of (t, values (N, 6)), one axis per DoF (translations left, rotations right), or a note."""
+    fig, axes = plt.subplots(3, 2, figsize=figsize, sharex=True)
+    for k, ax in enumerate(axes.T.flat):
+        if series is not None:
+            ax.plot(series[0], series[1][:, k] * scale[k], lw=lw)
+        else:
+            _note(ax, missing)
+        ax.set_ylabel(ylabels[k])
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel(xlabel)
+    return fig
+
+
 def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
     import matplotlib
     matplotlib.use('Agg')
@@ -196,28 +219,14 @@ def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
     for ax in axes[-1]:
         ax.set_xlabel('t [s]')
     fig.suptitle('Platform pose: setpoint vs measured')
-    fig.tight_layout()
-    fig.savefig(out / 'pose.png', dpi=90)
-    plt.close(fig)
-    files.append('pose.png')
+    _save(plt, fig, out / 'pose.png', files)
 
     # tracking error
-    fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex=True)
-    for k, ax in enumerate(axes.T.flat):
-        f, unit = (1e3, 'mm') if k < 3 else (180 / math.pi, 'deg')
-        if s.error is not None:
-            ax.plot(s.error[0], s.error[1][:, k] * f, lw=0.8)
-        else:
-            _note(ax, 'no tracking error')
-        ax.set_ylabel(f'e_{ERR_DOF[k]} [{unit}]')
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel('t [s]')
+    fig = _per_dof(plt, s.error, [1e3] * 3 + [180 / math.pi] * 3,
+                   [f'e_{ERR_DOF[k]} [{"mm" if k < 3 else "deg"}]' for k in range(6)], 'no tracking error', 't [s]',
+                   (12, 8), 0.8)
     fig.suptitle(f'Tracking error ({s.error_source or "n/a"})')
-    fig.tight_layout()
-    fig.savefig(out / 'tracking_error.png', dpi=90)
-    plt.close(fig)
-    files.append('tracking_error.png')
+    _save(plt, fig, out / 'tracking_error.png', files)
 
     # sliders
     fig, axes = plt.subplots(3, 1, figsize=(12, 10), sharex=True)
@@ -246,10 +255,7 @@ def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
     axes[0].legend(loc='upper right', fontsize=7, ncol=7)
     axes[0].set_title('Sliders: measured (solid), command (dashed), feedforward (dotted), limits (red)')
     axes[-1].set_xlabel('t [s]')
-    fig.tight_layout()
-    fig.savefig(out / 'sliders.png', dpi=90)
-    plt.close(fig)
-    files.append('sliders.png')
+    _save(plt, fig, out / 'sliders.png', files)
 
     # drive states
     fig, ax = plt.subplots(figsize=(12, 4))
@@ -268,10 +274,7 @@ def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
     ax.set_xlabel('t [s]')
     ax.set_title('CiA 402 drive states')
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / 'drive_states.png', dpi=90)
-    plt.close(fig)
-    files.append('drive_states.png')
+    _save(plt, fig, out / 'drive_states.png', files)
 
     # cycle timing
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4))
@@ -303,28 +306,15 @@ def make_plots(s: Session, lim: Limits, out: Path) -> list[str]:
         _note(a2, f'no {TIMING_STATUS} values')
     a1.grid(alpha=0.3)
     a2.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / 'cycle_timing.png', dpi=90)
-    plt.close(fig)
-    files.append('cycle_timing.png')
+    _save(plt, fig, out / 'cycle_timing.png', files)
 
     # balance wrench on the sea's own time
-    fig, axes = plt.subplots(3, 2, figsize=(12, 7), sharex=True)
     st = sea_time(s)
-    for k, ax in enumerate(axes.T.flat):
-        if s.wrench is not None:
-            ax.plot(s.wrench[0] - st.offset, s.wrench[1][:, k], lw=0.7)
-        else:
-            _note(ax, 'no balance wrench')
-        ax.set_ylabel(f'{WRENCH_DOF[k]} [{"N" if k < 3 else "N m"}]')
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel('sea time [s]')
+    fig = _per_dof(plt, None if s.wrench is None else (s.wrench[0] - st.offset, s.wrench[1]), [1.0] * 6,
+                   [f'{WRENCH_DOF[k]} [{"N" if k < 3 else "N m"}]' for k in range(6)], 'no balance wrench',
+                   'sea time [s]', (12, 7), 0.7)
     fig.suptitle(f'Balance wrench ({s.wrench_frame or "frame ?"}) on the sea\'s time: {st.method}', fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out / 'balance_wrench.png', dpi=90)
-    plt.close(fig)
-    files.append('balance_wrench.png')
+    _save(plt, fig, out / 'balance_wrench.png', files)
     return files
 
 
