@@ -22,7 +22,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
@@ -144,48 +144,34 @@ def write_outputs(report: dict, out_dir: str | os.PathLike, *, plots: bool = Tru
         written.append(p)
         return p
 
+    def table(name: str, header: list[str], rows: Iterable[list]) -> None:
+        with open(w(name), "w", newline="", encoding="utf-8") as fh:
+            cw = csv.writer(fh)
+            cw.writerow(header)
+            cw.writerows(rows)
+
     with open(w("results.json"), "w", encoding="utf-8") as fh:
         fh.write(json.dumps(_clean(report), separators=(",", ":")))   # dumps: the C encoder (dump is pure Python)
 
-    with open(w("table_4_6.csv"), "w", newline="", encoding="utf-8") as fh:
-        cw = csv.writer(fh)
-        cw.writerow(["quantity", "chain", "value", "unit", "label"] + _LOC_HDR)
-        for key, rows in report["table_4_6"].items():
-            for ch, e in enumerate(rows):
-                cw.writerow([key, ch + 1, _fmt(e["value"]), e["unit"], e.get("label", "")] + _loc_cols(e.get("where")))
-
-    with open(w("law_maxima.csv"), "w", newline="", encoding="utf-8") as fh:
-        cw = csv.writer(fh)
-        cw.writerow(["law_key", "quantity", "chain", "value", "unit"] + _LOC_HDR)
-        for lk, lawd in report["laws"].items():
-            for key, rows in lawd["maxima"].items():
-                for ch, e in enumerate(rows):
-                    cw.writerow([lk, key, ch + 1, _fmt(e["value"]), e["unit"]] + _loc_cols(e["where"]))
-
-    with open(w("passive_joints.csv"), "w", newline="", encoding="utf-8") as fh:
-        cw = csv.writer(fh)
-        cw.writerow(["law_key", "joint", "chain", "min_deg", "max_deg"] + _LOC_HDR)
-        for lk, lawd in report["laws"].items():
-            for joint, rows in lawd["passive_joints"].items():
-                for ch, e in enumerate(rows):
-                    cw.writerow([lk, joint, ch + 1, _fmt(e["min_deg"]), _fmt(e["max_deg"])] + _loc_cols(e["where"]))
-
-    with open(w("leg_clearance.csv"), "w", newline="", encoding="utf-8") as fh:
-        cw = csv.writer(fh)
-        cw.writerow(["law_key", "chain", "min_distance_m", "other_chain"] + _LOC_HDR)
-        for lk, lawd in report["laws"].items():
-            for ch, e in enumerate(lawd["leg_clearance"]):
-                cw.writerow([lk, ch + 1, _fmt(e["value"]), e["other_chain"] or ""] + _loc_cols(e["where"]))
-
-    with open(w("out_of_reach.csv"), "w", newline="", encoding="utf-8") as fh:
-        cw = csv.writer(fh)
-        cw.writerow(["law_key", "case", "status", "y0", "z0", "alpha0_deg", "beta0_deg", "gamma0_deg",
-                     "violations (limit: worst margin)"])
-        for lk, lawd in report["laws"].items():
-            for r in lawd["out_of_reach"]:
-                cw.writerow([lk, r["case"], r["status"], f"{r['y0']:.4f}", f"{r['z0']:.4f}", f"{r['alpha0_deg']:.1f}",
-                             f"{r['beta0_deg']:.1f}", f"{r['gamma0_deg']:.1f}",
-                             "; ".join(f"{k}: {v:.4g}" for k, v in r["violations"].items())])
+    laws = report["laws"]
+    table("table_4_6.csv", ["quantity", "chain", "value", "unit", "label"] + _LOC_HDR,
+          ([key, ch + 1, _fmt(e["value"]), e["unit"], e.get("label", "")] + _loc_cols(e.get("where"))
+           for key, rows in report["table_4_6"].items() for ch, e in enumerate(rows)))
+    table("law_maxima.csv", ["law_key", "quantity", "chain", "value", "unit"] + _LOC_HDR,
+          ([lk, key, ch + 1, _fmt(e["value"]), e["unit"]] + _loc_cols(e["where"])
+           for lk, lawd in laws.items() for key, rows in lawd["maxima"].items() for ch, e in enumerate(rows)))
+    table("passive_joints.csv", ["law_key", "joint", "chain", "min_deg", "max_deg"] + _LOC_HDR,
+          ([lk, joint, ch + 1, _fmt(e["min_deg"]), _fmt(e["max_deg"])] + _loc_cols(e["where"])
+           for lk, lawd in laws.items() for joint, rows in lawd["passive_joints"].items() for ch, e in enumerate(rows)))
+    table("leg_clearance.csv", ["law_key", "chain", "min_distance_m", "other_chain"] + _LOC_HDR,
+          ([lk, ch + 1, _fmt(e["value"]), e["other_chain"] or ""] + _loc_cols(e["where"])
+           for lk, lawd in laws.items() for ch, e in enumerate(lawd["leg_clearance"])))
+    table("out_of_reach.csv", ["law_key", "case", "status", "y0", "z0", "alpha0_deg", "beta0_deg", "gamma0_deg",
+                               "violations (limit: worst margin)"],
+          ([lk, r["case"], r["status"], f"{r['y0']:.4f}", f"{r['z0']:.4f}", f"{r['alpha0_deg']:.1f}",
+            f"{r['beta0_deg']:.1f}", f"{r['gamma0_deg']:.1f}",
+            "; ".join(f"{k}: {v:.4g}" for k, v in r["violations"].items())]
+           for lk, lawd in laws.items() for r in lawd["out_of_reach"]))
 
     for lk, lawd in report["laws"].items():
         with open(w(f"grid_{lk}.csv"), "w", newline="", encoding="utf-8") as fh:
