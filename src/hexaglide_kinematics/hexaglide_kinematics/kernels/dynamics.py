@@ -19,7 +19,7 @@ from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, INV_LEN, INV_LEN2, L
                      PAYLOAD, RF, SL_M, UX, UY, UZ, W_BX, W_BY, W_BZ, W_DISC, W_EDDX, W_EDDY, W_EDDZ, W_EDX, W_EDY,
                      W_EDZ, W_EX, W_EY, W_EZ, W_FX, W_FY, W_FZ, W_LAM, W_LAMD, W_LAMDD, W_LX, W_LY, W_LZ, W_NX, W_NY,
                      W_IEU, W_NZ, W_Q)
-from .linalg import solve
+from .linalg import solve, solve_into
 
 
 @kernel
@@ -146,9 +146,7 @@ def tau_merlet(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarr
     W = body_wrench(R, twist, accel, kg, BODY, gx, gy, gz)
     M[0, 6], M[1, 6], M[2, 6] = W[0] - Fx - wrench[0], W[1] - Fy - wrench[1], W[2] - Fz - wrench[2]
     M[3, 6], M[4, 6], M[5, 6] = W[3] - Mx - wrench[3], W[4] - My - wrench[4], W[5] - Mz - wrench[5]
-    ok = solve(M, 1)
-    for i in range(6):
-        tau[i] = M[i, 6] if ok else math.nan
+    solve_into(M, tau)
 
 
 @kernel
@@ -175,17 +173,21 @@ def affine_terms(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.nda
 
 
 @kernel
+def _solve_jinv(kc: np.ndarray, ws: np.ndarray, out: np.ndarray) -> bool:
+    """out = J ws[1][:, 6]: solves J^-1 x = the right-hand side already in ws[1][:, 6] (jinv_rows writes only
+    ws[1][:, :6]), for the IK in ws[0]."""
+    M = ws[1]
+    jinv_rows(kc, ws[0], M)
+    return solve_into(M, out)
+
+
+@kernel
 def twist_from_sliders(kc: np.ndarray, pose: np.ndarray, lamd: np.ndarray, ws: np.ndarray, out: np.ndarray) -> bool:
     """Platform twist S-d = J lamd (solves J^-1 S-d = lamd, eq. 2.18)."""
     pose_ik(kc, pose, ws[0])
-    M = ws[1]
-    jinv_rows(kc, ws[0], M)
     for i in range(6):
-        M[i, 6] = lamd[i]
-    ok = solve(M, 1)
-    for i in range(6):
-        out[i] = M[i, 6] if ok else math.nan
-    return ok
+        ws[1, i, 6] = lamd[i]
+    return _solve_jinv(kc, ws, out)
 
 
 @kernel
@@ -194,14 +196,9 @@ def accel_from_sliders(kc: np.ndarray, pose: np.ndarray, twist: np.ndarray, lamd
     """Platform acceleration S-dd = J (lamdd - d(J^-1)/dt S-d) (eq. 2.19 solved for S-dd)."""
     pose_ik(kc, pose, ws[0])
     chains_rates(kc, ws[0], twist, np.zeros(6), True)
-    M = ws[1]
-    jinv_rows(kc, ws[0], M)
     for i in range(6):
-        M[i, 6] = lamdd[i] - ws[0, i, W_LAMDD]
-    ok = solve(M, 1)
-    for i in range(6):
-        out[i] = M[i, 6] if ok else math.nan
-    return ok
+        ws[1, i, 6] = lamdd[i] - ws[0, i, W_LAMDD]
+    return _solve_jinv(kc, ws, out)
 
 
 @kernel
@@ -218,9 +215,7 @@ def forward_dynamics(kc: np.ndarray, kg: np.ndarray, lam: np.ndarray, lamd: np.n
     affine_terms(kc, kg, pose, twist, wrench, ws, S, ws[3, 0])
     for i in range(6):
         S[i, 6] = tau[i] - ws[3, 0, i]
-    ok = solve(S, 1)
-    for i in range(6):
-        accel[i] = S[i, 6] if ok else math.nan
+    ok = solve_into(S, accel)
     chains_rates(kc, ws[0], twist, accel, True)           # ws still holds the IK of ``pose`` (affine_terms)
     for i in range(6):
         lamdd[i] = ws[0, i, W_LAMDD]

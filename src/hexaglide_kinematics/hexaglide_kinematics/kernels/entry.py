@@ -58,11 +58,7 @@ def jacobian_inv(kc: np.ndarray, poses: np.ndarray, ws: np.ndarray, jinv: np.nda
 def slider_velocity(kc: np.ndarray, poses: np.ndarray, twists: np.ndarray, ws: np.ndarray, lamd: np.ndarray) -> None:
     """Slider velocities lambda-dot (eq. 2.18)."""
     for n in range(poses.shape[0]):
-        kgeo.pose_ik(kc, poses[n], ws[0])
-        t = _row(twists, n)
-        kgeo.chains_rates(kc, ws[0], t, t, False)
-        for i in range(6):
-            lamd[n, i] = ws[0, i, W_LAMD]
+        slider_velocity1(kc, poses[n], _row(twists, n), ws, lamd[n])
 
 
 @kernel
@@ -70,10 +66,7 @@ def slider_acceleration(kc: np.ndarray, poses: np.ndarray, twists: np.ndarray, a
                         lamdd: np.ndarray) -> None:
     """Slider accelerations lambda-ddot (eq. 2.19)."""
     for n in range(poses.shape[0]):
-        kgeo.pose_ik(kc, poses[n], ws[0])
-        kgeo.chains_rates(kc, ws[0], _row(twists, n), _row(accels, n), True)
-        for i in range(6):
-            lamdd[n, i] = ws[0, i, W_LAMDD]
+        slider_acceleration1(kc, poses[n], _row(twists, n), _row(accels, n), ws, lamdd[n])
 
 
 @kernel

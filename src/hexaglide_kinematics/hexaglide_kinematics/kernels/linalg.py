@@ -44,6 +44,15 @@ def solve(M: np.ndarray, nrhs: int) -> bool:
 
 
 @kernel
+def solve_into(M: np.ndarray, out: np.ndarray) -> bool:
+    """:func:`solve` with the one right-hand side M[:, 6]; the solution into ``out`` (NaN for a singular matrix)."""
+    ok = solve(M, 1)
+    for i in range(6):
+        out[i] = M[i, 6] if ok else math.nan
+    return ok
+
+
+@kernel
 def gram_extreme_eigenvalues(J: np.ndarray, S: np.ndarray, d: np.ndarray, e: np.ndarray) -> tuple:
     """(smallest, largest) eigenvalue of S = J^T J for a 6x6 J (the 2-norm condition number of J is
     sqrt(largest / smallest)). Householder tridiagonalisation and implicit QL (Numerical Recipes tred2/tqli,
