@@ -243,30 +243,37 @@ class CanopenDriverNode(LifecycleNode):
             self._jog_force = np.clip(force, -cfg.max_force, cfg.max_force)
 
     # ------------------------------------------------------------------ services
+    def _answer(self, resp: Any, action: Callable[[], None], done: str, failed: str, log_as: str) -> Any:
+        """A Trigger answer: ``done`` when ``action()`` returns, else ``failed`` and the error; logged."""
+        try:
+            action()
+            resp.success, resp.message = True, done
+        except Exception as e:  # noqa: BLE001 - the error goes back to the caller
+            resp.success, resp.message = False, f"{failed}{e}"
+        self.get_logger().info(f"{log_as}: {resp.message}")
+        return resp
+
     def _make_srv(self, name: str) -> Callable:
-        def cb(req, resp):
+        def run() -> None:
             m = self.master
-            if m is None:
+            if name == "enable":
+                m.enable()
+            elif name == "disable":
+                m.disable()
+            elif name == "halt":
+                m.halt("halt service")
+            elif name == "recover":
+                m.recover()
+            elif name == "home":
+                if self._thread is not None:
+                    raise RuntimeError("home while the cycle runs: deactivate first")
+                m.home()
+
+        def cb(req, resp):
+            if self.master is None:
                 resp.success, resp.message = False, "not configured"
                 return resp
-            try:
-                if name == "enable":
-                    m.enable()
-                elif name == "disable":
-                    m.disable()
-                elif name == "halt":
-                    m.halt("halt service")
-                elif name == "recover":
-                    m.recover()
-                elif name == "home":
-                    if self._thread is not None:
-                        raise RuntimeError("home while the cycle runs: deactivate first")
-                    m.home()
-                resp.success, resp.message = True, f"{name}: ok"
-            except Exception as e:  # noqa: BLE001
-                resp.success, resp.message = False, f"{name}: {e}"
-            self.get_logger().info(f"service {name}: {resp.message}")
-            return resp
+            return self._answer(resp, run, f"{name}: ok", f"{name}: ", f"service {name}")
         return cb
 
     def _make_sdo_read(self, k: int) -> Callable:
@@ -310,19 +317,17 @@ class CanopenDriverNode(LifecycleNode):
         return cb
 
     def _make_nmt_reset(self, k: int) -> Callable:
+        name, where = SLIDER_NAMES[k], f"{SLIDER_NAMES[k]}/nmt_reset_node"
+
         def cb(req, resp):
-            if self.master is None:
-                resp.success, resp.message = False, "not configured"
-            elif self._thread is not None:
-                resp.success, resp.message = False, "refused while the SYNC cycle runs: deactivate first"
-            else:
-                try:
-                    self.master.nodes[k].nmt.send_command(NMT_RESET_NODE)
-                    resp.success, resp.message = True, f"{SLIDER_NAMES[k]}: NMT reset node sent"
-                except Exception as e:  # noqa: BLE001
-                    resp.success, resp.message = False, f"{SLIDER_NAMES[k]}: NMT reset node failed: {e}"
-            self.get_logger().info(f"{SLIDER_NAMES[k]}/nmt_reset_node: {resp.message}")
-            return resp
+            if self.master is None or self._thread is not None:
+                resp.success = False
+                resp.message = ("not configured" if self.master is None
+                                else "refused while the SYNC cycle runs: deactivate first")
+                self.get_logger().info(f"{where}: {resp.message}")
+                return resp
+            return self._answer(resp, lambda: self.master.nodes[k].nmt.send_command(NMT_RESET_NODE),
+                                f"{name}: NMT reset node sent", f"{name}: NMT reset node failed: ", where)
         return cb
 
     # ------------------------------------------------------------------ publishing

@@ -22,6 +22,13 @@ from .layout import (AX, AY, AZ, BODY, CO, G_U, GX, GY, GZ, INV_LEN, INV_LEN2, L
 from .linalg import solve, solve_into
 
 
+@kernel(inline=True)
+def _add_force(Fx: float, Fy: float, Fz: float, Mx: float, My: float, Mz: float, fx: float, fy: float, fz: float,
+               bx: float, by: float, bz: float) -> tuple:
+    """The running sum (F, M) of the legs' forces f at B_i and their moments b_i x f about the TCP."""
+    return (Fx + fx, Fy + fy, Fz + fz, Mx + (by * fz - bz * fy), My + (bz * fx - bx * fz), Mz + (bx * fy - by * fx))
+
+
 @kernel
 def _platform_system(kc: np.ndarray, kg: np.ndarray, R: tuple, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
                      wrench: np.ndarray, ws: np.ndarray, col: int, fresh: bool) -> None:
@@ -49,12 +56,7 @@ def _platform_system(kc: np.ndarray, kg: np.ndarray, R: tuple, pose: np.ndarray,
         nx, ny, nz = ex * inv_l, ey * inv_l, ez * inv_l
         M[0, i], M[1, i], M[2, i] = nx, ny, nz
         M[3, i], M[4, i], M[5, i] = by * nz - bz * ny, bz * nx - bx * nz, bx * ny - by * nx
-        Fx += fx
-        Fy += fy
-        Fz += fz
-        Mx += by * fz - bz * fy
-        My += bz * fx - bx * fz
-        Mz += bx * fy - by * fx
+        Fx, Fy, Fz, Mx, My, Mz = _add_force(Fx, Fy, Fz, Mx, My, Mz, fx, fy, fz, bx, by, bz)
         w[W_LAMDD], w[W_NX], w[W_NY], w[W_NZ] = lamdd, nx, ny, nz
         w[W_FX], w[W_FY], w[W_FZ], w[W_LX], w[W_LY], w[W_LZ] = fx, fy, fz, Lx, Ly, Lz
         w[W_Q + col] = (c[SL_M] * (lamdd - c[G_U]) + (Lx - fx) * c[UX] + (Ly - fy) * c[UY] + (Lz - fz) * c[UZ])
@@ -137,12 +139,7 @@ def tau_merlet(kc: np.ndarray, kg: np.ndarray, pose: np.ndarray, twist: np.ndarr
         k3 = c[MERLET_K]
         fx, fy, fz = k3 * (aBx - an * nx), k3 * (aBy - an * ny), k3 * (aBz - an * nz)
         bx, by, bz = w[W_BX], w[W_BY], w[W_BZ]
-        Fx += fx
-        Fy += fy
-        Fz += fz
-        Mx += by * fz - bz * fy
-        My += bz * fx - bx * fz
-        Mz += bx * fy - by * fx
+        Fx, Fy, Fz, Mx, My, Mz = _add_force(Fx, Fy, Fz, Mx, My, Mz, fx, fy, fz, bx, by, bz)
     W = body_wrench(R, twist, accel, kg, BODY, gx, gy, gz)
     M[0, 6], M[1, 6], M[2, 6] = W[0] - Fx - wrench[0], W[1] - Fy - wrench[1], W[2] - Fz - wrench[2]
     M[3, 6], M[4, 6], M[5, 6] = W[3] - Mx - wrench[3], W[4] - My - wrench[4], W[5] - Mz - wrench[5]
