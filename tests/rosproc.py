@@ -21,6 +21,7 @@ SIGTERM, then SIGKILL of that pid/pgid only, logs in a file per process.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import fcntl
 import os
 import random
@@ -191,6 +192,21 @@ class use_domain:
             else:
                 os.environ[k] = v
         _active_domain = self._prev_active
+
+
+@contextlib.contextmanager
+def ros_context(domain_id: int | None = None):
+    """A private rclpy context (no signal handlers) on ``domain_id`` (default: the active ROS_DOMAIN_ID of
+    this process, set by the ``ros_env`` fixture), shut down on exit."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]) if domain_id is None else int(domain_id),
+               signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        yield context
+    finally:
+        rclpy.shutdown(context=context)
 
 
 # ----------------------------------------------------------------------------------------------------------------

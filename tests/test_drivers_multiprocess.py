@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import os
 import signal
-import threading
 import time
 
 import numpy as np
 import pytest
 
+from master_cycles import run_cycles
 from rosproc import RosTestNode, missing_entry_reason, params, wait_for
 
 pytestmark = pytest.mark.ros
@@ -59,20 +59,6 @@ def _sniffer(spec):
     return can.Bus(interface="remote", channel=f"ws://127.0.0.1:{spec.port}/")
 
 
-def _run_cycles(master, fn, n_cycles):
-    stop = threading.Event()
-    log = []
-
-    def cyc(fb):
-        log.append(fb)
-        if n_cycles is not None and len(log) >= n_cycles:
-            stop.set()
-        return fn(fb, len(log) - 1)
-    th = threading.Thread(target=master.run, args=(cyc, stop), daemon=True)
-    th.start()
-    return th, stop, log
-
-
 def _set_mock_param(rt: RosTestNode, name: str, value: str):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
@@ -108,7 +94,7 @@ def test_boot_enable_csp_sinusoid_and_balance_wrench(bus):
 
         with RosTestNode() as rt:
             wr = rt.subscribe_collect("/hexaglide/balance/wrench", WrenchStamped)
-            th, stop, log = _run_cycles(master, fn, int(4.0 / PERIOD))
+            th, stop, log = run_cycles(master, fn, int(4.0 / PERIOD), daemon=True)
             th.join(120)
             assert not th.is_alive()
             rt.wait_for_messages("/hexaglide/balance/wrench", 5, timeout=30)
@@ -153,7 +139,7 @@ def test_emcy_halts_all_six_in_the_same_cycle_then_recover(bus):
         master.configure()
         master.home()
         master.enable()
-        th, stop, log = _run_cycles(master, lambda fb, i: None, None)
+        th, stop, log = run_cycles(master, lambda fb, i: None, None, daemon=True)
         try:
             wait_for(lambda: len(log) > 30 and log[-1].all_enabled, 60)
             with RosTestNode() as rt:
@@ -194,7 +180,7 @@ def test_mock_killed_loss_detected_within_three_heartbeat_periods(bus):
         master.configure()
         master.home()
         master.enable()
-        th, stop, log = _run_cycles(master, lambda fb, i: None, None)
+        th, stop, log = run_cycles(master, lambda fb, i: None, None, daemon=True)
         try:
             wait_for(lambda: len(log) > 30 and log[-1].all_enabled, 60)
             os.killpg(mock.pgid, signal.SIGKILL)           # the process this test started, by its pid
@@ -376,11 +362,11 @@ def test_mixed_bus_second_drive_profile_over_the_real_bus(proc_manager, can_bus)
             start.setdefault("p0", fb.position.copy())
             return CycleCommand(position=start["p0"] + 0.004 * min(1.0, i / 100))
 
-        th, stop, log = _run_cycles(master, fn, int(2.0 / PERIOD))
+        th, stop, log = run_cycles(master, fn, int(2.0 / PERIOD), daemon=True)
         th.join(120)
         assert not master.faults(), master.faults()
         np.testing.assert_allclose(log[-1].position - start["p0"], 0.004, atol=1e-3)
-        th, stop, log = _run_cycles(master, lambda fb, i: None, None)
+        th, stop, log = run_cycles(master, lambda fb, i: None, None, daemon=True)
         try:
             wait_for(lambda: len(log) > 20, 60)
             master.halt("test halt")

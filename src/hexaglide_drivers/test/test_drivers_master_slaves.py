@@ -20,6 +20,7 @@ from canopen import objectdictionary as odm
 
 from hexaglide_drivers.config import load_drive_config
 from hexaglide_drivers.master import CycleCommand, DriveError, DriveMaster
+from master_cycles import run_cycles
 
 _chan = itertools.count()
 U8, U16, U32, I8, I16, I32 = odm.UNSIGNED8, odm.UNSIGNED16, odm.UNSIGNED32, odm.INTEGER8, odm.INTEGER16, odm.INTEGER32
@@ -325,20 +326,6 @@ def _rig(tmp_path, ods, identity=None, slave_ods=None, **extra):
     return cfg, slaves, DriveMaster(cfg)
 
 
-def _run(master, fn, cycles):
-    stop = threading.Event()
-    log = []
-
-    def cyc(fb):
-        log.append(fb)
-        if len(log) >= cycles:
-            stop.set()
-        return fn(fb, len(log) - 1)
-    th = threading.Thread(target=master.run, args=(cyc, stop))
-    th.start()
-    return th, stop, log
-
-
 @pytest.fixture
 def closer():
     items = []
@@ -377,7 +364,7 @@ def test_boot_configure_run_halt_recover_shutdown(tmp_path, closer):
         start.setdefault("p0", fb.position.copy())
         return CycleCommand(position=start["p0"] + 0.01 * np.sin(np.pi * i * cfg.cycle_period) * min(1, i / 20))
 
-    th, stop, log = _run(master, fn, 150)
+    th, stop, log = run_cycles(master, fn, 150)
     th.join(60)
     assert not master.faults(), master.faults()
     # the ideal slaves answer the command of two SYNCs before (k-2), scaled back from micrometres
@@ -386,7 +373,7 @@ def test_boot_configure_run_halt_recover_shutdown(tmp_path, closer):
             for i in range(30, 150) if log[i].fresh.all()]
     assert len(errs) > 50 and np.percentile(errs, 90) < 2e-6, np.percentile(errs, 90)
     # synchronized halt: the quick stop reaches all six with one SYNC, recover brings them back
-    th, stop, log = _run(master, lambda fb, i: None, 10_000)
+    th, stop, log = run_cycles(master, lambda fb, i: None, 10_000)
     try:
         for _ in range(200):
             if len(log) > 10:
@@ -419,7 +406,7 @@ def test_node_guarding_where_there_is_no_heartbeat(tmp_path, closer):
     assert "node guarding" in master.budget.table()
     master.home()
     master.enable()
-    th, stop, log = _run(master, lambda fb, i: None, 10_000)
+    th, stop, log = run_cycles(master, lambda fb, i: None, 10_000)
     try:
         s3.mute = True                                  # slider_3 stops answering the guarding requests
         for _ in range(500):

@@ -15,6 +15,7 @@ from hexaglide_drivers.budget import BusBudgetError
 from hexaglide_drivers.config import load_drive_config
 from hexaglide_drivers.master import CycleCommand, DriveError, DriveMaster
 from hexaglide_drivers.mock_drives import MockDriveSet
+from master_cycles import run_cycles
 
 logging.getLogger("canopen").setLevel(logging.WARNING)
 _chan = itertools.count()
@@ -45,18 +46,22 @@ def rig(request):
 
 def _run(master, fn, seconds_of_cycles):
     """Run the master cycle for a number of cycles (counted in cycles, not wall time)."""
-    stop = threading.Event()
-    n_cycles = int(round(seconds_of_cycles / master.cfg.cycle_period))
-    log = []
+    return run_cycles(master, fn, int(round(seconds_of_cycles / master.cfg.cycle_period)))
 
-    def cyc(fb):
-        log.append(fb)
-        if len(log) >= n_cycles:
-            stop.set()
-        return fn(fb, len(log) - 1)
-    th = threading.Thread(target=master.run, args=(cyc, stop))
-    th.start()
-    return th, stop, log
+
+def _ramp(master, distance, seconds=1.5):
+    """Ramp every slider by ``distance`` [m] over 50 cycles from where it stands, hold; no fault on the way.
+    Returns (start position, feedback log)."""
+    start = {}
+
+    def fn(fb, i):
+        start.setdefault("p0", fb.position.copy())
+        return CycleCommand(position=start["p0"] + distance * min(1.0, i / 50))
+
+    th, stop, log = _run(master, fn, seconds)
+    th.join(60)
+    assert not master.faults(), master.faults()
+    return start["p0"], log
 
 
 def test_boot_configure_home_enable(rig):
@@ -279,18 +284,10 @@ def test_interpolated_position_mode_fallback():
         assert all(d.mode == ds.MODE_IP for d in mock.drives)
         master.home()
         master.enable()
-        start = {}
-
-        def fn(fb, i):
-            start.setdefault("p0", fb.position.copy())
-            return CycleCommand(position=start["p0"] + 0.002 * min(1.0, i / 50))
-
-        th, stop, log = _run(master, fn, 1.5)
-        th.join(60)
-        assert not master.faults(), master.faults()
+        p0, log = _ramp(master, 0.002)
         # bit 4 (enable ip mode) was sent and the drives followed the 0x60C1:01 set-points
         assert all(d.cw & ds.CW_BIT4 for d in mock.drives)
-        np.testing.assert_allclose(log[-1].position - start["p0"], 0.002, atol=3e-4)
+        np.testing.assert_allclose(log[-1].position - p0, 0.002, atol=3e-4)
     finally:
         master.shutdown()
         mock.stop()
@@ -321,16 +318,8 @@ def test_mixed_bus_second_drive_profile_ip_user_units_node_guarding():
         master.home()
         np.testing.assert_allclose(master.scaling.inc_to_position(master.image.pos), 0.0, atol=2e-6)
         master.enable()
-        start = {}
-
-        def fn(fb, i):
-            start.setdefault("p0", fb.position.copy())
-            return CycleCommand(position=start["p0"] + 0.003 * min(1.0, i / 50))
-
-        th, stop, log = _run(master, fn, 1.5)
-        th.join(60)
-        assert not master.faults(), master.faults()
-        np.testing.assert_allclose(log[-1].position - start["p0"], 0.003, atol=3e-4)
+        p0, log = _ramp(master, 0.003)
+        np.testing.assert_allclose(log[-1].position - p0, 0.003, atol=3e-4)
         np.testing.assert_allclose(mock.plant.xm - mock.plant.xm[0], 0.0, atol=3e-4)   # units agree on all six
         # synchronized halt: nodes 1-3 stay in QUICK STOP ACTIVE (6), nodes 4-6 end in SWITCH ON DISABLED (2)
         th, stop, log = _run(master, lambda fb, i: None, 60.0)

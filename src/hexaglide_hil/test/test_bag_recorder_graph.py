@@ -6,25 +6,20 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from hexaglide_hil.recording import bag_check
 from hexaglide_hil.recording.bagio import BagWriter
 from hexaglide_hil.recording.recorder import Recorder, RecorderOptions
-from rosproc import ros_env_fixture  # noqa: F401  (fixture)
+from rosproc import ros_context, ros_env_fixture  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture
 def ctx(ros_env):
-    import os
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
-               signal_handler_options=SignalHandlerOptions.NO)
-    yield context
-    rclpy.shutdown(context=context)
+    with ros_context() as context:
+        yield context
 
 
 def _spin_until(ex, pred, timeout=20.0):

@@ -1,21 +1,18 @@
 """The sea_model node in-process on a private domain, its callbacks driven directly (no spinning, no other
 process): the identified payload overlay in the compensation, the measured timing, and the loop account and
 supervisor keys on /diagnostics that the bring-up's session summary reads."""
-import os
 import time
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 
 from hexaglide_hil.sea.inertial_compensation import RigidPayload
 from hexaglide_hil.sea.sea_model_node import SeaModelNode
 from hexaglide_hil.setpoint_msgs import make_trajectory, ns_to_stamp
 from hexaglide_kinematics import load_robot
-from rosproc import ros_env_fixture  # noqa: F401  (fixture)
+from rosproc import ros_context, ros_env_fixture  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 
@@ -29,11 +26,8 @@ SUMMARY_KEYS = ("loop_state", "loop_closed_s", "loop_open_s", "loop_closed_fract
 
 @pytest.fixture
 def ctx(ros_env):
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]),
-               signal_handler_options=SignalHandlerOptions.NO)
-    yield context
-    rclpy.shutdown(context=context)
+    with ros_context() as context:
+        yield context
 
 
 def _node(ctx, **params):
