@@ -90,6 +90,12 @@ class Adapter:
         n, _ = self.region["status"].read(buf)
         return ch.status_dict(buf) if n == ch.STATUS_SIZE else {}
 
+    def wait_homed(self, timeout: float = 60.0) -> None:
+        t_end = time.monotonic() + timeout
+        while not self.status().get("homed"):
+            assert time.monotonic() < t_end
+            time.sleep(0.05)
+
     def wait_state(self, state: str, timeout: float = 30.0) -> None:
         t_end = time.monotonic() + timeout
         while self.status().get("state") != state:
@@ -140,10 +146,7 @@ def core_rig(tmp_path):
 
 def test_commands_setpoints_records_and_shutdown(core_rig):
     adapter, core, mock, th, result, robot = core_rig
-    t_end = time.monotonic() + 60
-    while not adapter.status().get("homed"):
-        assert time.monotonic() < t_end
-        time.sleep(0.05)
+    adapter.wait_homed()
     ok, msg = adapter.call("arm")
     assert ok, msg
     adapter.wait_state("waiting")
@@ -172,10 +175,7 @@ def test_commands_setpoints_records_and_shutdown(core_rig):
 
 def test_adapter_silent_core_parks_and_exits(core_rig):
     adapter, core, mock, th, result, robot = core_rig
-    t_end = time.monotonic() + 60
-    while not adapter.status().get("homed"):
-        assert time.monotonic() < t_end
-        time.sleep(0.05)
+    adapter.wait_homed()
     assert adapter.call("arm")[0]
     adapter.streaming = True
     adapter.wait_state("tracking")

@@ -59,6 +59,12 @@ class Rig:
                 return True
         return False
 
+    def arm_and_track(self):
+        """Stream two cycles, arm and run until the controller tracks the setpoint."""
+        self.step(2)
+        self.ctl.arm()
+        assert self.run_until("tracking", 1500)
+
 
 def test_config_file_loads_and_bad_values_name_the_key():
     cfg = load_controller_config()
@@ -104,9 +110,7 @@ def test_soft_start_then_exact_tracking_of_motion_law_1(robot):
 
 def test_stall_stops_jerk_limited_holds_and_resumes(robot):
     rig = Rig(robot)
-    rig.step(2)
-    rig.ctl.arm()
-    assert rig.run_until("tracking", 1500)
+    rig.arm_and_track()
     rig.step(100)
     assert rig.run_until("holding", 200, stream=False)
     held = rig.lam.copy()
@@ -119,9 +123,7 @@ def test_stall_stops_jerk_limited_holds_and_resumes(robot):
 
 def test_estop_and_drive_fault_end_the_motion(robot):
     rig = Rig(robot)
-    rig.step(2)
-    rig.ctl.arm()
-    assert rig.run_until("tracking", 1500)
+    rig.arm_and_track()
     rig.ctl.estop()
     rig.enabled = False                                 # the master's quick stop
     rig.step(3)
@@ -140,9 +142,7 @@ def test_estop_and_drive_fault_end_the_motion(robot):
 
 def test_disarm_stops_then_disarms_and_park_reaches_the_park_pose(robot):
     rig = Rig(robot)
-    rig.step(2)
-    rig.ctl.arm()
-    assert rig.run_until("tracking", 1500)
+    rig.arm_and_track()
     rig.ctl.disarm()
     assert rig.run_until("disarmed", 500)
     held = rig.lam.copy()
