@@ -49,6 +49,14 @@ def _run(master, fn, seconds_of_cycles):
     return run_cycles(master, fn, int(round(seconds_of_cycles / master.cfg.cycle_period)))
 
 
+def _enable_and_hold(master):
+    """Configure, home and enable, then a cycle that holds for up to 60 s (the test sets ``stop``)."""
+    master.configure()
+    master.home()
+    master.enable()
+    return _run(master, lambda fb, i: None, 60.0)
+
+
 def _ramp(master, distance, seconds=1.5):
     """Ramp every slider by ``distance`` [m] over 50 cycles from where it stands, hold; no fault on the way.
     Returns (start position, feedback log)."""
@@ -136,10 +144,7 @@ def test_csp_sinusoid_bounded_error_and_same_cycle_halt_on_emcy(rig):
 
 def test_recover_while_running_and_halt_request(rig):
     cfg, mock, master = rig
-    master.configure()
-    master.home()
-    master.enable()
-    th, stop, log = _run(master, lambda fb, i: None, 60.0)
+    th, stop, log = _enable_and_hold(master)
     try:
         master.halt("operator halt")
         assert master.halt_log[-1]["reason"] == "operator halt"
@@ -184,10 +189,7 @@ def test_command_step_and_nonfinite_command_halt(rig):
 
 def test_heartbeat_loss_detected_within_three_periods(rig):
     cfg, mock, master = rig
-    master.configure()
-    master.home()
-    master.enable()
-    th, stop, log = _run(master, lambda fb, i: None, 60.0)
+    th, stop, log = _enable_and_hold(master)
     try:
         mock.inject("stop_heartbeat", 4)
         for _ in range(3000):
@@ -239,10 +241,7 @@ def test_missing_drives_reported_by_name():
 
 def test_position_glitch_and_silent_drive_halt_all(rig):
     cfg, mock, master = rig
-    master.configure()
-    master.home()
-    master.enable()
-    th, stop, log = _run(master, lambda fb, i: None, 60.0)
+    th, stop, log = _enable_and_hold(master)
     try:
         for _ in range(3000):
             if len(log) > 20:
