@@ -49,9 +49,6 @@ class Supervision:
         with self.lock:
             return list(self._faults.values())
 
-    def has_faults(self) -> bool:
-        return bool(self._faults)
-
     def clear(self) -> None:
         """Forget the latched faults (configure)."""
         with self.lock:
