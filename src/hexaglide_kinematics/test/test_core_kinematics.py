@@ -47,6 +47,9 @@ def test_rotation_conventions_and_round_trips():
     np.testing.assert_allclose(rot.quat_to_rpy(q), rpy, atol=1e-12)
     v = rng.normal(size=(100, 3))
     np.testing.assert_allclose(rot.matrix_to_rotvec(rot.rotvec_to_matrix(v * 0.5)), v * 0.5, atol=1e-12)
+    w = rng.normal(size=3)
+    np.testing.assert_allclose(rot.rotate(rpy, w), R @ w, atol=1e-14)                 # R v without forming R
+    np.testing.assert_allclose(rot.rotate(rpy, v[0]), R @ v[0], atol=1e-14)
 
 
 def test_omega_from_rpy_rates_matches_dR_dt():

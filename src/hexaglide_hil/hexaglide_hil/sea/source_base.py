@@ -98,7 +98,7 @@ class SetpointSource:
         zero[:, 3:] = d[:, 3:]
         tw, ac = euler_to_twist_accel(zero, dd, ddd)        # omega, omega-dot of the displacement rotation
         w, wd = tw[:, 3:], ac[:, 3:]
-        Rr = rot.rpy_to_matrix(d[:, 3:]) @ r
+        Rr = rot.rotate(d[:, 3:], r)
         wRr = rot.cross(w, Rr)
         out, outd, outdd = d.copy(), dd.copy(), ddd.copy()
         out[:, :3] += Rr - r
