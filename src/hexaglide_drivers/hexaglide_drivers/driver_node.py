@@ -37,9 +37,10 @@ from std_srvs.srv import Trigger
 from hexaglide_kinematics import names
 from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
 
+from . import cia301 as co
 from .bus_params import BUS_PARAMS
 from .config import SLIDER_NAMES, load_drive_config, parse_overrides
-from .master import NMT_NAMES, CycleCommand, CycleFeedback, DriveMaster
+from .master import CycleCommand, CycleFeedback, DriveMaster
 
 NODE = "canopen_driver"
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -242,30 +243,37 @@ class CanopenDriverNode(LifecycleNode):
             self._jog_force = np.clip(force, -cfg.max_force, cfg.max_force)
 
     # ------------------------------------------------------------------ services
+    def _answer(self, resp: Any, action: Callable[[], None], done: str, failed: str, log_as: str) -> Any:
+        """A Trigger answer: ``done`` when ``action()`` returns, else ``failed`` and the error; logged."""
+        try:
+            action()
+            resp.success, resp.message = True, done
+        except Exception as e:  # noqa: BLE001 - the error goes back to the caller
+            resp.success, resp.message = False, f"{failed}{e}"
+        self.get_logger().info(f"{log_as}: {resp.message}")
+        return resp
+
     def _make_srv(self, name: str) -> Callable:
-        def cb(req, resp):
+        def run() -> None:
             m = self.master
-            if m is None:
+            if name == "enable":
+                m.enable()
+            elif name == "disable":
+                m.disable()
+            elif name == "halt":
+                m.halt("halt service")
+            elif name == "recover":
+                m.recover()
+            elif name == "home":
+                if self._thread is not None:
+                    raise RuntimeError("home while the cycle runs: deactivate first")
+                m.home()
+
+        def cb(req, resp):
+            if self.master is None:
                 resp.success, resp.message = False, "not configured"
                 return resp
-            try:
-                if name == "enable":
-                    m.enable()
-                elif name == "disable":
-                    m.disable()
-                elif name == "halt":
-                    m.halt("halt service")
-                elif name == "recover":
-                    m.recover()
-                elif name == "home":
-                    if self._thread is not None:
-                        raise RuntimeError("home while the cycle runs: deactivate first")
-                    m.home()
-                resp.success, resp.message = True, f"{name}: ok"
-            except Exception as e:  # noqa: BLE001
-                resp.success, resp.message = False, f"{name}: {e}"
-            self.get_logger().info(f"service {name}: {resp.message}")
-            return resp
+            return self._answer(resp, run, f"{name}: ok", f"{name}: ", f"service {name}")
         return cb
 
     def _make_sdo_read(self, k: int) -> Callable:
@@ -309,19 +317,17 @@ class CanopenDriverNode(LifecycleNode):
         return cb
 
     def _make_nmt_reset(self, k: int) -> Callable:
+        name, where = SLIDER_NAMES[k], f"{SLIDER_NAMES[k]}/nmt_reset_node"
+
         def cb(req, resp):
-            if self.master is None:
-                resp.success, resp.message = False, "not configured"
-            elif self._thread is not None:
-                resp.success, resp.message = False, "refused while the SYNC cycle runs: deactivate first"
-            else:
-                try:
-                    self.master.nodes[k].nmt.send_command(NMT_RESET_NODE)
-                    resp.success, resp.message = True, f"{SLIDER_NAMES[k]}: NMT reset node sent"
-                except Exception as e:  # noqa: BLE001
-                    resp.success, resp.message = False, f"{SLIDER_NAMES[k]}: NMT reset node failed: {e}"
-            self.get_logger().info(f"{SLIDER_NAMES[k]}/nmt_reset_node: {resp.message}")
-            return resp
+            if self.master is None or self._thread is not None:
+                resp.success = False
+                resp.message = ("not configured" if self.master is None
+                                else "refused while the SYNC cycle runs: deactivate first")
+                self.get_logger().info(f"{where}: {resp.message}")
+                return resp
+            return self._answer(resp, lambda: self.master.nodes[k].nmt.send_command(NMT_RESET_NODE),
+                                f"{name}: NMT reset node sent", f"{name}: NMT reset node failed: ", where)
         return cb
 
     # ------------------------------------------------------------------ publishing
@@ -343,7 +349,7 @@ class CanopenDriverNode(LifecycleNode):
         m = self.master
         for k, pub in enumerate(self.pub_nmt):
             st = m.axes[k].hb_state if m is not None else None
-            text = "UNKNOWN" if st is None else NMT_NAMES.get(st, f"0x{st:02X}")
+            text = "UNKNOWN" if st is None else co.NMT_STATE_NAMES.get(st, f"0x{st:02X}")
             if text != self._nmt_sent[k]:
                 self._nmt_sent[k] = text
                 pub.publish(String(data=text))
