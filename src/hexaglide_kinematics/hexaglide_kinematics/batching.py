@@ -9,9 +9,7 @@ import math
 import numpy as np
 
 F64 = np.float64
-ONE = (6,)                         # the shape of a single pose, twist, ...
 ZERO_ROW = np.zeros((1, 6))        # the kernels' "no wrench"; an input, never written
-ZERO6 = ZERO_ROW[0]                # ... and the per-pose kernels'
 
 
 def c_array(x) -> np.ndarray:
@@ -54,30 +52,3 @@ def inputs(*arrays) -> tuple[tuple[int, ...], list[np.ndarray]]:
     shape = batch_shape(*given)
     it = iter(given)
     return shape, [ZERO_ROW if a is None else rows(next(it), shape) for a in arrays]
-
-
-def per_pose_or_batch(one, batch, head: tuple, arrays: tuple, tail: tuple) -> np.ndarray:
-    """The (..., 6) result of a kernel pair called as ``kernel(*head, *arrays, *tail, out)``.
-
-    Every array (6,) (None: the zero row): straight into the per-pose kernel ``one``, the real-time path. After
-    warmup() compiling is off, so an unusual array (read-only, strided, another dtype) makes it raise TypeError and
-    is copied to a C-contiguous float64 one instead of compiling a new specialisation. Otherwise ``batch`` over the
-    broadcast (n, 6) rows (:func:`inputs`).
-    """
-    single = [ZERO6 if a is None else np.asarray(a, F64) for a in arrays]
-    for x in single:
-        if x.shape != ONE:
-            return _batch(batch, head, arrays, tail)
-    out = np.empty(6)
-    try:
-        one(*head, *single, *tail, out)
-    except TypeError:                        # an unusual array after warmup(): copy it, never compile
-        one(*head, *[c_array(x) for x in single], *tail, out)
-    return out
-
-
-def _batch(batch, head: tuple, arrays: tuple, tail: tuple) -> np.ndarray:
-    shape, kernel_rows = inputs(*arrays)
-    out = np.empty((count(shape), 6))
-    batch(*head, *kernel_rows, *tail, out)
-    return out.reshape(shape)

@@ -23,12 +23,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batching import count, inputs, per_pose_or_batch
+from .batching import ZERO_ROW, c_array, count, inputs
 from .data import Data
 from .kernels import dynamics as KD
 from .kernels import entry as K
 from .kinematics import FKError, FKResult
 from .model import RobotModel
+
+ONE = (6,)
+F64 = np.float64
+ZERO6 = ZERO_ROW[0]                 # the per-pose kernels' "no wrench"; an input, never written
 
 
 @dataclass
@@ -60,8 +64,19 @@ def inverse_dynamics(model: RobotModel, data: Data, pose: np.ndarray, twist: np.
         one, fn = KD.tau_merlet, K.tau_merlet
     else:
         raise ValueError(f"model: expected 'full' or 'merlet', got {kind!r}")
-    return per_pose_or_batch(one, fn, (model.chain_table, model.const_table), (pose, twist, accel, wrench),
-                             (data.ws,))
+    p, t, a = np.asarray(pose, F64), np.asarray(twist, F64), np.asarray(accel, F64)
+    w = ZERO6 if wrench is None else np.asarray(wrench, F64)
+    if p.shape == ONE and t.shape == ONE and a.shape == ONE and w.shape == ONE:
+        out = np.empty(6)
+        try:
+            one(model.chain_table, model.const_table, p, t, a, w, data.ws, out)
+        except TypeError:                    # an unusual array after warmup() (kinematics.py)
+            one(model.chain_table, model.const_table, c_array(p), c_array(t), c_array(a), c_array(w), data.ws, out)
+        return out
+    shape, (p, t, a, w) = inputs(p, t, a, wrench)
+    out = np.empty((count(shape), 6))
+    fn(model.chain_table, model.const_table, p, t, a, w, data.ws, out)
+    return out.reshape(shape)
 
 
 def inverse_dynamics_detail(model: RobotModel, data: Data, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray,
@@ -123,5 +138,17 @@ def balance_wrench(model: RobotModel, data: Data, pose: np.ndarray, twist: np.nd
     "platform" frame."""
     if frame not in ("base", "platform"):
         raise ValueError(f"frame: expected 'base' or 'platform', got {frame!r}")
-    return per_pose_or_batch(KD.balance_wrench, K.balance_wrench, (model.chain_table, model.const_table),
-                             (pose, twist, accel, aero_wrench), (frame == "platform",))
+    p, t, a = np.asarray(pose, F64), np.asarray(twist, F64), np.asarray(accel, F64)
+    w = ZERO6 if aero_wrench is None else np.asarray(aero_wrench, F64)
+    if p.shape == ONE and t.shape == ONE and a.shape == ONE and w.shape == ONE:
+        out = np.empty(6)
+        try:
+            KD.balance_wrench(model.chain_table, model.const_table, p, t, a, w, frame == "platform", out)
+        except TypeError:
+            KD.balance_wrench(model.chain_table, model.const_table, c_array(p), c_array(t), c_array(a), c_array(w),
+                              frame == "platform", out)
+        return out
+    shape, (p, t, a, w) = inputs(p, t, a, aero_wrench)
+    out = np.empty((count(shape), 6))
+    K.balance_wrench(model.chain_table, model.const_table, p, t, a, w, frame == "platform", out)
+    return out.reshape(shape)

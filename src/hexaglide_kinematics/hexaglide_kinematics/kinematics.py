@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .batching import F64, ONE, batch_shape, c_array, count, inputs, per_pose_or_batch
+from .batching import batch_shape, c_array, count, inputs
 from .data import Data
 from .kernels import dynamics as KD
 from .kernels import entry as K
@@ -45,13 +45,28 @@ class ChainState(NamedTuple):
     disc: np.ndarray   # (..., 6) l^2 - |d|^2 + (d.u)^2; < 0 means the leg cannot reach
 
 
-# Every function has a fast path for one pose, (6,) arrays, straight into the per-pose kernels
-# (batching.per_pose_or_batch).
+# Every function has a fast path for one pose, (6,) arrays, straight into the per-pose kernels. warmup() switches
+# compiling off: an unusual array (read-only, strided, another dtype) then makes numba raise TypeError and is copied
+# to a C-contiguous float64 one, instead of compiling a new specialisation on the real-time path.
+ONE = (6,)
+F64 = np.float64
 
 
 def ik(model: RobotModel, data: Data, pose: np.ndarray) -> np.ndarray:
     """Slider positions lambda (..., 6) [m] (eq. 2.4-2.8); NaN where a leg cannot reach."""
-    return per_pose_or_batch(K.ik1, K.ik, (model.chain_table,), (pose,), (data.ws,))
+    p = np.asarray(pose, F64)
+    if p.shape == ONE:
+        out = np.empty(6)
+        try:
+            K.ik1(model.chain_table, p, data.ws, out)
+        except TypeError:                    # an unusual array after warmup(): copy it, never compile
+            K.ik1(model.chain_table, c_array(p), data.ws, out)
+        return out
+    p = c_array(p)
+    shape = batch_shape(p)
+    out = np.empty((count(shape), 6))
+    K.ik(model.chain_table, p.reshape(-1, 6), data.ws, out)
+    return out.reshape(shape)
 
 
 def chain_state(model: RobotModel, data: Data, pose: np.ndarray) -> ChainState:
@@ -78,14 +93,35 @@ def jacobian_inv(model: RobotModel, data: Data, pose: np.ndarray) -> np.ndarray:
 
 def slider_velocity(model: RobotModel, data: Data, pose: np.ndarray, twist: np.ndarray) -> np.ndarray:
     """lamd = J^-1 S-dot (eq. 2.18)."""
-    return per_pose_or_batch(K.slider_velocity1, K.slider_velocity, (model.chain_table,), (pose, twist), (data.ws,))
+    p, t = np.asarray(pose, F64), np.asarray(twist, F64)
+    if p.shape == ONE and t.shape == ONE:
+        out = np.empty(6)
+        try:
+            K.slider_velocity1(model.chain_table, p, t, data.ws, out)
+        except TypeError:
+            K.slider_velocity1(model.chain_table, c_array(p), c_array(t), data.ws, out)
+        return out
+    shape, (p, t) = inputs(p, t)
+    out = np.empty((count(shape), 6))
+    K.slider_velocity(model.chain_table, p, t, data.ws, out)
+    return out.reshape(shape)
 
 
 def slider_acceleration(model: RobotModel, data: Data, pose: np.ndarray, twist: np.ndarray,
                         accel: np.ndarray) -> np.ndarray:
     """lamdd = J^-1 S-dd + d(J^-1)/dt S-d (eq. 2.19)."""
-    return per_pose_or_batch(K.slider_acceleration1, K.slider_acceleration, (model.chain_table,),
-                             (pose, twist, accel), (data.ws,))
+    p, t, a = np.asarray(pose, F64), np.asarray(twist, F64), np.asarray(accel, F64)
+    if p.shape == ONE and t.shape == ONE and a.shape == ONE:
+        out = np.empty(6)
+        try:
+            K.slider_acceleration1(model.chain_table, p, t, a, data.ws, out)
+        except TypeError:
+            K.slider_acceleration1(model.chain_table, c_array(p), c_array(t), c_array(a), data.ws, out)
+        return out
+    shape, (p, t, a) = inputs(p, t, a)
+    out = np.empty((count(shape), 6))
+    K.slider_acceleration(model.chain_table, p, t, a, data.ws, out)
+    return out.reshape(shape)
 
 
 def slider_state(model: RobotModel, data: Data, pose: np.ndarray, twist: np.ndarray,
@@ -99,15 +135,35 @@ def slider_state(model: RobotModel, data: Data, pose: np.ndarray, twist: np.ndar
 
 def twist_from_sliders(model: RobotModel, data: Data, pose: np.ndarray, lamd: np.ndarray) -> np.ndarray:
     """Platform twist S-d = J lamd (eq. 2.18 solved for S-d)."""
-    return per_pose_or_batch(KD.twist_from_sliders, K.twist_from_sliders, (model.chain_table,), (pose, lamd),
-                             (data.ws,))
+    p, v = np.asarray(pose, F64), np.asarray(lamd, F64)
+    if p.shape == ONE and v.shape == ONE:
+        out = np.empty(6)
+        try:
+            KD.twist_from_sliders(model.chain_table, p, v, data.ws, out)
+        except TypeError:
+            KD.twist_from_sliders(model.chain_table, c_array(p), c_array(v), data.ws, out)
+        return out
+    shape, (p, v) = inputs(p, v)
+    out = np.empty((count(shape), 6))
+    K.twist_from_sliders(model.chain_table, p, v, data.ws, out)
+    return out.reshape(shape)
 
 
 def accel_from_sliders(model: RobotModel, data: Data, pose: np.ndarray, twist: np.ndarray,
                        lamdd: np.ndarray) -> np.ndarray:
     """Platform acceleration S-dd = J (lamdd - d(J^-1)/dt S-d) (eq. 2.19 solved for S-dd)."""
-    return per_pose_or_batch(KD.accel_from_sliders, K.accel_from_sliders, (model.chain_table,),
-                             (pose, twist, lamdd), (data.ws,))
+    p, t, a = np.asarray(pose, F64), np.asarray(twist, F64), np.asarray(lamdd, F64)
+    if p.shape == ONE and t.shape == ONE and a.shape == ONE:
+        out = np.empty(6)
+        try:
+            KD.accel_from_sliders(model.chain_table, p, t, a, data.ws, out)
+        except TypeError:
+            KD.accel_from_sliders(model.chain_table, c_array(p), c_array(t), c_array(a), data.ws, out)
+        return out
+    shape, (p, t, a) = inputs(p, t, a)
+    out = np.empty((count(shape), 6))
+    K.accel_from_sliders(model.chain_table, p, t, a, data.ws, out)
+    return out.reshape(shape)
 
 
 def fk_solve(model: RobotModel, data: Data, lam: np.ndarray, guess: np.ndarray | None = None, *,
