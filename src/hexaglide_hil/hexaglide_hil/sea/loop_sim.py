@@ -25,6 +25,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hexaglide_kinematics import rotations as rot
+
 from .inertial_compensation import RigidPayload, WrenchTimingEstimator
 from .sea_model import SeaModel, SeaModelConfig, floater_to_tcp
 
@@ -223,6 +225,34 @@ class OfflineTruth:
 
 
 # ----------------------------------------------------------------------------------------------- HIL loop
+def _quintic_sample(tq: float, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac: np.ndarray) -> np.ndarray:
+    """Pose (6,) of a message at ``tq`` as the controller samples it: the quintic Hermite between the two points
+    around ``tq`` (positions, velocities and accelerations matched; rotations in rpy with their rates and
+    accelerations from omega and omega-dot), a constant-velocity extrapolation beyond the last point."""
+    if len(tp) == 1 or tq >= tp[-1]:
+        return ps[-1] + tw[-1] * (tq - tp[-1]) if len(tp) > 1 else ps[0].copy()
+    i = max(0, min(int(np.searchsorted(tp, tq)) - 1, len(tp) - 2))
+    tw, ac = tw[i:i + 2].copy(), ac[i:i + 2].copy()        # omega, omega-dot -> rpy rates, rpy accelerations
+    rpy = ps[i:i + 2, 3:6]
+    rd = rot.rpy_rates_from_omega(rpy, tw[:, 3:6])
+    ac[:, 3:6] = np.linalg.solve(rot.rate_matrix(rpy), (ac[:, 3:6] - rot.omega_dot_from_rpy(rpy, rd, np.zeros_like(rd)))[..., None])[..., 0]
+    tw[:, 3:6] = rd
+    ps = ps[i:i + 2]
+    tp = tp[i:i + 2]
+    i = 0
+    h = tp[i + 1] - tp[i]
+    x = (tq - tp[i]) / h
+    x2, x3 = x * x, x * x * x
+    x4, x5 = x3 * x, x3 * x2
+    h00 = 1 - 10 * x3 + 15 * x4 - 6 * x5
+    h10 = (x - 6 * x3 + 8 * x4 - 3 * x5) * h
+    h20 = (0.5 * x2 - 1.5 * x3 + 1.5 * x4 - 0.5 * x5) * h * h
+    h01 = 10 * x3 - 15 * x4 + 6 * x5
+    h11 = (-4 * x3 + 7 * x4 - 3 * x5) * h
+    h21 = (0.5 * x3 - x4 + 0.5 * x5) * h * h
+    return (h00 * ps[i] + h10 * tw[i] + h20 * ac[i] + h01 * ps[i + 1] + h11 * tw[i + 1] + h21 * ac[i + 1])
+
+
 @dataclass
 class RigTiming:
     """The stand-in rig's timing (model-scale seconds; docs/sea_model.md derives the defaults)."""
@@ -314,7 +344,8 @@ class HilLoopSim:
     def __init__(self, sea: SeaModel, robot, aero=None, rig: RigTiming | None = None,
                  true_payload: RigidPayload | None = None, comp_payload: RigidPayload | None = None,
                  comp_shift: float | None = None, prediction: float | None = None, forces: bool = True,
-                 estimator_period: float = 1.0, balance_noise: tuple[float, float] = (0.0, 0.0), seed: int = 0):
+                 estimator_period: float = 1.0, balance_noise: tuple[float, float] = (0.0, 0.0), seed: int = 0,
+                 reproduce_positions: bool = False):
         self.sea = sea
         self.robot = robot
         if aero is None:
@@ -335,6 +366,12 @@ class HilLoopSim:
             sea.delay = prediction
         self.noise = np.array([balance_noise[0]] * 3 + [balance_noise[1]] * 3)   # balance noise std [N, N m]
         self.rng = np.random.default_rng(seed)
+        # True: the controller as the real one (docs/controller.md): the sampled reference POSITIONS are reproduced
+        # exactly on the SYNC grid, so the rig's velocity and acceleration are their differences (a step between two
+        # messages is an acceleration impulse), the command stream carries them, and the balance samples the rig's
+        # state of the last cycle (the mock's snapshot). False: the rig moves with the messages' own twist/accel,
+        # linearly interpolated (the stability analysis' assumption R = 1).
+        self.reproduce_positions = reproduce_positions
 
     def _measured_prediction(self, apply_delay: float) -> float | None:
         lag = self.timing_pub.lag
@@ -363,6 +400,9 @@ class HilLoopSim:
         next_est = self.estimator_period
         apply_delays: deque = deque(maxlen=101)
 
+        repro = self.reproduce_positions
+        cyc: deque = deque(maxlen=3)                   # (t_sync, sampled pose) of the last cycles (reproduce mode)
+
         def cmd_at(tq: float) -> np.ndarray | None:
             if not cmd_t:
                 return None
@@ -372,6 +412,8 @@ class HilLoopSim:
             i = int(np.searchsorted(ts, tq))
             if i >= len(ts):
                 return cmd_s[-1]
+            if repro:                                  # the state of the last cycle (no interpolation)
+                return cmd_s[i - 1]
             w = (tq - ts[i - 1]) / (ts[i] - ts[i - 1])
             return cmd_s[i - 1] * (1 - w) + cmd_s[i] * w
 
@@ -389,19 +431,33 @@ class HilLoopSim:
                     stamp, tp, ps, tw, ac = avail[-1]
                     tq = t_sync + rig.command_lead
                     s = np.hstack([ps, tw, ac])
-                    if len(tp) == 1:
-                        sv = s[0]
-                    elif tq >= tp[-1]:
-                        sv = s[-1] + (s[-1] - s[-2]) * (tq - tp[-1]) / (tp[-1] - tp[-2])
+                    if repro:
+                        sv = _quintic_sample(tq, tp, ps, tw, ac)
+                        cyc.append((t_sync, sv))
+                        if len(cyc) == 3:      # the middle cycle's velocity / acceleration from the positions
+                            dt = rig.sync_period
+                            p0, p1, p2 = cyc[0][1], cyc[1][1], cyc[2][1]
+                            rd, rdd = (p2[3:6] - p0[3:6]) / (2 * dt), (p2[3:6] - 2 * p1[3:6] + p0[3:6]) / dt ** 2
+                            tw1 = np.concatenate([(p2[0:3] - p0[0:3]) / (2 * dt), rot.omega_from_rpy_rates(p1[3:6], rd)])
+                            ac1 = np.concatenate([(p2[0:3] - 2 * p1[0:3] + p0[0:3]) / dt ** 2,
+                                                  rot.omega_dot_from_rpy(p1[3:6], rd, rdd)])
+                            cmd_t.append(cyc[1][0])
+                            cmd_s.append(np.concatenate([p1, tw1, ac1]))
                     else:
-                        sv = np.array([np.interp(tq, tp, s[:, j]) for j in range(18)])
-                    cmd_t.append(t_sync)
-                    cmd_s.append(sv)
+                        if len(tp) == 1:
+                            sv = s[0]
+                        elif tq >= tp[-1]:
+                            sv = s[-1] + (s[-1] - s[-2]) * (tq - tp[-1]) / (tp[-1] - tp[-2])
+                        else:
+                            sv = np.array([np.interp(tq, tp, s[:, j]) for j in range(18)])
+                        cmd_t.append(t_sync)
+                        cmd_s.append(sv)
                 t_sync += rig.sync_period
             # the controller publishes its command at command_rate
             while t_cmd_pub <= t:
                 sv = cmd_at(t_cmd_pub)
-                if sv is not None and cmd_t and cmd_t[-1] >= t_cmd_pub - rig.sync_period:
+                # (reproduce mode: the latest cycle's state is known one cycle late, its differences need the next)
+                if sv is not None and cmd_t and cmd_t[-1] >= t_cmd_pub - (2.5 if repro else 1.0) * rig.sync_period:
                     cmd_pub.append((t_cmd_pub + rig.command_transport, t_cmd_pub, sv))
                 t_cmd_pub += 1.0 / rig.command_rate
             # balance samples

@@ -61,6 +61,7 @@ class SeaModelConfig:
     aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
     aero_filter_hz: Any = 5.0                # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off);
                                              # a number or 6 per DoF (surge .. yaw)
+    aero_filter_order: int = 2               # 2: one Butterworth section; 4: two in series (-12 dB at f_c, twice the delay)
     horizon: float = 0.1                     # [s] span of the published future points
     points: int = 6                          # number of trajectory points (>= 1)
     delay_mode: str = "auto"                 # auto | fixed | off
@@ -69,6 +70,10 @@ class SeaModelConfig:
     delay_offset: float = -0.010             # [s] added to the measured (auto) delay: calibration against the offline
                                              # truth (the held aero input over the horizon; docs/sea_model.md)
     aero_extrapolation: bool = False         # prediction extrapolates the low-passed aero input linearly (else held)
+    smoothing_hz: float = 2.0                # continuity of the published trajectory (docs/sea_model.md "Continuity"):
+                                             # it follows the predicted pose below this bandwidth [Hz] and the
+                                             # predicted acceleration above it (0: off, each message a fresh prediction)
+    smoothing_accel_hz: float = 20.0         # first-order lag of that acceleration [Hz] (keeps it continuous)
     extrapolation_hz: float = 1.0            # first-order low-pass of that slope [Hz] (0: none)
     max_offset: np.ndarray = field(default_factory=lambda: np.array([0.40, 0.30, 0.15, 0.26, 0.26, 0.26]))
     divergence_factor: float = 2.0           # model offset beyond factor * max_offset (or NaN) -> safe stop
@@ -102,7 +107,8 @@ class SeaModelConfig:
         pitch; the largest of them) [s]: the part of the loop delay the prediction compensates."""
         fc = self.filter_cutoffs()[[0, 2, 4]]
         fc = fc[fc > 0]
-        return float(math.sqrt(2.0) / (2.0 * math.pi * fc.min())) if fc.size else 0.0
+        sections = 2 if self.aero_filter_order == 4 else 1
+        return float(sections * math.sqrt(2.0) / (2.0 * math.pi * fc.min())) if fc.size else 0.0
 
     @property
     def dt_full(self) -> float:
@@ -138,6 +144,8 @@ class SeaModelConfig:
             "prediction.delay_max": ("delay_max", "nonneg"), "prediction.delay_offset": ("delay_offset", "real"),
             "prediction.aero_extrapolation": ("aero_extrapolation", "bool"),
             "prediction.extrapolation_hz": ("extrapolation_hz", "nonneg"),
+            "prediction.smoothing_hz": ("smoothing_hz", "nonneg"),
+            "prediction.smoothing_accel_hz": ("smoothing_accel_hz", "pos"),
             "limits.divergence_factor": ("divergence_factor", "gt1"),
             "limits.safe_stop_hold": ("safe_stop_hold", "nonneg"), "limits.safe_stop_time": ("safe_stop_time", "pos"),
             "limits.safe_stop_brake": ("safe_stop_brake", "pos"),
@@ -166,6 +174,10 @@ class SeaModelConfig:
             else:
                 val = s.number(key, min=0.0)
             setattr(d, attr, val)
+        if "aero.filter_order" in flat:
+            d.aero_filter_order = s.integer("aero.filter_order")
+            if d.aero_filter_order not in (2, 4):
+                raise ConfigError(f"{where}: aero.filter_order: expected 2 or 4, got {d.aero_filter_order}")
         if "aero.filter_hz" in flat:
             raw = flat["aero.filter_hz"]
             if isinstance(raw, (list, tuple)):
@@ -265,6 +277,32 @@ def smoothstep5(s):
             60 * s - 180 * s ** 2 + 120 * s ** 3)
 
 
+def _hermite5(t: np.ndarray, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose, velocity and acceleration (K, 6) of a published trajectory (points at times ``tp`` with poses, twists,
+    accels) at times ``t`` inside its span: the quintic Hermite between neighbouring points, as the controller
+    samples it (rotations: omega and omega-dot taken as rpy rates, the differences involved are small)."""
+    t = np.asarray(t, dtype=float)
+    if len(tp) == 1:
+        return (np.repeat(ps[:1], t.size, 0), np.repeat(tw[:1], t.size, 0), np.repeat(ac[:1], t.size, 0))
+    i = np.clip(np.searchsorted(tp, t) - 1, 0, len(tp) - 2)
+    h = (tp[i + 1] - tp[i])[:, None]
+    x = ((t - tp[i])[:, None]) / h
+    x2, x3 = x * x, x * x * x
+    x4, x5 = x3 * x, x3 * x2
+    p0, v0, a0, p1, v1, a1 = ps[i], tw[i], ac[i], ps[i + 1], tw[i + 1], ac[i + 1]
+    pos = ((1 - 10 * x3 + 15 * x4 - 6 * x5) * p0 + (x - 6 * x3 + 8 * x4 - 3 * x5) * h * v0
+           + (0.5 * x2 - 1.5 * x3 + 1.5 * x4 - 0.5 * x5) * h * h * a0 + (10 * x3 - 15 * x4 + 6 * x5) * p1
+           + (-4 * x3 + 7 * x4 - 3 * x5) * h * v1 + (0.5 * x3 - x4 + 0.5 * x5) * h * h * a1)
+    vel = ((-30 * x2 + 60 * x3 - 30 * x4) * p0 / h + (1 - 18 * x2 + 32 * x3 - 15 * x4) * v0
+           + (x - 4.5 * x2 + 6 * x3 - 2.5 * x4) * h * a0 + (30 * x2 - 60 * x3 + 30 * x4) * p1 / h
+           + (-12 * x2 + 28 * x3 - 15 * x4) * v1 + (1.5 * x2 - 4 * x3 + 2.5 * x4) * h * a1)
+    acc = ((-60 * x + 180 * x2 - 120 * x3) * p0 / (h * h) + (-36 * x + 96 * x2 - 60 * x3) * v0 / h
+           + (1 - 9 * x + 18 * x2 - 10 * x3) * a0 + (60 * x - 180 * x2 + 120 * x3) * p1 / (h * h)
+           + (-24 * x + 84 * x2 - 60 * x3) * v1 / h + (3 * x - 12 * x2 + 10 * x3) * a1)
+    return pos, vel, acc
+
+
 def floater_to_tcp(x: np.ndarray, v: np.ndarray, a: np.ndarray, scale: float, mean_pose: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Full-scale floater motion (..., 6) -> model-scale TCP pose, twist (v, omega), accel (a, omega-dot)."""
@@ -346,13 +384,11 @@ class LagEstimator:
         if not np.any(use):
             return self.lag
         lags = np.arange(0.0, self.max_lag + 1e-12, self.step)
-        cost = np.empty(lags.size)
-        for i, lag in enumerate(lags):
-            err = 0.0
-            for d in np.nonzero(use)[0]:
-                ref = np.interp(tm - lag, ts, ps[:, d])
-                err += np.mean((pm[:, d] - ref) ** 2) / spread[d] ** 2
-            cost[i] = err
+        tq = (tm[None, :] - lags[:, None]).ravel()           # every lag at once (one interpolation per DoF)
+        cost = np.zeros(lags.size)
+        for d in np.nonzero(use)[0]:
+            ref = np.interp(tq, ts, ps[:, d]).reshape(lags.size, tm.size)
+            cost += np.mean((pm[None, :, d] - ref) ** 2, axis=1) / spread[d] ** 2
         i = int(np.argmin(cost))
         self.residual = float(cost[i] / np.count_nonzero(use))
         if self.residual > self.max_residual or i == lags.size - 1:
@@ -388,6 +424,7 @@ class SeaModel:
         self.last_twist = np.zeros(6)
         self.last_accel = np.zeros(6)
         self._brake: tuple | None = None       # (T_b, p0, v0, a0, c3, c4, c5, p1) of the jerk-limited stop
+        self._ref: tuple | None = None         # (times, pose, rpy-space velocity, acceleration) of the smoothed reference
         self._last_stamp = 0.0                 # stamp of the last running batch (the brake starts there)
         self.aero_rate = np.zeros(6)           # d/dt of the aero input (full scale), for the prediction
         self._f_aero_prev = np.zeros(6)
@@ -541,8 +578,9 @@ class SeaModel:
             raise ConfigError(f"aero.filter_hz: expected numbers < 0.45 x rate = {0.45 * fs:g} Hz, got "
                               f"{fc.tolist() if np.ptp(fc) else float(fc[0])}")
         self._filt = butterworth2(fc, fs)
-        self._fx = np.zeros((2, 6))    # past inputs
-        self._fy = np.zeros((2, 6))    # past outputs
+        self._n_sections = 2 if self.cfg.aero_filter_order == 4 else 1
+        self._fx = np.zeros((self._n_sections, 2, 6))    # past inputs per section
+        self._fy = np.zeros((self._n_sections, 2, 6))    # past outputs per section
         self._fy_init = False
         self.filter_delay = self.cfg.filter_delay
 
@@ -554,11 +592,15 @@ class SeaModel:
             self._fy[:] = u
             self._fy_init = True
         b0, b1, b2, a1, a2 = self._filt
-        y = b0 * u + b1 * self._fx[0] + b2 * self._fx[1] - a1 * self._fy[0] - a2 * self._fy[1]
-        self._fx[1] = self._fx[0]
-        self._fx[0] = u
-        self._fy[1] = self._fy[0]
-        self._fy[0] = y
+        y = u
+        for k in range(self._n_sections):
+            fx, fy = self._fx[k], self._fy[k]
+            x = y
+            y = b0 * x + b1 * fx[0] + b2 * fx[1] - a1 * fy[0] - a2 * fy[1]
+            fx[1] = fx[0]
+            fx[0] = x
+            fy[1] = fy[0]
+            fy[0] = y
         return y
 
     # ------------------------------------------------------------------ stepping
@@ -686,6 +728,7 @@ class SeaModel:
         self.last_twist = np.zeros(6)
         self.last_accel = np.zeros(6)
         self._brake = None
+        self._ref = None
         self._last_stamp = 0.0
         self.aero_t = None
         self._aero_t0 = None
@@ -726,6 +769,13 @@ class SeaModel:
 
     def tcp_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Model-scale TCP pose/twist/accel (K, 6) at future model times (unclamped)."""
+        return self._tcp(times, q_space=False)
+
+    def tcp_q_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Model-scale TCP pose (K, 6) and its time derivatives (rpy rates / accelerations for the rotations)."""
+        return self._tcp(times, q_space=True)
+
+    def _tcp(self, times: np.ndarray, q_space: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         states = self.predict_states(times)
         tf = waves.froude_scale(np.asarray(times, dtype=float), "time", self.n, inverse=True)
         force = self.excitation(tf) + self.aero_full()
@@ -738,6 +788,15 @@ class SeaModel:
         if np.any(m.p.damping_quadratic != 0):
             force = force - m.p.damping_quadratic * v * np.abs(v)
         acc = states @ m.f_cont[6:12].T + force @ m.m_inv.T
+        if q_space:
+            sq = math.sqrt(self.n)
+            x, v = states[:, 0:6], states[:, 6:12]
+            pose = np.empty_like(x)
+            pose[:, 0:3] = self.cfg.mean_pose[0:3] + x[:, 0:3] / self.n
+            pose[:, 3:6] = self.cfg.mean_pose[3:6] + x[:, 3:6]
+            qd = np.concatenate([v[:, 0:3] / sq, v[:, 3:6] * sq], axis=1)
+            qdd = np.concatenate([acc[:, 0:3], acc[:, 3:6] * self.n], axis=1)
+            return pose, qd, qdd
         return floater_to_tcp(states[:, 0:6], states[:, 6:12], acc, self.n, self.cfg.mean_pose)
 
     def setpoints(self, t_ref: float | None = None) -> SetpointBatch:
@@ -754,7 +813,10 @@ class SeaModel:
             poses, twists, accels = self._stop_ramp(t_ref + offs)
             self.last_pose = poses[0].copy()
             return SetpointBatch(t_ref, offs, poses, twists, accels, delay, False, "", self.mode)
-        poses, twists, accels = self.tcp_at(t_ref + delay + offs)
+        if c.smoothing_hz > 0:
+            poses, twists, accels = self._smoothed(t_ref, offs, delay)
+        else:
+            poses, twists, accels = self.tcp_at(t_ref + delay + offs)
         clamped, reason = self._clamp(poses, twists, accels)
         if clamped:
             self.clamp_count += 1
@@ -769,6 +831,50 @@ class SeaModel:
                 if self.supervisor.stop_reason:
                     self._safe_stop(self.supervisor.stop_reason)
         return SetpointBatch(t_ref, offs, poses, twists, accels, delay, clamped, reason, "running")
+
+    def _smoothed(self, t_ref: float, offs: np.ndarray, delay: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The published trajectory, continuous from message to message (docs/sea_model.md "Continuity").
+
+        Each message is a fresh prediction (the model ``delay`` ahead, the aero input held). With a new aero input
+        it differs from the previous one where the two overlap, by the input change x D^2 / 2 in position. The
+        controller reproduces the sampled positions exactly, so that step becomes an acceleration impulse of the rig
+        and of the payload on the balance (measured: 1.1 m/s^2, 5.6 rad/s^2 for a 7 um / 43 urad step), which the
+        compensation cannot remove from the 50 Hz command stream: a feedback the linear analysis (rig acceleration =
+        the prediction's acceleration) does not have, and the cause of the full loop's divergence.
+
+        Here a reference r (pose, rpy rates, rpy accelerations) is integrated on the model step from the previously
+        published trajectory's state at ``t_ref``: its acceleration follows, with a first-order lag at
+        ``smoothing_accel_hz``, the predicted acceleration plus a critically damped pull at ``smoothing_hz``
+        towards the predicted pose and velocity. Below that bandwidth r is the prediction (the delay compensation
+        is kept), above it r's acceleration is the prediction's, as the analysis assumes; r is C2 across messages.
+        """
+        c = self.cfg
+        h = c.dt
+        n = max(2, int(math.ceil(float(offs[-1]) / h - 1e-9)) + 1)
+        grid = t_ref + h * np.arange(n)
+        P, V, A = self.tcp_q_at(grid + delay)
+        ref = self._ref
+        if ref is not None and ref[0][0] - 1e-9 <= t_ref <= ref[0][-1] + 1e-9:
+            r0, v0, a0 = (x[0] for x in _hermite5(np.array([t_ref]), *ref))
+        else:
+            r0, v0, a0 = P[0].copy(), V[0].copy(), A[0].copy()
+        wn = 2 * math.pi * c.smoothing_hz
+        kp, kv = wn * wn, 2.0 * wn
+        ka = 1.0 - math.exp(-2 * math.pi * c.smoothing_accel_hz * h)
+        R, Vr, Ar = np.empty_like(P), np.empty_like(V), np.empty_like(A)
+        r, v, a = r0, v0, a0
+        for k in range(n):
+            R[k], Vr[k], Ar[k] = r, v, a
+            a_new = a + ka * (A[k] + kv * (V[k] - v) + kp * (P[k] - r) - a)
+            r = r + v * h + (2.0 * a + a_new) * (h * h / 6.0)
+            v = v + 0.5 * (a + a_new) * h
+            a = a_new
+        self._ref = (grid, R, Vr, Ar)
+        pose, qd, qdd = _hermite5(t_ref + offs, grid, R, Vr, Ar)
+        twist, acc = qd.copy(), qdd.copy()
+        twist[:, 3:6] = rot.omega_from_rpy_rates(pose[:, 3:6], qd[:, 3:6])
+        acc[:, 3:6] = rot.omega_dot_from_rpy(pose[:, 3:6], qd[:, 3:6], qdd[:, 3:6])
+        return pose, twist, acc
 
     def _stop_ramp(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The safe-stop stream at stamp times: brake (jerk-limited), hold, quintic ramp to the mean pose."""

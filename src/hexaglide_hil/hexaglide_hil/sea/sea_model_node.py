@@ -181,6 +181,9 @@ class SeaModelNode(Node):
         self._last_mode = "running"
         self._last_clamp_reason = ""
         self.overruns = 0
+        self.cb_max: dict[str, float] = {}     # longest run of each callback [s] (diagnostic callback_max_ms)
+        self._last_pub_wall: float | None = None
+        self.publish_gap_max = 0.0             # longest wall-clock gap between two setpoint messages [s]
         self.step_time_max = 0.0
         self.step_time_sum = 0.0
         self.step_count = 0
@@ -190,19 +193,20 @@ class SeaModelNode(Node):
         self.pub_aero = self.create_publisher(WrenchStamped, AERO_TOPIC, 10)
         self.pub_state = self.create_publisher(JointState, STATE_TOPIC, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(WrenchStamped, values["aero.wrench_topic"], self.on_wrench, best_effort)
-        self.create_subscription(MultiDOFJointTrajectory, values["compensation.command_topic"], self.on_command,
+        self.create_subscription(WrenchStamped, values["aero.wrench_topic"], self._timed("wrench", self.on_wrench),
                                  best_effort)
-        self.create_subscription(PoseStamped, values["compensation.measured_pose_topic"], self.on_measured_pose,
-                                 best_effort)
+        self.create_subscription(MultiDOFJointTrajectory, values["compensation.command_topic"],
+                                 self._timed("command", self.on_command), best_effort)
+        self.create_subscription(PoseStamped, values["compensation.measured_pose_topic"],
+                                 self._timed("pose", self.on_measured_pose), best_effort)
         self.create_service(Trigger, "/hexaglide/sea_model/reset", self.on_reset)
         self.create_service(Trigger, "/hexaglide/sea_model/safe_stop", self.on_safe_stop)
         self.t0_ns = self.get_clock().now().nanoseconds
         # one timer at the publish rate; each tick advances the fixed-step (rate >= 200 Hz) model to the wall clock
-        self.create_timer(self.publish_period, self.on_tick)
+        self.create_timer(self.publish_period, self._timed("tick", self.on_tick))
         if values["diagnostics_period"] > 0:
-            self.create_timer(float(values["diagnostics_period"]), self.publish_diagnostics)
-        self.create_timer(1.0, self.update_delay)
+            self.create_timer(float(values["diagnostics_period"]), self._timed("diagnostics", self.publish_diagnostics))
+        self.create_timer(1.0, self._timed("estimators", self.update_delay))
         p = self.sea.params
         self.get_logger().info(
             f"sea_model ready: {p.name} 1:{self.cfg.scale:g}, {self.cfg.rate:g} Hz, waves {self.cfg.wave_kind}, "
@@ -213,6 +217,18 @@ class SeaModelNode(Node):
             f"{self.cfg.filter_text()} Hz); payload {self.payload.describe()}; loop delay margin "
             f"{self.delay_margin:.2f}x of {1e3 * self.nominal_loop_delay:.1f} ms; "
             f"{values['aero.wrench_topic']} -> {SETPOINT_TOPIC}")
+
+    def _timed(self, name: str, fn):
+        """``fn`` as a callback that records its longest run (a callback of ~0.1 s stalls the controller)."""
+        def run(*args):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                dt = time.perf_counter() - t0
+                if dt > self.cb_max.get(name, 0.0):
+                    self.cb_max[name] = dt
+        return run
 
     def _force_ratio(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> float:
         """Peak slider force the rig needs for a published point (full model with the payload) / max_force."""
@@ -449,6 +465,10 @@ class SeaModelNode(Node):
         stamp_ns = self.t0_ns + int(round(batch.t * 1e9))
         self.pub_sp.publish(make_trajectory(stamp_ns, self.frame_id, batch.t_offsets, batch.poses, batch.twists,
                                             batch.accels))
+        wall = time.monotonic()
+        if self._last_pub_wall is not None:
+            self.publish_gap_max = max(self.publish_gap_max, wall - self._last_pub_wall)
+        self._last_pub_wall = wall
         t_target = batch.t + (batch.delay if batch.mode == "running" else 0.0)
         self.sp_hist.add(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
         self.lag.add_setpoint(batch.t, batch.poses[0])
@@ -549,6 +569,8 @@ class SeaModelNode(Node):
             "aero_filter_delay_s": f"{self.sea.filter_delay:.4f}",
             "tick_compute_mean_us": f"{1e6 * self.step_time_sum / max(self.step_count, 1):.1f}",
             "tick_compute_max_us": f"{1e6 * self.step_time_max:.1f}",
+            "callback_max_ms": " ".join(f"{k} {1e3 * v:.1f}" for k, v in sorted(self.cb_max.items())),
+            "publish_gap_max_s": f"{self.publish_gap_max:.4f}",
             "aero_wrench_model": " ".join(f"{v:.4g}" for v in self.last_aero),
         })
         st.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
