@@ -37,7 +37,6 @@ sea_model:
                                 # per DoF; 0: off). Needed: without it the loop is unstable at high frequency (the
                                 # compensation interpolates the 50 Hz command stream); its group delay (45 ms) is
                                 # added to the compensated delay. docs/sea_model.md "Stability of the closed loop"
-      filter_order: 2           # 2: the Butterworth above; 4: two of them in series (steeper above f_c, twice the delay)
       max_force: 30.0           # compensated aero force beyond this is clipped (diagnostic count) [N]
       max_moment: 60.0          # ... and moment [N m]
       wrench_topic: /hexaglide/balance/wrench
@@ -65,10 +64,11 @@ sea_model:
                                 # horizon, which leaves the rig's pitch under-damped by ~4-7 % std at the in-phase
                                 # delay; -10 ms calibrated against the offline truth (numpy loop, rig and session
                                 # timing: pitch std +1.5 / -1.3 % at -12 ms, -3.9 / -6.6 % at 0); docs/sea_model.md
-      smoothing_hz: 2.0         # continuity of the published trajectory across messages: it follows the predicted pose
-                                # below this bandwidth and the predicted acceleration above it [Hz]; 0: off (each
-      smoothing_accel_hz: 20.0  # message a fresh prediction: the rig then turns message-to-message steps into
-                                # acceleration impulses, docs/sea_model.md "Continuity"); first-order lag of that accel
+      blend_time: 0.2           # [s] continuity across messages: each message starts where the previous one says the
+                                # rig is (pose, velocity, acceleration) and blends into the fresh prediction over this
+                                # time; 0: off (each message a fresh prediction: the controller turns the steps
+                                # between them into acceleration impulses; docs/sea_model.md "Continuity")
+      delay_slew: 0.005         # [s/s] rate limit of changes of the prediction delay (a step dD is a pose step v dD)
       aero_extrapolation: false # prediction extrapolates the aero input with its slope (better pitch fidelity, less
       extrapolation_hz: 1.0     # delay margin: docs/sea_model.md); low-pass of that slope [Hz]
     limits:

@@ -91,7 +91,7 @@ def test_poles_match_the_time_domain_loop(robot):
     floater = floater.with_changes(damping_quadratic=np.zeros(6))     # the analysis is linear
     cfg = replace(load_sea_config(), wave_kind="none", aero_ramp_time=0.0, stabilization_damping=np.zeros(6),
                   supervisor=replace(SupervisorConfig(), enabled=False), points=2, horizon=0.02,
-                  smoothing_hz=0.0)     # the analysis models the plain prediction (no continuity smoothing)
+                  blend_time=0.0)       # the analysis models the plain prediction (no continuity blend)
     rig = RigTiming()
     timing = replace(LoopTiming.from_rig(rig), comp_shift=rig.servo_lag + rig.balance_delay)
     plant = LoopPlant.build(cfg, floater=floater, robot=robot)

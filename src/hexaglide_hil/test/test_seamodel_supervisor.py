@@ -177,7 +177,7 @@ def _injected_loop(oc4, robot, eps: float, delay_factor: float, supervised: bool
     unmeasured delay: the worst case of the analysis)."""
     cfg = SeaModelConfig(wave_kind="jonswap", wave_hs=4.0, wave_tp=10.0, wave_seed=2, wave_components=80,
                          wave_ramp_time=40.0, aero_ramp_time=3.0, points=2, horizon=0.02,
-                         smoothing_hz=0.0,      # the analysis' loop (plain prediction), outside its safe region
+                         blend_time=0.0,        # the analysis' loop (plain prediction), outside its safe region
                          supervisor=replace(SupervisorConfig(), settle_time=5.0, enabled=supervised))
     sea = SeaModel(cfg, floater=oc4, force_check=lambda p, tw, a: float(
         np.max(np.abs(robot.inverse_dynamics(p, tw, a)))) / 1000.0)

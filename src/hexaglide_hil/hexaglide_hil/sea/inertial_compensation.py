@@ -76,6 +76,62 @@ class StateHistory:
         return s[0:6].copy(), s[6:12].copy(), s[12:18].copy()
 
 
+class IntervalAccel:
+    """Accelerations of a sampled command stream as the mean over each sample interval: the twist difference
+    (v_k - v_k-1) / (t_k - t_k-1), filed at the interval's midpoint and interpolated linearly (extrapolated at most
+    ``max_gap`` beyond the last midpoint).
+
+    Why: the controller's ``platform/command`` is one cycle's record every 20 ms. A one-cycle acceleration impulse
+    (a late SYNC cycle makes the generator catch up: measured -5.5 rad/s^2 in pitch for one 4 ms cycle) is then
+    either missed or, when sampled, taken for 20 ms of acceleration by the interpolation: the compensation
+    subtracted 112 N m the balance never saw, and the clipped aero input kicked the loop into divergence. The
+    velocity difference counts the impulse's area once, as the balance (behind the servo) sees it.
+    """
+
+    def __init__(self, span: float = 2.0, max_gap: float = 0.05):
+        self.span, self.max_gap = span, max_gap
+        self._t: deque = deque()
+        self._a: deque = deque()
+        self._prev: tuple[float, np.ndarray] | None = None
+
+    def clear(self) -> None:
+        self._t.clear()
+        self._a.clear()
+        self._prev = None
+
+    def add(self, t: float, twist) -> None:
+        tw = np.asarray(twist, dtype=float)
+        prev = self._prev
+        if prev is not None and t <= prev[0]:
+            return
+        self._prev = (float(t), tw.copy())
+        if prev is None or t - prev[0] > self.max_gap:
+            return
+        self._t.append(0.5 * (t + prev[0]))
+        self._a.append((tw - prev[1]) / (t - prev[0]))
+        while self._t and self._t[0] < t - self.span:
+            self._t.popleft()
+            self._a.popleft()
+
+    def at(self, t: float) -> np.ndarray | None:
+        """Mean-interval acceleration (6,) at ``t``; None outside the stored span (+ ``max_gap``)."""
+        n = len(self._t)
+        if n == 0 or t < self._t[0] - self.max_gap or t > self._t[-1] + self.max_gap:
+            return None
+        if n == 1:
+            return self._a[0].copy()
+        if t >= self._t[-1]:          # beyond the last midpoint: the trend of the last two
+            t0, t1, a0, a1 = self._t[-2], self._t[-1], self._a[-2], self._a[-1]
+        elif t <= self._t[0]:
+            return self._a[0].copy()
+        else:
+            ts = np.fromiter(self._t, float, n)
+            i = int(np.searchsorted(ts, t))
+            t0, t1, a0, a1 = ts[i - 1], ts[i], self._a[i - 1], self._a[i]
+        w = (t - t0) / (t1 - t0)
+        return a0 * (1.0 - w) + a1 * w
+
+
 class InertialCompensator:
     """Removes the payload's inertial and weight wrench from balance samples."""
 
@@ -156,11 +212,12 @@ class RigidPayload:
         r = R @ self.com
         w = twist[..., 3:6]
         dw = accel[..., 3:6]
-        a_g = accel[..., 0:3] + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        cross = rot.cross                       # np.cross costs ~50 us a call on (3,) vectors
+        a_g = accel[..., 0:3] + cross(dw, r) + cross(w, cross(w, r))
         f = self.mass * (a_g - self.gravity)
         i_w = R @ self.inertia @ np.swapaxes(R, -1, -2)
-        iw = np.einsum("...ij,...j->...i", i_w, w)
-        m = np.einsum("...ij,...j->...i", i_w, dw) + np.cross(w, iw) + np.cross(r, f)
+        iw = (i_w @ w[..., None])[..., 0]
+        m = (i_w @ dw[..., None])[..., 0] + cross(w, iw) + cross(r, f)
         return -np.concatenate([f, m], axis=-1)
 
     def mass_matrix(self) -> np.ndarray:
@@ -294,13 +351,13 @@ class WrenchTimingEstimator:
         self.used_channels: tuple[int, ...] = ()
 
     def add_reference(self, t: float, pose, twist, accel) -> None:
+        """File a reference state; its inertial wrench is evaluated in :meth:`update`, batched (per sample it
+        cost about as much as the rest of a sea-model tick)."""
         if self._ref_t and t <= self._ref_t[-1]:
             return
         self._ref_t.append(float(t))
-        pose = np.asarray(pose, float)
-        self._ref_w.append(np.concatenate([np.asarray(self.payload_wrench(pose, np.asarray(twist, float),
-                                                                          np.asarray(accel, float)), dtype=float),
-                                           pose[3:6]]))
+        self._ref_w.append(np.concatenate([np.asarray(pose, float)[:6], np.asarray(twist, float)[:6],
+                                           np.asarray(accel, float)[:6]]))
         while self._ref_t and self._ref_t[0] < t - self.window - self.max_lag - 1.0:
             self._ref_t.popleft()
             self._ref_w.popleft()
@@ -324,7 +381,9 @@ class WrenchTimingEstimator:
         if len(self._ref_t) < 10 or len(self._w_t) < 20:
             return self.lag
         tr = np.fromiter(self._ref_t, float, len(self._ref_t))
-        wr = np.array(self._ref_w)
+        st = np.array(self._ref_w)
+        wr = np.concatenate([np.asarray(self.payload_wrench(st[:, 0:6], st[:, 6:12], st[:, 12:18]), dtype=float),
+                             st[:, 3:6]], axis=1)
         tw = np.fromiter(self._w_t, float, len(self._w_t))
         ww = np.array(self._w)
         keep = (tw - self.max_lag >= tr[0]) & (tw - self.min_lag <= tr[-1])

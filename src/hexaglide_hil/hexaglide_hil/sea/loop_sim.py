@@ -516,7 +516,7 @@ class HilLoopSim:
                     zoh = 0.5 / rig.wrench_rate
                     d = self._measured_prediction((float(np.median(apply_delays)) if apply_delays else 0.0) + zoh)
                     if d is not None:
-                        sea.delay = min(max(d + c.delay_offset, 0.0), c.delay_max)
+                        sea.delay_target = min(max(d + c.delay_offset, 0.0), c.delay_max)
             if sea.mode != last_mode:
                 events.append((t, f"mode {sea.mode}: {sea.diverged_reason}"))
                 last_mode = sea.mode

@@ -61,7 +61,6 @@ class SeaModelConfig:
     aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
     aero_filter_hz: Any = 5.0                # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off);
                                              # a number or 6 per DoF (surge .. yaw)
-    aero_filter_order: int = 2               # 2: one Butterworth section; 4: two in series (-12 dB at f_c, twice the delay)
     horizon: float = 0.1                     # [s] span of the published future points
     points: int = 6                          # number of trajectory points (>= 1)
     delay_mode: str = "auto"                 # auto | fixed | off
@@ -70,10 +69,12 @@ class SeaModelConfig:
     delay_offset: float = -0.010             # [s] added to the measured (auto) delay: calibration against the offline
                                              # truth (the held aero input over the horizon; docs/sea_model.md)
     aero_extrapolation: bool = False         # prediction extrapolates the low-passed aero input linearly (else held)
-    smoothing_hz: float = 2.0                # continuity of the published trajectory (docs/sea_model.md "Continuity"):
-                                             # it follows the predicted pose below this bandwidth [Hz] and the
-                                             # predicted acceleration above it (0: off, each message a fresh prediction)
-    smoothing_accel_hz: float = 20.0         # first-order lag of that acceleration [Hz] (keeps it continuous)
+    blend_time: float = 0.2                  # [s] continuity of the published trajectory across messages
+                                             # (docs/sea_model.md "Continuity"): each message starts where the
+                                             # previous one says the rig is (pose, velocity, acceleration) and blends
+                                             # into the fresh prediction over this time (0: off, a fresh prediction)
+    delay_slew: float = 0.005                # [s/s] rate limit of a change of the prediction delay D (a step in D
+                                             # is a step of the predicted pose: v x dD; 0: no limit)
     extrapolation_hz: float = 1.0            # first-order low-pass of that slope [Hz] (0: none)
     max_offset: np.ndarray = field(default_factory=lambda: np.array([0.40, 0.30, 0.15, 0.26, 0.26, 0.26]))
     divergence_factor: float = 2.0           # model offset beyond factor * max_offset (or NaN) -> safe stop
@@ -107,8 +108,7 @@ class SeaModelConfig:
         pitch; the largest of them) [s]: the part of the loop delay the prediction compensates."""
         fc = self.filter_cutoffs()[[0, 2, 4]]
         fc = fc[fc > 0]
-        sections = 2 if self.aero_filter_order == 4 else 1
-        return float(sections * math.sqrt(2.0) / (2.0 * math.pi * fc.min())) if fc.size else 0.0
+        return float(math.sqrt(2.0) / (2.0 * math.pi * fc.min())) if fc.size else 0.0
 
     @property
     def dt_full(self) -> float:
@@ -144,8 +144,7 @@ class SeaModelConfig:
             "prediction.delay_max": ("delay_max", "nonneg"), "prediction.delay_offset": ("delay_offset", "real"),
             "prediction.aero_extrapolation": ("aero_extrapolation", "bool"),
             "prediction.extrapolation_hz": ("extrapolation_hz", "nonneg"),
-            "prediction.smoothing_hz": ("smoothing_hz", "nonneg"),
-            "prediction.smoothing_accel_hz": ("smoothing_accel_hz", "pos"),
+            "prediction.blend_time": ("blend_time", "nonneg"), "prediction.delay_slew": ("delay_slew", "nonneg"),
             "limits.divergence_factor": ("divergence_factor", "gt1"),
             "limits.safe_stop_hold": ("safe_stop_hold", "nonneg"), "limits.safe_stop_time": ("safe_stop_time", "pos"),
             "limits.safe_stop_brake": ("safe_stop_brake", "pos"),
@@ -174,10 +173,6 @@ class SeaModelConfig:
             else:
                 val = s.number(key, min=0.0)
             setattr(d, attr, val)
-        if "aero.filter_order" in flat:
-            d.aero_filter_order = s.integer("aero.filter_order")
-            if d.aero_filter_order not in (2, 4):
-                raise ConfigError(f"{where}: aero.filter_order: expected 2 or 4, got {d.aero_filter_order}")
         if "aero.filter_hz" in flat:
             raw = flat["aero.filter_hz"]
             if isinstance(raw, (list, tuple)):
@@ -303,6 +298,40 @@ def _hermite5(t: np.ndarray, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac:
     return pos, vel, acc
 
 
+def _decay5(t: np.ndarray, e: np.ndarray, ev: np.ndarray, ea: np.ndarray, T: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quintic from value ``e``, rate ``ev``, acceleration ``ea`` (6,) at t = 0 to zero value, rate and acceleration
+    at ``T`` (zero beyond): value, rate, acceleration (K, 6) at times ``t`` (K,)."""
+    s = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)[:, None]
+    s2, s3 = s * s, s * s * s
+    s4, s5 = s3 * s, s3 * s2
+    c = ((1 - 10 * s3 + 15 * s4 - 6 * s5) * e + (s - 6 * s3 + 8 * s4 - 3 * s5) * T * ev
+         + (0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5) * T * T * ea)
+    cd = ((-30 * s2 + 60 * s3 - 30 * s4) * e / T + (1 - 18 * s2 + 32 * s3 - 15 * s4) * ev
+          + (s - 4.5 * s2 + 6 * s3 - 2.5 * s4) * T * ea)
+    cdd = ((-60 * s + 180 * s2 - 120 * s3) * e / (T * T) + (-36 * s + 96 * s2 - 60 * s3) * ev / T
+           + (1 - 9 * s + 18 * s2 - 10 * s3) * ea)
+    return c, cd, cdd
+
+
+def _q_to_twist(pose: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose with rpy rates / accelerations (K, 6) -> pose, twist (v, omega), accel (a, omega-dot) (App. B)."""
+    twist, acc = qd.copy(), qdd.copy()
+    twist[:, 3:6] = rot.omega_from_rpy_rates(pose[:, 3:6], qd[:, 3:6])
+    acc[:, 3:6] = rot.omega_dot_from_rpy(pose[:, 3:6], qd[:, 3:6], qdd[:, 3:6])
+    return pose, twist, acc
+
+
+def _twist_to_q(pose: np.ndarray, twist: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse of :func:`_q_to_twist`: omega-dot = E(rpy) rpy'' + E'(rpy, rpy') rpy' solved for rpy''."""
+    rpy = pose[:, 3:6]
+    rd = rot.rpy_rates_from_omega(rpy, twist[:, 3:6])
+    rest = acc[:, 3:6] - rot.omega_dot_from_rpy(rpy, rd, np.zeros_like(rd))
+    qd = np.concatenate([twist[:, 0:3], rd], axis=1)
+    qdd = np.concatenate([acc[:, 0:3], np.linalg.solve(rot.rate_matrix(rpy), rest[..., None])[..., 0]], axis=1)
+    return pose.copy(), qd, qdd
+
+
 def floater_to_tcp(x: np.ndarray, v: np.ndarray, a: np.ndarray, scale: float, mean_pose: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Full-scale floater motion (..., 6) -> model-scale TCP pose, twist (v, omega), accel (a, omega-dot)."""
@@ -424,7 +453,8 @@ class SeaModel:
         self.last_twist = np.zeros(6)
         self.last_accel = np.zeros(6)
         self._brake: tuple | None = None       # (T_b, p0, v0, a0, c3, c4, c5, p1) of the jerk-limited stop
-        self._ref: tuple | None = None         # (times, pose, rpy-space velocity, acceleration) of the smoothed reference
+        self._published: tuple | None = None   # (times, pose, rpy rates, rpy accelerations) of the last running batch
+        self._t_slew: float | None = None      # stamp of the last delay slew step
         self._last_stamp = 0.0                 # stamp of the last running batch (the brake starts there)
         self.aero_rate = np.zeros(6)           # d/dt of the aero input (full scale), for the prediction
         self._f_aero_prev = np.zeros(6)
@@ -443,6 +473,8 @@ class SeaModel:
         self.aero_stale = True
         self._init_aero_filter()
         self.delay = c.delay_fixed if c.delay_mode != "off" else 0.0
+        self.delay_target: float | None = None  # where the estimators want the delay (None: self.delay is set
+                                                # directly); self.delay follows it slew-limited
         self.mode = "running"
         self.diverged_reason = ""
         self._stop_t0 = 0.0
@@ -578,9 +610,8 @@ class SeaModel:
             raise ConfigError(f"aero.filter_hz: expected numbers < 0.45 x rate = {0.45 * fs:g} Hz, got "
                               f"{fc.tolist() if np.ptp(fc) else float(fc[0])}")
         self._filt = butterworth2(fc, fs)
-        self._n_sections = 2 if self.cfg.aero_filter_order == 4 else 1
-        self._fx = np.zeros((self._n_sections, 2, 6))    # past inputs per section
-        self._fy = np.zeros((self._n_sections, 2, 6))    # past outputs per section
+        self._fx = np.zeros((2, 6))    # past inputs
+        self._fy = np.zeros((2, 6))    # past outputs
         self._fy_init = False
         self.filter_delay = self.cfg.filter_delay
 
@@ -592,15 +623,11 @@ class SeaModel:
             self._fy[:] = u
             self._fy_init = True
         b0, b1, b2, a1, a2 = self._filt
-        y = u
-        for k in range(self._n_sections):
-            fx, fy = self._fx[k], self._fy[k]
-            x = y
-            y = b0 * x + b1 * fx[0] + b2 * fx[1] - a1 * fy[0] - a2 * fy[1]
-            fx[1] = fx[0]
-            fx[0] = x
-            fy[1] = fy[0]
-            fy[0] = y
+        y = b0 * u + b1 * self._fx[0] + b2 * self._fx[1] - a1 * self._fy[0] - a2 * self._fy[1]
+        self._fx[1] = self._fx[0]
+        self._fx[0] = u
+        self._fy[1] = self._fy[0]
+        self._fy[0] = y
         return y
 
     # ------------------------------------------------------------------ stepping
@@ -728,7 +755,8 @@ class SeaModel:
         self.last_twist = np.zeros(6)
         self.last_accel = np.zeros(6)
         self._brake = None
-        self._ref = None
+        self._published = None
+        self._t_slew = None
         self._last_stamp = 0.0
         self.aero_t = None
         self._aero_t0 = None
@@ -799,6 +827,20 @@ class SeaModel:
             return pose, qd, qdd
         return floater_to_tcp(states[:, 0:6], states[:, 6:12], acc, self.n, self.cfg.mean_pose)
 
+    def _slew_delay(self, t_ref: float) -> None:
+        """Move the prediction delay towards ``delay_target`` at most ``delay_slew`` per second of stamps: the
+        prediction samples the model at t + D, so a step dD is a step v dD of the published pose (measured: the first
+        estimate moved D by 54 ms, a 185 urad pitch step)."""
+        c = self.cfg
+        target = self.delay_target
+        if target is not None:
+            if c.delay_slew <= 0:
+                self.delay = target
+            elif self._t_slew is not None:
+                step = c.delay_slew * max(t_ref - self._t_slew, 0.0)
+                self.delay += min(max(target - self.delay, -step), step)
+        self._t_slew = t_ref
+
     def setpoints(self, t_ref: float | None = None) -> SetpointBatch:
         """The trajectory to publish now: points at t_ref + delay + t_offsets, clamped; or the safe-stop ramp.
 
@@ -808,13 +850,15 @@ class SeaModel:
         t_ref = self.t if t_ref is None else max(float(t_ref), self.t)
         k = max(1, c.points)
         offs = np.linspace(0.0, c.horizon, k) if k > 1 else np.zeros(1)
+        self._slew_delay(t_ref)
         delay = 0.0 if c.delay_mode == "off" else min(max(self.delay, 0.0), c.delay_max)
         if self.mode != "running":
+            self._published = None
             poses, twists, accels = self._stop_ramp(t_ref + offs)
             self.last_pose = poses[0].copy()
             return SetpointBatch(t_ref, offs, poses, twists, accels, delay, False, "", self.mode)
-        if c.smoothing_hz > 0:
-            poses, twists, accels = self._smoothed(t_ref, offs, delay)
+        if c.blend_time > 0:
+            poses, twists, accels = self._blended(t_ref, offs, delay)
         else:
             poses, twists, accels = self.tcp_at(t_ref + delay + offs)
         clamped, reason = self._clamp(poses, twists, accels)
@@ -824,6 +868,8 @@ class SeaModel:
         self.last_twist = twists[0].copy()
         self.last_accel = accels[0].copy()
         self._last_stamp = t_ref
+        if c.blend_time > 0 and clamped:
+            self._published = (t_ref + offs, *_twist_to_q(poses, twists, accels))
         if self.force_check is not None and self.supervisor is not None:
             self._n_force_calls += 1
             if self._n_force_calls % self.force_check_every == 0:
@@ -832,49 +878,45 @@ class SeaModel:
                     self._safe_stop(self.supervisor.stop_reason)
         return SetpointBatch(t_ref, offs, poses, twists, accels, delay, clamped, reason, "running")
 
-    def _smoothed(self, t_ref: float, offs: np.ndarray, delay: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The published trajectory, continuous from message to message (docs/sea_model.md "Continuity").
+    def _blended(self, t_ref: float, offs: np.ndarray, delay: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The prediction, continuous with the previously published trajectory (docs/sea_model.md "Continuity").
 
-        Each message is a fresh prediction (the model ``delay`` ahead, the aero input held). With a new aero input
-        it differs from the previous one where the two overlap, by the input change x D^2 / 2 in position. The
-        controller reproduces the sampled positions exactly, so that step becomes an acceleration impulse of the rig
-        and of the payload on the balance (measured: 1.1 m/s^2, 5.6 rad/s^2 for a 7 um / 43 urad step), which the
-        compensation cannot remove from the 50 Hz command stream: a feedback the linear analysis (rig acceleration =
-        the prediction's acceleration) does not have, and the cause of the full loop's divergence.
+        Each message is a fresh prediction (the model ``delay`` ahead, the aero input held). When the aero input has
+        changed by dF since the last message, the two predictions differ at the same time by dF/M (D^2/2, D, 1) in
+        pose, velocity and acceleration. The controller reproduces the sampled positions exactly, so that step
+        becomes an acceleration impulse of the rig (measured in the multi-process loop: a 185 urad pitch step gave
+        12 rad/s^2 for one cycle), which the balance measures and the 50 Hz command stream does not resolve: a
+        feedback the linear analysis (rig acceleration = the prediction's) does not have.
 
-        Here a reference r (pose, rpy rates, rpy accelerations) is integrated on the model step from the previously
-        published trajectory's state at ``t_ref``: its acceleration follows, with a first-order lag at
-        ``smoothing_accel_hz``, the predicted acceleration plus a critically damped pull at ``smoothing_hz``
-        towards the predicted pose and velocity. Below that bandwidth r is the prediction (the delay compensation
-        is kept), above it r's acceleration is the prediction's, as the analysis assumes; r is C2 across messages.
+        Here the message starts at ``t_ref`` exactly where the previous one says the rig is (pose, rate and
+        acceleration, in rpy space) and a quintic correction (zero value, rate and acceleration at ``blend_time``)
+        blends into the prediction. Successive messages chain: the correction of the innovation behaves like a
+        third-order low-pass with its poles at about 4 / ``blend_time`` rad/s; the slow motion is the prediction.
         """
-        c = self.cfg
-        h = c.dt
-        n = max(2, int(math.ceil(float(offs[-1]) / h - 1e-9)) + 1)
-        grid = t_ref + h * np.arange(n)
-        P, V, A = self.tcp_q_at(grid + delay)
-        ref = self._ref
-        if ref is not None and ref[0][0] - 1e-9 <= t_ref <= ref[0][-1] + 1e-9:
-            r0, v0, a0 = (x[0] for x in _hermite5(np.array([t_ref]), *ref))
-        else:
-            r0, v0, a0 = P[0].copy(), V[0].copy(), A[0].copy()
-        wn = 2 * math.pi * c.smoothing_hz
-        kp, kv = wn * wn, 2.0 * wn
-        ka = 1.0 - math.exp(-2 * math.pi * c.smoothing_accel_hz * h)
-        R, Vr, Ar = np.empty_like(P), np.empty_like(V), np.empty_like(A)
-        r, v, a = r0, v0, a0
-        for k in range(n):
-            R[k], Vr[k], Ar[k] = r, v, a
-            a_new = a + ka * (A[k] + kv * (V[k] - v) + kp * (P[k] - r) - a)
-            r = r + v * h + (2.0 * a + a_new) * (h * h / 6.0)
-            v = v + 0.5 * (a + a_new) * h
-            a = a_new
-        self._ref = (grid, R, Vr, Ar)
-        pose, qd, qdd = _hermite5(t_ref + offs, grid, R, Vr, Ar)
-        twist, acc = qd.copy(), qdd.copy()
-        twist[:, 3:6] = rot.omega_from_rpy_rates(pose[:, 3:6], qd[:, 3:6])
-        acc[:, 3:6] = rot.omega_dot_from_rpy(pose[:, 3:6], qd[:, 3:6], qdd[:, 3:6])
-        return pose, twist, acc
+        pose, qd, qdd = self.tcp_q_at(t_ref + delay + offs)
+        prev = self._continuation(t_ref)
+        if prev is not None:
+            e = (prev[0] - pose[0], prev[1] - qd[0], prev[2] - qdd[0])
+            cc, cd, cdd = _decay5(offs, *e, self.cfg.blend_time)
+            pose, qd, qdd = pose + cc, qd + cd, qdd + cdd
+        self._published = (t_ref + offs, pose.copy(), qd, qdd)     # replaced below if the clamp changes it
+        return _q_to_twist(pose, qd, qdd)
+
+    def _continuation(self, t_ref: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Pose, rpy rates and rpy accelerations (6,) of the last published running trajectory at ``t_ref``, as the
+        controller samples it: inside its points the quintic Hermite, beyond them a Taylor extrapolation of at most
+        the controller's 50 ms (``supervisor.max_extrapolation``); None without one (first message, after a stop)."""
+        pub = self._published
+        if pub is None:
+            return None
+        tp, pose, qd, qdd = pub
+        if t_ref <= tp[-1] + 1e-12:
+            p, v, a = _hermite5(np.array([max(t_ref, tp[0])]), tp, pose, qd, qdd)
+            return p[0], v[0], a[0]
+        h = t_ref - tp[-1]
+        if h > 0.05:
+            return None
+        return pose[-1] + qd[-1] * h + 0.5 * qdd[-1] * h * h, qd[-1] + qdd[-1] * h, qdd[-1].copy()
 
     def _stop_ramp(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The safe-stop stream at stamp times: brake (jerk-limited), hold, quintic ramp to the mean pose."""

@@ -46,8 +46,8 @@ from hexaglide_kinematics.configio import ConfigError, load_yaml
 from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
 
 from .floater import DOF_NAMES
-from .inertial_compensation import (InertialCompensator, RigidPayload, StateHistory, WrenchTimingEstimator,
-                                    inertial_loop_gain, load_payload_overlay)
+from .inertial_compensation import (InertialCompensator, IntervalAccel, RigidPayload, StateHistory,
+                                    WrenchTimingEstimator, inertial_loop_gain, load_payload_overlay)
 from .loop_supervisor import LoopStatus
 from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_config, load_sea_params
 from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
@@ -134,6 +134,8 @@ class SeaModelNode(Node):
         self.loop_status = LoopStatus()
         self.loop_why = "no balance wrench yet"
         self.cmd_hist = StateHistory(span=2.0)
+        self.cmd_accel = IntervalAccel(span=2.0)   # the command's mean acceleration per interval (compensation)
+        self._cmd_prev: tuple | None = None         # the previous command sample, filed to the timing estimator late
         self.sp_hist = StateHistory(span=2.0)
         self.meas_hist = StateHistory(span=2.0)
         self.n_not_tracking = 0
@@ -193,8 +195,11 @@ class SeaModelNode(Node):
         self.pub_aero = self.create_publisher(WrenchStamped, AERO_TOPIC, 10)
         self.pub_state = self.create_publisher(JointState, STATE_TOPIC, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # the wrench: only the newest samples matter. With a deep queue a node that falls behind (a loaded machine)
+        # feeds every sample depth x 10 ms late: measured 195 ms with depth 20, beyond the analysed delay limit
+        latest = QoSProfile(depth=2, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
         self.create_subscription(WrenchStamped, values["aero.wrench_topic"], self._timed("wrench", self.on_wrench),
-                                 best_effort)
+                                 latest)
         self.create_subscription(MultiDOFJointTrajectory, values["compensation.command_topic"],
                                  self._timed("command", self.on_command), best_effort)
         self.create_subscription(PoseStamped, values["compensation.measured_pose_topic"],
@@ -331,6 +336,10 @@ class SeaModelNode(Node):
                 p = self.cfg.mean_pose
                 state = (p, np.zeros(6), np.zeros(6))
                 self.comp_source = "mean_pose"
+            if self.comp_source == "command":
+                acc = self.cmd_accel.at(t_c)
+                if acc is not None:
+                    state = (state[0], state[1], acc)
             aero = self.comp.compensate(w, *state)
         lim = self.aero_limit
         if np.any(np.abs(aero) > lim):
@@ -366,8 +375,13 @@ class SeaModelNode(Node):
             return
         t_c = self.model_time(stamp_ns) + float(t_off[0])
         self.cmd_hist.add(t_c, poses[0], twists[0], accels[0])
+        self.cmd_accel.add(t_c, twists[0])
         self.servo_lag_est.add_setpoint(t_c, poses[0])
-        self.timing_cmd.add_reference(t_c, poses[0], twists[0], accels[0])
+        prev, self._cmd_prev = self._cmd_prev, (t_c, poses[0], twists[0])
+        if prev is not None:     # the timing reference with the interval-mean acceleration, one sample late
+            acc = self.cmd_accel.at(prev[0])
+            if acc is not None:
+                self.timing_cmd.add_reference(prev[0], prev[1], prev[2], acc)
         if self._pending:
             self._process_pending(self.model_time())
 
@@ -417,7 +431,8 @@ class SeaModelNode(Node):
             self.loop_delay = info + self.servo_lag + apply + hold
         if self.cfg.delay_mode == "auto":
             target = min(max(target + self.cfg.delay_offset, 0.0), self.cfg.delay_max)
-            self.sea.delay = 0.7 * self.sea.delay + 0.3 * target
+            prev = self.sea.delay if self.sea.delay_target is None else self.sea.delay_target
+            self.sea.delay_target = 0.7 * prev + 0.3 * target     # followed slew-limited (prediction.delay_slew)
 
     # ------------------------------------------------------------------ loop
     def on_tick(self) -> None:
@@ -500,6 +515,8 @@ class SeaModelNode(Node):
         self.sea.reset()
         self.t0_ns = self.get_clock().now().nanoseconds
         self.cmd_hist.clear()
+        self.cmd_accel.clear()
+        self._cmd_prev = None
         self.sp_hist.clear()
         self.timing_cmd.clear()
         self.timing_pub.clear()
