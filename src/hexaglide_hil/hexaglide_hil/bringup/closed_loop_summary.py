@@ -141,6 +141,68 @@ def model_time_offset(diag_stamps: Sequence[float], model_times: Sequence[float]
     return float(np.median(s)) if s.size else math.nan
 
 
+class ClosedLoopMonitor:
+    """What the bring-up collects during a closed-loop session (plain values in): the sea model's statuses and the
+    measured platform poses; :meth:`summary` is :func:`closed_loop_summary` on them plus the force criteria of
+    issue 18 (peak slider force below ``force_fraction`` of ``drives.max_force``, the clamp never reached)."""
+
+    def __init__(self) -> None:
+        self.last: dict[str, str] = {}
+        self._stamps: list[float] = []
+        self._mtimes: list[float] = []
+        self._pt: list[float] = []
+        self._pp: list[np.ndarray] = []
+
+    def add_status(self, stamp: float, kv: Mapping[str, str]) -> None:
+        self.last.update(kv)
+        try:
+            mt = float(kv.get("model_time", "nan"))
+        except ValueError:
+            return
+        if math.isfinite(mt):
+            if self._mtimes and mt < self._mtimes[-1]:      # the model time restarted (sea-model reset)
+                self._stamps, self._mtimes = [], []
+            self._stamps.append(float(stamp))
+            self._mtimes.append(mt)
+
+    def add_pose(self, stamp: float, pose: Sequence[float]) -> None:
+        self._pt.append(float(stamp))
+        self._pp.append(np.asarray(pose, dtype=float))
+
+    def poses_in_model_time(self) -> tuple[np.ndarray, np.ndarray]:
+        off = model_time_offset(self._stamps, self._mtimes)
+        if not self._pt or not math.isfinite(off):
+            return np.zeros(0), np.zeros((0, 6))
+        t = np.asarray(self._pt) - off
+        keep = t >= 0
+        return t[keep], np.asarray(self._pp)[keep]
+
+    def summary(self, peak_force: Sequence[float] = (), max_force: Sequence[float] = (), force_fraction: float = 0.8,
+                **kw) -> tuple[list[str], dict[str, Any]]:
+        t, poses = self.poses_in_model_time()
+        lines, out = closed_loop_summary(self.last or None, t, poses, **kw)
+        lines[1:1] = force_lines(peak_force, max_force, force_fraction, out)
+        return lines, out
+
+
+def force_lines(peak_force: Sequence[float], max_force: Sequence[float], fraction: float,
+                out: dict[str, Any]) -> list[str]:
+    """The slider-force criteria of the closed loop: peak below ``fraction`` of the drive limit, no clamp hit (a peak
+    within 0.5 % of the limit is the clamp: the mock and the drives saturate there)."""
+    peak = np.asarray(peak_force, dtype=float)
+    lim = np.asarray(max_force, dtype=float)
+    if peak.size == 0 or lim.size != peak.size or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
+        out.update(peak_force_ratio=math.nan, clamp_hit=None)
+        return ["  slider forces: not reported by the controller"]
+    ratio = peak / lim
+    worst = int(np.argmax(ratio))
+    clamp = bool(np.any(ratio >= 0.995))
+    out.update(peak_force_ratio=float(ratio[worst]), clamp_hit=clamp, force_ok=bool(ratio[worst] < fraction and not clamp))
+    return [f"  peak slider force {100 * ratio[worst]:.1f} % of drives.max_force (slider_{worst + 1}), "
+            f"{'below' if ratio[worst] < fraction else 'NOT below'} {100 * fraction:.0f} %; force clamp "
+            + ("REACHED" if clamp else "not reached")]
+
+
 def from_bag(bag: str) -> tuple[dict[str, str], np.ndarray, np.ndarray, dict[str, Any]]:
     """(last sea-model status key/values, pose times in model time, poses, sea model parameters) of a bag."""
     from hexaglide_hil.recording.bagread import open_bag

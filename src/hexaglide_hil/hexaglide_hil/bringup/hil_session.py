@@ -183,6 +183,23 @@ class Session:
                 if s.name.startswith("controller: "):
                     st.add_diagnostic(s.name, {kv.key: kv.value for kv in s.values})
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
+        closed = None
+        if a.mode == "closed_loop" and not a.replay:
+            from geometry_msgs.msg import PoseStamped
+            from ..setpoint_msgs import pose_stamped_to_pose
+            from .closed_loop_summary import SEA_STATUS_NAMES, ClosedLoopMonitor
+            closed = ClosedLoopMonitor()
+
+            def on_sea_diag(msg):
+                for s in msg.status:
+                    if s.name in SEA_STATUS_NAMES:
+                        closed.add_status(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec,
+                                          {kv.key: kv.value for kv in s.values})
+
+            def on_pose(msg):
+                closed.add_pose(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, pose_stamped_to_pose(msg))
+            node.create_subscription(DiagnosticArray, "/diagnostics", on_sea_diag, 50)
+            node.create_subscription(PoseStamped, f"{self.ns}/platform/pose", on_pose, 50)
 
         def spin_for(seconds: float) -> None:
             t_end = time.monotonic() + seconds
@@ -267,13 +284,21 @@ class Session:
                         f"feedforward, transport {self.transport}"), flush=True)
         print("CPU per process over the run (% of one core): "
               + ", ".join(f"{name} {pct:.0f}" for name, _, pct in usage), flush=True)
+        closed_out = None
+        if closed is not None:
+            import json
+            skip = 60.0 if a.duration >= 150.0 else 30.0      # the ramp-ins (waves 100 s full scale, aero 20 s)
+            lines, closed_out = closed.summary(st.peak_force, st.max_force, sea_params=c["sea_state_params"],
+                                               aero_params=json.loads(str(c["mock_params"].get("aero_params", "{}"))),
+                                               skip=skip)
+            print("\n".join(lines), flush=True)
         if a.stats_json:
             import json
             Path(a.stats_json).write_text(json.dumps({
                 "duration_s": ran, "mode": a.mode, "replay": a.replay, "feedforward": a.feedforward, "transport": self.transport,
                 "timing": st.timing, "tracking": st.tracking, "controller": st.controller, "setpoints": st.setpoints,
-                "states": st.states, "cpu_percent": [{"process": n, "pid": pid, "cpu": c} for n, pid, c in usage],
-                "load_average": os.getloadavg()}, indent=1))
+                "states": st.states, "closed_loop": closed_out, "cpu_percent": [{"process": n, "pid": pid, "cpu": c} for n, pid, c in usage],
+                "load_average": os.getloadavg()}, indent=1, default=float))
         if st.n_err == 0:
             self.say("WARNING: no tracking-error samples while tracking (did the controller track?)")
             return EXIT_START_FAILED
