@@ -857,7 +857,7 @@ class SeaModel:
             poses, twists, accels = self._stop_ramp(t_ref + offs)
             self.last_pose = poses[0].copy()
             return SetpointBatch(t_ref, offs, poses, twists, accels, delay, False, "", self.mode)
-        if c.blend_time > 0:
+        if c.blend_time > 0 and k > 1 and c.horizon > 0:     # (a one-point message cannot blend: no decay in it)
             poses, twists, accels = self._blended(t_ref, offs, delay)
         else:
             poses, twists, accels = self.tcp_at(t_ref + delay + offs)
@@ -868,7 +868,7 @@ class SeaModel:
         self.last_twist = twists[0].copy()
         self.last_accel = accels[0].copy()
         self._last_stamp = t_ref
-        if c.blend_time > 0 and clamped:
+        if c.blend_time > 0 and k > 1 and c.horizon > 0 and clamped:
             self._published = (t_ref + offs, *_twist_to_q(poses, twists, accels))
         if self.force_check is not None and self.supervisor is not None:
             self._n_force_calls += 1
