@@ -84,3 +84,21 @@ def test_too_short_for_the_table_says_so():
     t = np.arange(0.0, 40.0, 0.02)
     lines, out = closed_loop_summary(CLOSED, t, _motion(t), skip=30.0, offline=None)
     assert out["fidelity"] is None and "not computed" in lines[-1]
+
+
+def test_overlay_gives_the_sea_model_the_identified_payload(tmp_path):
+    """hil_session --overlay: the controller's parameters, and the identified payload for the sea model's
+    compensation (closed loop), unless the session config names one itself."""
+    from hexaglide_hil.bringup.hil_session import apply_overlay, load_session_config
+    f = tmp_path / "overlay.yaml"
+    f.write_text("payload: {mass: 10.4, com: [-0.03, 0.0, 1.1], inertia: [4.8, 4.0, 0.8, 0, 0.2, 0]}\n"
+                 "controller:\n  ros__parameters: {command_lead: 0.004}\n")
+    cfg = apply_overlay(load_session_config(), str(f))
+    assert cfg["controller_params"]["command_lead"] == 0.004
+    assert cfg["sea_state_params"]["compensation.payload_overlay"] == str(f.resolve())
+    cfg = load_session_config()
+    cfg["sea_state_params"]["compensation.payload_overlay"] = "mine.yaml"
+    assert apply_overlay(cfg, str(f))["sea_state_params"]["compensation.payload_overlay"] == "mine.yaml"
+    g = tmp_path / "no_payload.yaml"
+    g.write_text("controller:\n  ros__parameters: {command_lead: 0.004}\n")
+    assert "compensation.payload_overlay" not in apply_overlay(load_session_config(), str(g))["sea_state_params"]

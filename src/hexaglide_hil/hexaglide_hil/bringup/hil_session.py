@@ -323,6 +323,17 @@ def load_session_config(path: str = "session.yaml") -> dict:
     }
 
 
+def apply_overlay(cfg: dict, path: str) -> dict:
+    """identify's overlay.yaml into the session config: its ``controller.ros__parameters`` over the controller's,
+    and, when it carries the identified ``payload:``, the sea model's inertial compensation uses it
+    (``compensation.payload_overlay``, unless the session config sets one)."""
+    data, resolved = load_yaml(path)
+    cfg["controller_params"].update(Section(data, path).section("controller").section("ros__parameters").data)
+    if isinstance(data, dict) and ("payload" in data or "identified_payload" in data):
+        cfg["sea_state_params"].setdefault("compensation.payload_overlay", str(Path(resolved).resolve()))
+    return cfg
+
+
 def choose_transport(args: argparse.Namespace, say) -> str:
     """socketcan on the rig; else a private namespace with udp_multicast, or the hub where that is refused."""
     if args.rig:
@@ -370,9 +381,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_CONFIG
     if args.overlay:        # identify's overlay: the controller runs the identified payload, lead and belt
         try:
-            data, _ = load_yaml(args.overlay)
-            cfg["controller_params"].update(Section(data, args.overlay).section("controller").section(
-                "ros__parameters").data)
+            apply_overlay(cfg, args.overlay)
         except ConfigError as exc:
             print(f"hil_session: --overlay: {exc}", file=sys.stderr)
             return EXIT_CONFIG
