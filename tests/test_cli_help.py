@@ -9,7 +9,7 @@ import pytest
 import rosproc
 
 #: executables whose modules are being reworked by others right now (listed in docs/ros_interfaces.md)
-NOT_YET = {("hexaglide_hil", "sea_model"): "sea_model_node.py starts the node on --help (being reworked)"}
+NOT_YET: dict = {}
 
 
 def _executables() -> list[tuple[str, str]]:

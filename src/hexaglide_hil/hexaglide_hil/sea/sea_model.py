@@ -1,5 +1,8 @@
 """HIL sea model: the floater driven by waves and the measured aerodynamic wrench, as rig setpoints (no ROS).
 
+The parameters live in :mod:`.sea_model_config`, the stream's shapes (TCP mapping, Hermite, continuity blend, safe
+stop) in :mod:`.setpoint_shapes`, the pose-based lag estimate in :mod:`.lag_estimator`; they are re-exported here.
+
 Chain per step (real time = model-scale time):
 
     measured balance wrench --(inertial compensation, :mod:`inertial_compensation`)--> aerodynamic wrench [model]
@@ -17,338 +20,23 @@ carries omega in the base frame (rotations.omega_from_rpy_rates), accel omega-do
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from hexaglide_kinematics import rotations as rot
-from hexaglide_kinematics.configio import ConfigError, Section
+from hexaglide_kinematics.configio import ConfigError
 
 from . import waves
 from .floater import FloaterModel, FloaterParams, load_floater
-from .loop_supervisor import LoopSupervisor, SupervisorConfig
+from .lag_estimator import LagEstimator
+from .loop_supervisor import LoopSupervisor
+from .sea_model_config import SeaModelConfig, load_sea_config, load_sea_params
+from .setpoint_shapes import (_decay5, _hermite5, _q_to_twist, _ramp, _twist_to_q, butterworth2, floater_to_tcp,
+                              plan_brake, smoothstep5, stop_stream)
 
 __all__ = ["SeaModelConfig", "SeaModel", "LagEstimator", "SetpointBatch", "floater_to_tcp", "smoothstep5", "butterworth2",
            "load_sea_params", "load_sea_config"]
-
-
-# ----------------------------------------------------------------------------------------------- config
-@dataclass
-class SeaModelConfig:
-    """Parameters of the sea model (config/sea_model.yaml, ros__parameters; model scale unless noted)."""
-
-    floater: str = "floaters/oc4_deepcwind.yaml"
-    scale: float = 75.0                      # length scale 1:scale
-    rate: float = 200.0                      # model step rate [Hz], model-scale time
-    radiation: bool = True
-    mean_pose: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.98, 0.0, 0.0, 0.0]))
-    wave_kind: str = "jonswap"               # none | regular | jonswap
-    wave_height: float = 4.0                 # regular: H [m] full scale
-    wave_period: float = 10.0                # regular: T [s] full scale
-    wave_hs: float = 4.0                     # JONSWAP Hs [m] full scale
-    wave_tp: float = 10.0                    # JONSWAP Tp [s] full scale
-    wave_gamma: float = 0.0                  # 0: IEC default from Tp / sqrt(Hs)
-    wave_seed: int = 1
-    wave_components: int = 200
-    wave_f_min: float = 0.02                 # [Hz] full scale
-    wave_f_max: float = 0.40                 # [Hz] full scale
-    wave_ramp_time: float = 100.0            # [s] full scale
-    aero_enabled: bool = True
-    aero_gain: float = 1.0
-    aero_ramp_time: float = 20.0             # [s] model scale: cosine ramp-in of the measured aero wrench
-    aero_timeout: float = 0.25               # [s] wrench older than this -> aero input 0 (diagnostic)
-    aero_filter_hz: Any = 5.0                # 2nd-order Butterworth low-pass of the aero input [Hz] (0: off);
-                                             # a number or 6 per DoF (surge .. yaw)
-    horizon: float = 0.1                     # [s] span of the published future points
-    points: int = 6                          # number of trajectory points (>= 1)
-    delay_mode: str = "auto"                 # auto | fixed | off
-    delay_fixed: float = 0.02                # [s] used when delay_mode == fixed (and as the auto start value)
-    delay_max: float = 0.2                   # [s] bound of the compensated delay
-    delay_offset: float = -0.010             # [s] added to the measured (auto) delay: calibration against the offline
-                                             # truth (the held aero input over the horizon; docs/sea_model.md)
-    aero_extrapolation: bool = False         # prediction extrapolates the low-passed aero input linearly (else held)
-    blend_time: float = 0.2                  # [s] continuity of the published trajectory across messages
-                                             # (docs/sea_model.md "Continuity"): each message starts where the
-                                             # previous one says the rig is (pose, velocity, acceleration) and blends
-                                             # into the fresh prediction over this time (0: off, a fresh prediction)
-    delay_slew: float = 0.005                # [s/s] rate limit of a change of the prediction delay D (a step in D
-                                             # is a step of the predicted pose: v x dD; 0: no limit)
-    extrapolation_hz: float = 1.0            # first-order low-pass of that slope [Hz] (0: none)
-    max_offset: np.ndarray = field(default_factory=lambda: np.array([0.40, 0.30, 0.15, 0.26, 0.26, 0.26]))
-    divergence_factor: float = 2.0           # model offset beyond factor * max_offset (or NaN) -> safe stop
-    safe_stop_brake: float = 0.5             # [s] shortest jerk-limited brake from the motion to rest
-    stop_jerk: tuple = (2.0, 5.0)            # [m/s^3, rad/s^3] jerk bound of that brake (TCP)
-    stop_accel: tuple = (2.0, 2.0)           # [m/s^2, rad/s^2] acceleration bound of that brake (TCP)
-    safe_stop_hold: float = 0.3              # [s] hold at rest after the brake, then
-    safe_stop_time: float = 4.0              # [s] quintic ramp to the mean pose
-    # added linear damping of the emulator, fraction of critical per DoF (docs/sea_model.md: the lateral DoFs,
-    # undriven in head seas, carry 0.3-0.4 % of their own and set the loop's margins)
-    stabilization_damping: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.02, 0.0, 0.02, 0.0, 0.02]))
-    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
-
-    @property
-    def dt(self) -> float:
-        return 1.0 / self.rate
-
-    def filter_cutoffs(self) -> np.ndarray:
-        """(6,) cutoff of the aero low-pass per DoF [Hz] (0: that DoF unfiltered)."""
-        fc = np.asarray(self.aero_filter_hz, dtype=float)
-        return np.full(6, float(fc)) if fc.ndim == 0 else fc.reshape(6).copy()
-
-    def filter_text(self) -> str:
-        """The aero low-pass cutoff(s) as text, e.g. '3' or '[3, 3, 3, 0.5, 3, 3]' [Hz]."""
-        fc = self.filter_cutoffs()
-        return f"{fc[0]:g}" if np.all(fc == fc[0]) else "[" + ", ".join(f"{v:g}" for v in fc) + "]"
-
-    @property
-    def filter_delay(self) -> float:
-        """Low-frequency group delay sqrt(2) / (2 pi f_c) of the aero low-pass in the wave-driven DoFs (surge, heave,
-        pitch; the largest of them) [s]: the part of the loop delay the prediction compensates."""
-        fc = self.filter_cutoffs()[[0, 2, 4]]
-        fc = fc[fc > 0]
-        return float(math.sqrt(2.0) / (2.0 * math.pi * fc.min())) if fc.size else 0.0
-
-    @property
-    def dt_full(self) -> float:
-        return waves.froude_scale(self.dt, "time", self.scale, inverse=True)
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any] | None, where: str = "sea_model") -> "SeaModelConfig":
-        """From a (possibly nested) mapping of ros__parameters; dotted keys ``waves.hs`` and nesting both work."""
-        flat: dict[str, Any] = {}
-
-        def walk(d: Mapping[str, Any], prefix: str) -> None:
-            for k, v in d.items():
-                key = f"{prefix}{k}"
-                if isinstance(v, Mapping):
-                    walk(v, key + ".")
-                else:
-                    flat[key] = v
-        walk(data or {}, "")
-        s = Section(flat, where)
-        d = cls()
-        mapping = {
-            "floater": ("floater", "string"), "scale": ("scale", "pos"), "rate": ("rate", "pos"),
-            "radiation": ("radiation", "bool"),
-            "waves.kind": ("wave_kind", "kind"), "waves.height": ("wave_height", "nonneg"),
-            "waves.period": ("wave_period", "pos"), "waves.hs": ("wave_hs", "pos"), "waves.tp": ("wave_tp", "pos"),
-            "waves.gamma": ("wave_gamma", "nonneg"), "waves.seed": ("wave_seed", "int"),
-            "waves.components": ("wave_components", "count"), "waves.f_min": ("wave_f_min", "pos"),
-            "waves.f_max": ("wave_f_max", "pos"), "waves.ramp_time": ("wave_ramp_time", "nonneg"),
-            "aero.enabled": ("aero_enabled", "bool"), "aero.gain": ("aero_gain", "nonneg"),
-            "aero.ramp_time": ("aero_ramp_time", "nonneg"), "aero.timeout": ("aero_timeout", "pos"),
-            "prediction.horizon": ("horizon", "nonneg"), "prediction.points": ("points", "count"),
-            "prediction.delay_mode": ("delay_mode", "delay"), "prediction.delay_fixed": ("delay_fixed", "nonneg"),
-            "prediction.delay_max": ("delay_max", "nonneg"), "prediction.delay_offset": ("delay_offset", "real"),
-            "prediction.aero_extrapolation": ("aero_extrapolation", "bool"),
-            "prediction.extrapolation_hz": ("extrapolation_hz", "nonneg"),
-            "prediction.blend_time": ("blend_time", "nonneg"), "prediction.delay_slew": ("delay_slew", "nonneg"),
-            "limits.divergence_factor": ("divergence_factor", "gt1"),
-            "limits.safe_stop_hold": ("safe_stop_hold", "nonneg"), "limits.safe_stop_time": ("safe_stop_time", "pos"),
-            "limits.safe_stop_brake": ("safe_stop_brake", "pos"),
-        }
-        for key, (attr, kind) in mapping.items():
-            if key not in flat:
-                continue
-            if kind == "string":
-                val: Any = s.string(key)
-            elif kind == "bool":
-                val = s.boolean(key)
-            elif kind == "kind":
-                val = s.string(key, choices=["none", "regular", "jonswap"])
-            elif kind == "delay":
-                val = s.string(key, choices=["auto", "fixed", "off"])
-            elif kind == "int":
-                val = s.integer(key)
-            elif kind == "count":
-                val = s.integer(key, min=1, max=100000)
-            elif kind == "pos":
-                val = s.number(key, min=0.0, min_exclusive=True)
-            elif kind == "real":
-                val = s.number(key)
-            elif kind == "gt1":
-                val = s.number(key, min=1.0, min_exclusive=True)
-            else:
-                val = s.number(key, min=0.0)
-            setattr(d, attr, val)
-        if "aero.filter_hz" in flat:
-            raw = flat["aero.filter_hz"]
-            if isinstance(raw, (list, tuple)):
-                d.aero_filter_hz = np.array(s.vector("aero.filter_hz", 6))
-                if np.any(d.aero_filter_hz < 0):
-                    raise ConfigError(f"{where}: aero.filter_hz: expected a number >= 0 or 6 of them [Hz], got "
-                                      f"{list(raw)}")
-            else:
-                d.aero_filter_hz = s.number("aero.filter_hz", min=0.0)
-        if "mean_pose" in flat:
-            d.mean_pose = np.array(s.vector("mean_pose", 6))
-        if "limits.max_offset" in flat:
-            mo = np.array(s.vector("limits.max_offset", 6))
-            if np.any(mo <= 0):
-                raise ConfigError(f"{where}: limits.max_offset: expected 6 numbers > 0 (m, m, m, rad, rad, rad), "
-                                  f"got {mo.tolist()}")
-            d.max_offset = mo
-        for key, attr, unit in (("limits.stop_jerk", "stop_jerk", "m/s^3, rad/s^3"),
-                                ("limits.stop_accel", "stop_accel", "m/s^2, rad/s^2")):
-            if key in flat:
-                v = s.vector(key, 2)
-                if min(v) <= 0:
-                    raise ConfigError(f"{where}: {key}: expected [{unit}] > 0, got {v}")
-                setattr(d, attr, (float(v[0]), float(v[1])))
-        if "stabilization.damping_ratio" in flat:
-            z = np.array(s.vector("stabilization.damping_ratio", 6))
-            if np.any(z < 0) or np.any(z > 1):
-                raise ConfigError(f"{where}: stabilization.damping_ratio: expected 6 fractions of critical damping in "
-                                  f"[0, 1], got {z.tolist()}")
-            d.stabilization_damping = z
-        d.supervisor = SupervisorConfig.from_mapping({k: v for k, v in flat.items() if k.startswith("supervisor.")},
-                                                     where)
-        if d.rate < 200.0 - 1e-9:
-            raise ConfigError(f"{where}: rate: expected a number >= 200 Hz (fixed-step model rate), got {d.rate}")
-        if d.wave_f_max <= d.wave_f_min:
-            raise ConfigError(f"{where}: waves.f_max: expected a number > waves.f_min = {d.wave_f_min}, "
-                              f"got {d.wave_f_max}")
-        if d.wave_gamma and not (1.0 <= d.wave_gamma <= 20.0):
-            raise ConfigError(f"{where}: waves.gamma: expected 0 (default) or a number in [1, 20], got {d.wave_gamma}")
-        return d
-
-
-def load_sea_params(name: str = "sea_model.yaml", overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The flattened ``sea_model.ros__parameters`` of a config file (dotted keys), with ``overrides`` applied."""
-    from hexaglide_kinematics.configio import load_yaml
-    data, path = load_yaml(name)
-    node = data.get("sea_model", data)
-    params = node.get("ros__parameters", node) if isinstance(node, dict) else None
-    if not isinstance(params, dict):
-        raise ConfigError(f"{path.name}: sea_model.ros__parameters: expected a mapping")
-    flat: dict[str, Any] = {}
-
-    def walk(d: Mapping[str, Any], prefix: str) -> None:
-        for k, v in d.items():
-            if isinstance(v, Mapping):
-                walk(v, f"{prefix}{k}.")
-            else:
-                flat[f"{prefix}{k}"] = v
-    walk(params, "")
-    flat.update(overrides or {})
-    return flat
-
-
-def load_sea_config(name: str = "sea_model.yaml", overrides: Mapping[str, Any] | None = None) -> SeaModelConfig:
-    """SeaModelConfig from a config file (node-only keys are ignored), e.g. for the offline tools."""
-    return SeaModelConfig.from_mapping(load_sea_params(name, overrides), where=name)
-
-
-# ----------------------------------------------------------------------------------------------- helpers
-def _ramp(t: float, t_ramp: float) -> float:
-    """Scalar cosine ramp, same as waves.cosine_ramp (fast path for the per-step code)."""
-    if t >= t_ramp:
-        return 1.0
-    if t <= 0.0:
-        return 0.0
-    return 0.5 * (1.0 - math.cos(math.pi * t / t_ramp))
-
-
-def butterworth2(fc: np.ndarray, fs: float) -> tuple[np.ndarray, ...]:
-    """2nd-order Butterworth low-pass per channel (bilinear transform, prewarped): (b0, b1, b2, a1, a2), each like
-    ``fc``; a channel with fc = 0 passes unfiltered (b0 = 1, the rest 0)."""
-    fc = np.asarray(fc, dtype=float)
-    on = fc > 0
-    k = np.tan(math.pi * np.where(on, fc, 1.0) / fs)
-    q = math.sqrt(2.0)
-    norm = 1.0 / (1.0 + q * k + k * k)
-    b0 = np.where(on, k * k * norm, 1.0)
-    a1 = np.where(on, 2.0 * (k * k - 1.0) * norm, 0.0)
-    a2 = np.where(on, (1.0 - q * k + k * k) * norm, 0.0)
-    return b0, np.where(on, 2 * b0, 0.0), np.where(on, b0, 0.0), a1, a2
-
-
-def smoothstep5(s):
-    """Quintic 0 -> 1 on [0, 1] with zero slope and curvature at both ends, and its two derivatives."""
-    s = np.clip(s, 0.0, 1.0)
-    return (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5, 30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4,
-            60 * s - 180 * s ** 2 + 120 * s ** 3)
-
-
-def _hermite5(t: np.ndarray, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pose, velocity and acceleration (K, 6) of a published trajectory (points at times ``tp`` with poses, twists,
-    accels) at times ``t`` inside its span: the quintic Hermite between neighbouring points, as the controller
-    samples it (rotations: omega and omega-dot taken as rpy rates, the differences involved are small)."""
-    t = np.asarray(t, dtype=float)
-    if len(tp) == 1:
-        return (np.repeat(ps[:1], t.size, 0), np.repeat(tw[:1], t.size, 0), np.repeat(ac[:1], t.size, 0))
-    i = np.clip(np.searchsorted(tp, t) - 1, 0, len(tp) - 2)
-    h = (tp[i + 1] - tp[i])[:, None]
-    x = ((t - tp[i])[:, None]) / h
-    x2, x3 = x * x, x * x * x
-    x4, x5 = x3 * x, x3 * x2
-    p0, v0, a0, p1, v1, a1 = ps[i], tw[i], ac[i], ps[i + 1], tw[i + 1], ac[i + 1]
-    pos = ((1 - 10 * x3 + 15 * x4 - 6 * x5) * p0 + (x - 6 * x3 + 8 * x4 - 3 * x5) * h * v0
-           + (0.5 * x2 - 1.5 * x3 + 1.5 * x4 - 0.5 * x5) * h * h * a0 + (10 * x3 - 15 * x4 + 6 * x5) * p1
-           + (-4 * x3 + 7 * x4 - 3 * x5) * h * v1 + (0.5 * x3 - x4 + 0.5 * x5) * h * h * a1)
-    vel = ((-30 * x2 + 60 * x3 - 30 * x4) * p0 / h + (1 - 18 * x2 + 32 * x3 - 15 * x4) * v0
-           + (x - 4.5 * x2 + 6 * x3 - 2.5 * x4) * h * a0 + (30 * x2 - 60 * x3 + 30 * x4) * p1 / h
-           + (-12 * x2 + 28 * x3 - 15 * x4) * v1 + (1.5 * x2 - 4 * x3 + 2.5 * x4) * h * a1)
-    acc = ((-60 * x + 180 * x2 - 120 * x3) * p0 / (h * h) + (-36 * x + 96 * x2 - 60 * x3) * v0 / h
-           + (1 - 9 * x + 18 * x2 - 10 * x3) * a0 + (60 * x - 180 * x2 + 120 * x3) * p1 / (h * h)
-           + (-24 * x + 84 * x2 - 60 * x3) * v1 / h + (3 * x - 12 * x2 + 10 * x3) * a1)
-    return pos, vel, acc
-
-
-def _decay5(t: np.ndarray, e: np.ndarray, ev: np.ndarray, ea: np.ndarray, T: float
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Quintic from value ``e``, rate ``ev``, acceleration ``ea`` (6,) at t = 0 to zero value, rate and acceleration
-    at ``T`` (zero beyond): value, rate, acceleration (K, 6) at times ``t`` (K,)."""
-    s = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)[:, None]
-    s2, s3 = s * s, s * s * s
-    s4, s5 = s3 * s, s3 * s2
-    c = ((1 - 10 * s3 + 15 * s4 - 6 * s5) * e + (s - 6 * s3 + 8 * s4 - 3 * s5) * T * ev
-         + (0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5) * T * T * ea)
-    cd = ((-30 * s2 + 60 * s3 - 30 * s4) * e / T + (1 - 18 * s2 + 32 * s3 - 15 * s4) * ev
-          + (s - 4.5 * s2 + 6 * s3 - 2.5 * s4) * T * ea)
-    cdd = ((-60 * s + 180 * s2 - 120 * s3) * e / (T * T) + (-36 * s + 96 * s2 - 60 * s3) * ev / T
-           + (1 - 9 * s + 18 * s2 - 10 * s3) * ea)
-    return c, cd, cdd
-
-
-def _q_to_twist(pose: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pose with rpy rates / accelerations (K, 6) -> pose, twist (v, omega), accel (a, omega-dot) (App. B)."""
-    twist, acc = qd.copy(), qdd.copy()
-    twist[:, 3:6] = rot.omega_from_rpy_rates(pose[:, 3:6], qd[:, 3:6])
-    acc[:, 3:6] = rot.omega_dot_from_rpy(pose[:, 3:6], qd[:, 3:6], qdd[:, 3:6])
-    return pose, twist, acc
-
-
-def _twist_to_q(pose: np.ndarray, twist: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inverse of :func:`_q_to_twist`: omega-dot = E(rpy) rpy'' + E'(rpy, rpy') rpy' solved for rpy''."""
-    rpy = pose[:, 3:6]
-    rd = rot.rpy_rates_from_omega(rpy, twist[:, 3:6])
-    rest = acc[:, 3:6] - rot.omega_dot_from_rpy(rpy, rd, np.zeros_like(rd))
-    qd = np.concatenate([twist[:, 0:3], rd], axis=1)
-    qdd = np.concatenate([acc[:, 0:3], np.linalg.solve(rot.rate_matrix(rpy), rest[..., None])[..., 0]], axis=1)
-    return pose.copy(), qd, qdd
-
-
-def floater_to_tcp(x: np.ndarray, v: np.ndarray, a: np.ndarray, scale: float, mean_pose: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Full-scale floater motion (..., 6) -> model-scale TCP pose, twist (v, omega), accel (a, omega-dot)."""
-    sq = math.sqrt(scale)
-    pose = np.empty_like(x)
-    twist = np.empty_like(v)
-    acc = np.empty_like(a)
-    pose[..., 0:3] = mean_pose[0:3] + x[..., 0:3] / scale
-    rpy = mean_pose[3:6] + x[..., 3:6]
-    pose[..., 3:6] = rpy
-    rpy_d = v[..., 3:6] * sq
-    rpy_dd = a[..., 3:6] * scale
-    twist[..., 0:3] = v[..., 0:3] / sq
-    twist[..., 3:6] = rot.omega_from_rpy_rates(rpy, rpy_d)
-    acc[..., 0:3] = a[..., 0:3]
-    acc[..., 3:6] = rot.omega_dot_from_rpy(rpy, rpy_d, rpy_dd)
-    return pose, twist, acc
 
 
 @dataclass
@@ -364,66 +52,6 @@ class SetpointBatch:
     clamped: bool
     clamp_reason: str
     mode: str                 # running | safe_stop | stopped
-
-
-class LagEstimator:
-    """Loop delay between the published setpoint stream s(t) and the rig's motion m(t) ~= s(t - L).
-
-    L minimizes the mean squared difference over a sliding window on a grid of candidate lags (resolution
-    ``step``); it is only updated while the setpoint moves enough to be observable (std above ``min_std``) and when
-    the best lag explains the data (relative misfit below ``max_residual``, not at the end of the search range).
-    """
-
-    def __init__(self, max_lag: float = 0.2, window: float = 4.0, step: float = 0.001, min_std: float = 1e-4,
-                 max_residual: float = 0.05):
-        self.max_residual = max_residual   # mean squared misfit per DoF relative to its variance
-        self.max_lag = max_lag
-        self.window = window
-        self.step = step
-        self.min_std = min_std
-        self._sp: deque = deque()
-        self._meas: deque = deque()
-        self.lag: float | None = None
-        self.residual: float = float("nan")
-
-    def add_setpoint(self, t: float, pose: np.ndarray) -> None:
-        self._sp.append((t, np.array(pose[:6], dtype=float)))
-        while self._sp and self._sp[0][0] < t - self.window - self.max_lag - 1.0:
-            self._sp.popleft()
-
-    def add_measurement(self, t: float, pose: np.ndarray) -> None:
-        self._meas.append((t, np.array(pose[:6], dtype=float)))
-        while self._meas and self._meas[0][0] < t - self.window:
-            self._meas.popleft()
-
-    def update(self) -> float | None:
-        if len(self._sp) < 10 or len(self._meas) < 10:
-            return self.lag
-        ts = np.array([p[0] for p in self._sp])
-        ps = np.array([p[1] for p in self._sp])
-        tm = np.array([p[0] for p in self._meas])
-        pm = np.array([p[1] for p in self._meas])
-        keep = tm >= ts[0] + self.max_lag
-        tm, pm = tm[keep], pm[keep]
-        if tm.size < 10:
-            return self.lag
-        # normalise each DoF by its spread so translations and rotations weigh alike
-        spread = ps.std(axis=0)
-        use = spread > self.min_std
-        if not np.any(use):
-            return self.lag
-        lags = np.arange(0.0, self.max_lag + 1e-12, self.step)
-        tq = (tm[None, :] - lags[:, None]).ravel()           # every lag at once (one interpolation per DoF)
-        cost = np.zeros(lags.size)
-        for d in np.nonzero(use)[0]:
-            ref = np.interp(tq, ts, ps[:, d]).reshape(lags.size, tm.size)
-            cost += np.mean((pm[None, :, d] - ref) ** 2, axis=1) / spread[d] ** 2
-        i = int(np.argmin(cost))
-        self.residual = float(cost[i] / np.count_nonzero(use))
-        if self.residual > self.max_residual or i == lags.size - 1:
-            return self.lag            # no delay explains the data (transient, not tracking): keep the last value
-        self.lag = float(lags[i])
-        return self.lag
 
 
 # ----------------------------------------------------------------------------------------------- model
@@ -704,42 +332,8 @@ class SeaModel:
             self.mode = "safe_stop"
             self.diverged_reason = reason
             self._stop_t0 = self._last_stamp
-            self._brake = self._plan_brake(self.last_pose, self.last_twist, self.last_accel)
+            self._brake = plan_brake(self.cfg, self.last_pose, self.last_twist, self.last_accel)
             self._stop_pose = self._brake[7].copy()
-
-    def _plan_brake(self, p0: np.ndarray, v0: np.ndarray, a0: np.ndarray) -> tuple:
-        """Quintic per DoF from (p0, v0, a0) to rest at p1 = p0 + v0 T / 2 + a0 T^2 / 12 (the end the motion
-        reaches without reversing). T: the shortest of safe_stop_brake x 1.25^k (at most 4 x safe_stop_brake) whose
-        jerk stays within stop_jerk and acceleration within stop_accel; the one with the least excess otherwise
-        (a stop is never stretched into a long excursion). The start acceleration is limited to stop_accel (a
-        diverging model's), p1 kept inside the clamp box. Twist/accel are taken as the pose's derivatives (small
-        angles)."""
-        c = self.cfg
-        jlim = np.array([c.stop_jerk[0]] * 3 + [c.stop_jerk[1]] * 3)
-        alim = np.array([c.stop_accel[0]] * 3 + [c.stop_accel[1]] * 3)
-        v0 = np.where(np.isfinite(v0), v0, 0.0)
-        a0 = np.clip(np.where(np.isfinite(a0), a0, 0.0), -alim, alim)
-        lo, hi = c.mean_pose - c.max_offset, c.mean_pose + c.max_offset
-        best = None
-        tb = c.safe_stop_brake
-        s01 = np.linspace(0.0, 1.0, 41)[:, None]
-        while tb <= 4.0 * c.safe_stop_brake * (1 + 1e-9):
-            p1 = np.clip(p0 + v0 * tb / 2 + a0 * tb * tb / 12, np.minimum(lo, p0), np.maximum(hi, p0))
-            d = p1 - p0
-            c3 = (20 * d - 12 * v0 * tb - 3 * a0 * tb ** 2) / (2 * tb ** 3)
-            c4 = (-30 * d + 16 * v0 * tb + 3 * a0 * tb ** 2) / (2 * tb ** 4)
-            c5 = (12 * d - 6 * v0 * tb - a0 * tb ** 2) / (2 * tb ** 5)
-            t = s01 * tb
-            jerk = 6 * c3 + 24 * c4 * t + 60 * c5 * t * t
-            acc = a0 + 6 * c3 * t + 12 * c4 * t ** 2 + 20 * c5 * t ** 3
-            excess = max(float(np.max(np.abs(jerk) / jlim)), float(np.max(np.abs(acc) / alim)))
-            cand = (tb, p0.copy(), v0.copy(), a0.copy(), c3, c4, c5, p1)
-            if best is None or excess < best[0]:
-                best = (excess, cand)
-            if excess <= 1.0 + 1e-9:
-                return cand
-            tb *= 1.25
-        return best[1]
 
     def trigger_safe_stop(self, reason: str) -> None:
         """External request (e.g. the node lost its inputs for good)."""
@@ -919,29 +513,10 @@ class SeaModel:
         return pose[-1] + qd[-1] * h + 0.5 * qdd[-1] * h * h, qd[-1] + qdd[-1] * h, qdd[-1].copy()
 
     def _stop_ramp(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The safe-stop stream at stamp times: brake (jerk-limited), hold, quintic ramp to the mean pose."""
-        c = self.cfg
-        tau = np.asarray(times, dtype=float) - self._stop_t0
-        tb = 0.0
-        poses = np.empty((tau.size, 6))
-        twists = np.zeros((tau.size, 6))
-        accels = np.zeros((tau.size, 6))
-        if self._brake is not None:
-            tb, p0, v0, a0, c3, c4, c5, _ = self._brake
-            b = tau < tb
-            if np.any(b):
-                t = np.clip(tau[b], 0.0, None)[:, None]
-                poses[b] = p0 + v0 * t + a0 * t ** 2 / 2 + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
-                twists[b] = v0 + a0 * t + 3 * c3 * t ** 2 + 4 * c4 * t ** 3 + 5 * c5 * t ** 4
-                accels[b] = a0 + 6 * c3 * t + 12 * c4 * t ** 2 + 20 * c5 * t ** 3
-        r = tau >= tb
-        if np.any(r):
-            s, sd, sdd = smoothstep5((tau[r] - tb - c.safe_stop_hold) / c.safe_stop_time)
-            d = c.mean_pose - self._stop_pose
-            poses[r] = self._stop_pose + np.outer(s, d)
-            twists[r] = np.outer(sd / c.safe_stop_time, d)
-            accels[r] = np.outer(sdd / c.safe_stop_time ** 2, d)
-        if np.all(tau >= tb + c.safe_stop_hold + c.safe_stop_time):
+        """The safe-stop stream at stamp times (:func:`setpoint_shapes.stop_stream`); mode ``stopped`` at its end."""
+        poses, twists, accels, done = stop_stream(self.cfg, self._brake, self._stop_pose,
+                                                  np.asarray(times, dtype=float) - self._stop_t0)
+        if done:
             self.mode = "stopped"
         return poses, twists, accels
 

@@ -31,11 +31,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from sensor_msgs.msg import JointState
@@ -43,13 +41,14 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics.configio import ConfigError, load_yaml
+from hexaglide_kinematics.ros_node import run_node
 from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
 
 from .floater import DOF_NAMES
 from .inertial_compensation import (InertialCompensator, IntervalAccel, RigidPayload, StateHistory,
                                     WrenchTimingEstimator, inertial_loop_gain, load_payload_overlay)
 from .loop_supervisor import LoopStatus
-from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_config, load_sea_params
+from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_params
 from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
 
 SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"
@@ -601,83 +600,29 @@ class SeaModelNode(Node):
             self.sea.clamp_count = 0
 
 
-def offline_main(argv: list[str]) -> int:
-    """``sea_model --offline``: the offline truth (no ROS, no rig): the same sea, floater and rotor-thrust model in
-    numpy; prints surge, heave and pitch std, spectral peak and mean offset (model scale, rig TCP) and, with
-    ``--compare``, the table against a HIL session's platform motion."""
-    import argparse
-    import json
-
-    import yaml
-
-    from .loop_sim import OfflineTruth, compare_motion
-    ap = argparse.ArgumentParser(prog="sea_model --offline", description=offline_main.__doc__.split("\n")[0])
-    ap.add_argument("--offline", action="store_true", required=True)
-    ap.add_argument("--config", default="sea_model.yaml", help="sea model parameters (config/sea_model.yaml)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a parameter, e.g. waves.hs=6 (repeatable)")
-    ap.add_argument("--aero-params", default="{}", help="RotorThrustModel parameters as JSON (as mock_drives' "
-                    "aero_params); 'none' = no aerodynamic load")
-    ap.add_argument("--duration", type=float, default=600.0, help="model-scale seconds (default 600)")
-    ap.add_argument("--skip", type=float, default=60.0, help="seconds left out of the statistics (ramp-ins)")
-    ap.add_argument("--json", default="", help="write the statistics (and the comparison) to this file")
-    ap.add_argument("--compare", default="", help="CSV of a HIL session's platform motion: t, x, y, z, roll, "
-                    "pitch, yaw per line (model scale, rad); prints the comparison table")
-    a = ap.parse_args(argv)
+def usage() -> str:
+    """``sea_model --help``: the module's first paragraph and the parameters of config/sea_model.yaml."""
+    first = (__doc__ or "").strip().split("\n\n")[0]
     try:
-        overrides = {k.strip(): yaml.safe_load(v) for k, _, v in (item.partition("=") for item in a.set)}
-        cfg = load_sea_config(a.config, overrides)
-        aero = False
-        if a.aero_params.strip().lower() != "none":
-            from hexaglide_drivers.aero_model import RotorThrustModel
-            aero = RotorThrustModel.from_params(json.loads(a.aero_params))
-        res = OfflineTruth(cfg, aero=aero).run(a.duration)
-        stats = res.stats(skip=a.skip)
-    except (ConfigError, ValueError) as e:
-        print(f"sea_model --offline: {e}", file=sys.stderr)
-        return 2
-    print(f"offline truth: {cfg.floater} 1:{cfg.scale:g}, waves {cfg.wave_kind} Hs {cfg.wave_hs:g} m Tp "
-          f"{cfg.wave_tp:g} s seed {cfg.wave_seed}, rotor thrust {'on' if aero is not False else 'off'}, "
-          f"{a.duration:g} s (statistics after {a.skip:g} s), model scale, rig TCP about mean_pose:")
-    print("\n".join(stats.lines()))
-    out = {"offline": {"std": stats.std, "peak_hz": stats.peak_hz, "mean": stats.mean, "duration": stats.duration}}
-    code = 0
-    if a.compare:
-        data = np.loadtxt(a.compare, delimiter=",", ndmin=2)
-        if data.shape[1] < 7:
-            print(f"sea_model --offline: {a.compare}: expected 7 columns t, x, y, z, roll, pitch, yaw", file=sys.stderr)
-            return 2
-        tab = compare_motion(stats, data[:, 0], data[:, 1:7], cfg.mean_pose, skip=a.skip)
-        print("\n".join(tab.lines()))
-        out["comparison"] = tab.rows()
-        out["passed"] = tab.passed()
-        code = 0 if tab.passed() else 1
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=2)
-    return code
+        defaults = dict(_NODE_DEFAULTS)
+        defaults.update(_file_defaults("sea_model.yaml"))
+    except ConfigError as exc:
+        defaults = {"(config/sea_model.yaml not readable)": str(exc)}
+    w = max(len(k) for k in defaults)
+    return "\n".join([
+        "usage: sea_model [--help] [--ros-args -p name:=value ... | --params-file FILE]",
+        "       sea_model --offline [--duration S] [--skip S] [--set KEY=VALUE] [--aero-params JSON] [--json FILE] "
+        "[--compare CSV]   (sea_model --offline --help)", "", first, "",
+        "parameters (defaults from config/sea_model.yaml; docs/sea_model.md explains each):"]
+        + [f"  {k:<{w}}  {v}" for k, v in defaults.items()])
 
 
 def main(args: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if args is None else args)
     if "--offline" in argv:
+        from .sea_model_offline import offline_main
         return offline_main(argv)
-    rclpy.init(args=sys.argv if args is None else args)
-    node = None
-    try:
-        node = SeaModelNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as e:
-        print(f"sea_model: configuration error: {e}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(SeaModelNode, args, "sea_model", usage=usage)
 
 
 if __name__ == "__main__":
