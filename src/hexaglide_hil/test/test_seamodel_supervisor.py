@@ -226,3 +226,36 @@ def test_injected_runaway_is_stopped_before_the_force_clamp(oc4, robot, supervis
         assert rec.mode[-1] in ("safe_stop", "stopped")
     else:   # the floater runs away: the slider forces reach the clamp region, the model diverges
         assert force.max() >= 900.0 and any("diverged" in e for _, e in rec.events)
+
+
+def test_injected_error_on_the_controllers_path_stops_before_the_clamp(robot):
+    """The same injection (compensation 20 % heavier, rig delays doubled, timing and prediction frozen) on the path of
+    the multi-process loop: the default configuration (6-point messages with the continuity blend) and the rig as the
+    controller drives it (sampled positions reproduced on the SYNC grid, accelerations their differences, the
+    balance sampling the last cycle; loop_sim reproduce_positions). Pitch runs away within seconds (outside the
+    analysed eps range); the force guard stops jerk-limited at 75 % predicted and says why, the slider forces stay
+    below 80 % of drives.max_force; without the supervisor the model diverges."""
+    from hexaglide_hil.sea.sea_model import load_sea_config
+
+    def run(supervised):
+        cfg = replace(load_sea_config(), wave_hs=4.0, wave_seed=2, wave_components=80, wave_ramp_time=40.0,
+                      aero_ramp_time=3.0, supervisor=replace(SupervisorConfig(), settle_time=5.0, enabled=supervised))
+        sea = SeaModel(cfg, force_check=lambda p, tw, a: float(
+            np.max(np.abs(robot.inverse_dynamics(p, tw, a)))) / 1000.0)
+        nominal = RigTiming()
+        sim = HilLoopSim(sea, robot, rig=nominal.scaled(2.0), comp_payload=RigidPayload.from_robot(robot).scaled(1.2),
+                         comp_shift=nominal.servo_lag + nominal.balance_delay,
+                         prediction=default_timing("rig", cfg).resolved(cfg.filter_delay).prediction,
+                         balance_noise=(0.02, 0.02), seed=1, reproduce_positions=True)
+        rec = sim.run(30.0)
+        force = np.nan_to_num(rec.slider_force[:, 1], nan=np.inf)
+        print(f"supervised {supervised}: {sea.mode} ({sea.diverged_reason}); peak slider force {force.max():.0f} N")
+        return sea, rec, force
+
+    sea, rec, force = run(True)
+    assert sea.mode in ("safe_stop", "stopped")
+    assert "predicted slider force" in sea.diverged_reason and sea.supervisor.state == "stopping"
+    assert force.max() < 800.0
+    assert any(e.startswith("supervisor stopping") for _, e in rec.events)
+    sea_u, _, force_u = run(False)
+    assert "diverged" in sea_u.diverged_reason or force_u.max() > 1000.0
