@@ -45,10 +45,11 @@ from hexaglide_kinematics.ros_node import run_node
 from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
 
 from .floater import DOF_NAMES
-from .inertial_compensation import (InertialCompensator, IntervalAccel, RigidPayload, StateHistory,
-                                    WrenchTimingEstimator, inertial_loop_gain, load_payload_overlay)
+from .inertial_compensation import (InertialCompensator, RigidPayload, WrenchTimingEstimator, inertial_loop_gain,
+                                    load_payload_overlay)
 from .loop_supervisor import LoopStatus
 from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_params
+from .wrench_intake import IntakeConfig, WrenchIntake
 from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
 
 SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"
@@ -128,27 +129,28 @@ class SeaModelNode(Node):
         overlay = str(values["compensation.payload_overlay"])
         robot_payload = RigidPayload.from_robot(self.robot)
         self.payload = load_payload_overlay(overlay, gravity=robot_payload.gravity) if overlay else robot_payload
-        self.comp = InertialCompensator.from_payload(self.payload) if values["compensation.inertial"] else None
+        comp = InertialCompensator.from_payload(self.payload) if values["compensation.inertial"] else None
+        self.intake = WrenchIntake(comp, IntakeConfig(
+            command_timeout=float(values["compensation.command_timeout"]),
+            match_timeout=float(values["compensation.match_timeout"]),
+            tracking_tolerance=float(values["compensation.tracking_tolerance"]),
+            tracking_tolerance_rot=float(values["compensation.tracking_tolerance_rot"]),
+            aero_limit=tuple([float(values["aero.max_force"])] * 3 + [float(values["aero.max_moment"])] * 3),
+            mean_pose=tuple(float(v) for v in self.cfg.mean_pose)))
+        self.comp = comp
         self.loop_gain = inertial_loop_gain(self.payload.mass_matrix(), self.sea.params.inertia_total, self.cfg.scale)
         self.loop_status = LoopStatus()
         self.loop_why = "no balance wrench yet"
-        self.cmd_hist = StateHistory(span=2.0)
-        self.cmd_accel = IntervalAccel(span=2.0)   # the command's mean acceleration per interval (compensation)
         self._cmd_prev: tuple | None = None         # the previous command sample, filed to the timing estimator late
-        self.sp_hist = StateHistory(span=2.0)
-        self.meas_hist = StateHistory(span=2.0)
-        self.n_not_tracking = 0
-        self._last_tracked_aero: np.ndarray | None = None
         self.lag = LagEstimator(max_lag=self.cfg.delay_max)
         # lag of the measured platform pose behind the controller's command (servo + measurement): the fallback of
         # the compensation shift until the balance itself tells (wrench timing)
         self.servo_lag_est = LagEstimator(max_lag=0.1, window=3.0)
-        self.servo_lag = 0.0
         sl = str(values["compensation.servo_lag"])
         self.servo_lag_auto = sl == "auto"
         if not self.servo_lag_auto:
             try:
-                self.servo_lag = float(sl)
+                self.intake.servo_lag = float(sl)
             except ValueError:
                 raise ConfigError(f"{cfg_file}: compensation.servo_lag: expected 'auto' or a number of seconds, "
                                   f"got {sl!r}") from None
@@ -157,7 +159,6 @@ class SeaModelNode(Node):
         tw, tmax = float(values["compensation.timing_window"]), float(values["compensation.timing_max"])
         self.timing_cmd = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
         self.timing_pub = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
-        self._apply_delays: deque = deque(maxlen=101)
         self._wrench_dt: deque = deque(maxlen=101)
         self._last_wrench_stamp: float | None = None
         self.loop_delay = float("nan")
@@ -170,11 +171,7 @@ class SeaModelNode(Node):
         self.n_wrench_rejected = 0
         self.wrench_reject_reason = ""
         self._pose_for_wrench = np.asarray(self.robot.home_pose, dtype=float).copy()  # latest measured TCP pose
-        self.comp_source = "none"
-        self._pending: deque = deque()
         self._ages: deque = deque(maxlen=101)
-        self.n_aero_clipped = 0
-        self.aero_limit = np.array([values["aero.max_force"]] * 3 + [values["aero.max_moment"]] * 3, dtype=float)
         self.last_aero = np.zeros(6)
         self.publish_period = 1.0 / float(values["publish_rate"])
         self._n_pub = 0
@@ -281,73 +278,22 @@ class SeaModelNode(Node):
         self._last_wrench_stamp = t_w
         self.timing_cmd.add_wrench(t_w, w)
         self.timing_pub.add_wrench(t_w, w)
-        self._pending.append((t_w, w, msg.header))
+        self.intake.add_wrench(t_w, w, msg.header)
         self._process_pending(self.model_time(now_ns))
 
-    def _process_pending(self, t_now: float, force: bool = False) -> None:
-        """Compensate buffered wrench samples once the commanded state at their stamp is known.
-
-        A sample waits (at most ``compensation.match_timeout``) for a command at or after its stamp, so the
-        inertial wrench is removed with the state the rig had when the sample was taken, not a neighbour's."""
-        latest = self.cmd_hist.latest_time
-        # the controller's command stream exists (recently heard): wait for the command matching each sample
-        fresh = latest is not None and t_now - latest < max(2.0, self.values["compensation.command_timeout"])
-        while self._pending:
-            t_w, w, header = self._pending[0]
-            if (self.comp is not None and fresh and latest < t_w - self.servo_lag and not force
-                    and t_now - t_w < self.values["compensation.match_timeout"]):
-                return                      # wait for the matching command
-            self._pending.popleft()
-            self._apply_wrench(t_w, w, header, fresh, t_now)
-
-    def _apply_wrench(self, t_w: float, w: np.ndarray, header, fresh: bool, t_now: float) -> None:
-        aero = w
-        if self.comp is not None:
-            # the command the rig is executing at t_w: commanded states lead the measured motion by the servo lag
-            t_c = t_w - self.servo_lag
-            state = self.cmd_hist.at(t_c, tolerance=self.values["compensation.command_timeout"]) if fresh else None
-            self.comp_source = "command"
-            meas = self.meas_hist.at(t_w, tolerance=0.1)
-            if (state is None and self.cmd_hist.latest_time is not None) or \
-                    (meas is None and self.meas_hist.latest_time is not None):
-                # the controller's streams exist but do not cover this sample (stalled, stopped): the rig's state
-                # is unknown -> hold the last tracked aero input rather than guess
-                self._hold_aero(t_now, "held (command/pose stream stale)")
-                return
-            if state is None:
-                # no controller streams at all: own setpoint history, each entry filed at the time the rig is
-                # expected to be there (t + delay)
-                state = self.sp_hist.at(t_w, tolerance=0.5)
-                self.comp_source = "own_setpoints"
-            if state is not None and meas is not None:
-                d = np.abs(state[0] - meas[0])
-                if d[0:3].max() > self.values["compensation.tracking_tolerance"] or \
-                        d[3:6].max() > self.values["compensation.tracking_tolerance_rot"]:
-                    # the rig does not follow its command (soft start, held, halted, faulted): the command's
-                    # inertia is not what the balance sees, and with an inertial loop gain > 1 feeding that error
-                    # back would drive the model away. Hold the last tracked aero input instead.
-                    self._hold_aero(t_now, "held (rig not tracking its command)")
-                    return
-            if state is None and meas is not None:
-                state = (meas[0], np.zeros(6), np.zeros(6))
-                self.comp_source = "measured_pose"
-            if state is None:
-                p = self.cfg.mean_pose
-                state = (p, np.zeros(6), np.zeros(6))
-                self.comp_source = "mean_pose"
-            if self.comp_source == "command":
-                acc = self.cmd_accel.at(t_c)
-                if acc is not None:
-                    state = (state[0], state[1], acc)
-            aero = self.comp.compensate(w, *state)
-        lim = self.aero_limit
-        if np.any(np.abs(aero) > lim):
-            self.n_aero_clipped += 1
-            aero = np.clip(aero, -lim, lim)
-        if self.sea.set_aero(aero, t_now):
-            if not self.comp_source.startswith("held"):
-                self._last_tracked_aero = aero
-            self._apply_delays.append(t_now - t_w)
+    def _process_pending(self, t_now: float) -> None:
+        """The compensated samples (wrench_intake.WrenchIntake) into the model; the held input when the rig's state
+        is not known; each applied sample republished on /hexaglide/sea_model/aero_wrench with its stamp."""
+        for res in self.intake.process(t_now):
+            if res[0] == "hold":
+                if res[1] is not None:
+                    self.sea.set_aero(res[1], t_now)
+                continue
+            _, t_w, aero, header = res
+            if not self.sea.set_aero(aero, t_now):
+                self.n_wrench_rejected += 1
+                continue
+            self.intake.accepted(t_w, aero, t_now)
             self.n_wrench += 1
             self.last_aero = aero
             out = WrenchStamped()
@@ -356,14 +302,6 @@ class SeaModelNode(Node):
             f, m = out.wrench.force, out.wrench.torque
             f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in aero)
             self.pub_aero.publish(out)
-        else:
-            self.n_wrench_rejected += 1
-
-    def _hold_aero(self, t_now: float, why: str) -> None:
-        self.n_not_tracking += 1
-        self.comp_source = why
-        if self._last_tracked_aero is not None:
-            self.sea.set_aero(self._last_tracked_aero, t_now)
 
     def on_command(self, msg: MultiDOFJointTrajectory) -> None:
         try:
@@ -373,15 +311,14 @@ class SeaModelNode(Node):
         if not (np.all(np.isfinite(poses[0])) and np.all(np.isfinite(twists[0])) and np.all(np.isfinite(accels[0]))):
             return
         t_c = self.model_time(stamp_ns) + float(t_off[0])
-        self.cmd_hist.add(t_c, poses[0], twists[0], accels[0])
-        self.cmd_accel.add(t_c, twists[0])
+        self.intake.add_command(t_c, poses[0], twists[0], accels[0])
         self.servo_lag_est.add_setpoint(t_c, poses[0])
         prev, self._cmd_prev = self._cmd_prev, (t_c, poses[0], twists[0])
         if prev is not None:     # the timing reference with the interval-mean acceleration, one sample late
-            acc = self.cmd_accel.at(prev[0])
+            acc = self.intake.cmd_accel.at(prev[0])
             if acc is not None:
                 self.timing_cmd.add_reference(prev[0], prev[1], prev[2], acc)
-        if self._pending:
+        if self.intake.pending:
             self._process_pending(self.model_time())
 
     def on_measured_pose(self, msg: PoseStamped) -> None:
@@ -393,7 +330,7 @@ class SeaModelNode(Node):
         t = self.model_time(stamp_ns)
         self.lag.add_measurement(t, pose)
         self.servo_lag_est.add_measurement(t, pose)
-        self.meas_hist.add(t, pose, np.zeros(6), np.zeros(6))
+        self.intake.add_measured(t, pose)
         self._pose_for_wrench = pose
 
     def update_delay(self) -> None:
@@ -409,11 +346,12 @@ class SeaModelNode(Node):
         w_lag = self.timing_cmd.update() if self.comp is not None else None
         if self.servo_lag_auto:
             if w_lag is not None:
-                self.servo_lag = w_lag
+                self.intake.servo_lag = w_lag
             elif pose_lag is not None:
-                self.servo_lag = pose_lag
+                self.intake.servo_lag = pose_lag
         rig_lag = self.timing_pub.update()
-        apply = float(np.median(self._apply_delays)) if self._apply_delays else math.nan
+        delays = self.intake.apply_delays
+        apply = float(np.median(delays)) if delays else math.nan
         hold = 0.5 * float(np.median(self._wrench_dt)) if self._wrench_dt else 0.0
         lag = self.lag.update()
         if rig_lag is not None and math.isfinite(apply):
@@ -427,7 +365,7 @@ class SeaModelNode(Node):
         # not observable here) + balance timing behind the command + wrench to model input + hold
         if math.isfinite(apply):
             info = 0.5 * self.publish_period + 0.001
-            self.loop_delay = info + self.servo_lag + apply + hold
+            self.loop_delay = info + self.intake.servo_lag + apply + hold
         if self.cfg.delay_mode == "auto":
             target = min(max(target + self.cfg.delay_offset, 0.0), self.cfg.delay_max)
             prev = self.sea.delay if self.sea.delay_target is None else self.sea.delay_target
@@ -437,7 +375,7 @@ class SeaModelNode(Node):
     def on_tick(self) -> None:
         t = self.model_time()
         t_start = time.perf_counter()
-        if self._pending:
+        if self.intake.pending:
             self._process_pending(t)
         n = self.sea.advance_to(t, max_steps=50)
         if self.sea.t + self.cfg.dt < t:        # fell behind by more than 50 steps: skip ahead, count it
@@ -458,12 +396,12 @@ class SeaModelNode(Node):
             why = f"safe stop: {sea.diverged_reason}"
         elif not self.cfg.aero_enabled:
             why = "aero input disabled (aero.enabled false)"
-        elif self.n_wrench == 0 and self._last_tracked_aero is None:
+        elif self.n_wrench == 0 and self.intake.last_tracked is None:
             why = "no balance wrench yet"
         elif sea.aero_stale:
             why = f"balance wrench stale (none for aero.timeout {self.cfg.aero_timeout:g} s)"
-        elif self.comp_source.startswith("held"):
-            why = f"compensation {self.comp_source}"
+        elif self.intake.source.startswith("held"):
+            why = f"compensation {self.intake.source}"
         else:
             why = ""
         self.loop_why = why
@@ -484,7 +422,7 @@ class SeaModelNode(Node):
             self.publish_gap_max = max(self.publish_gap_max, wall - self._last_pub_wall)
         self._last_pub_wall = wall
         t_target = batch.t + (batch.delay if batch.mode == "running" else 0.0)
-        self.sp_hist.add(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
+        self.intake.add_setpoint(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
         self.lag.add_setpoint(batch.t, batch.poses[0])
         self.timing_pub.add_reference(batch.t, batch.poses[0], batch.twists[0], batch.accels[0])
         new_clamp = batch.clamped and batch.clamp_reason != self._last_clamp_reason
@@ -513,10 +451,8 @@ class SeaModelNode(Node):
     def on_reset(self, request, response):
         self.sea.reset()
         self.t0_ns = self.get_clock().now().nanoseconds
-        self.cmd_hist.clear()
-        self.cmd_accel.clear()
+        self.intake.clear()
         self._cmd_prev = None
-        self.sp_hist.clear()
         self.timing_cmd.clear()
         self.timing_pub.clear()
         self._last_wrench_stamp = None
@@ -570,15 +506,16 @@ class SeaModelNode(Node):
         kv.update({
             "loop_open_now": self.loop_why,
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
-            "aero_clipped": str(self.n_aero_clipped), "aero_samples_held": str(self.n_not_tracking),
-            "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.comp_source,
+            "aero_clipped": str(self.intake.n_clipped), "aero_samples_held": str(self.intake.n_held),
+            "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.intake.source,
             "payload_source": self.payload.source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
-            "servo_lag_s": f"{self.servo_lag:.4f}",
+            "servo_lag_s": f"{self.intake.servo_lag:.4f}",
             "wrench_timing_s": "n/a" if self.timing_cmd.lag is None else f"{self.timing_cmd.lag:.4f}",
             "wrench_timing_residual": f"{self.timing_cmd.residual:.3f}",
             "rig_lag_s": "n/a" if self.timing_pub.lag is None else f"{self.timing_pub.lag:.4f}",
-            "wrench_apply_delay_s": f"{np.median(self._apply_delays):.4f}" if self._apply_delays else "n/a",
+            "wrench_apply_delay_s": (f"{np.median(self.intake.apply_delays):.4f}" if self.intake.apply_delays
+                                     else "n/a"),
             "loop_delay_s": f"{self.loop_delay:.4f}",
             "loop_delay_limit_s": f"{self.delay_margin * self.nominal_loop_delay:.4f}",
             "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",

@@ -1,0 +1,82 @@
+"""WrenchIntake (sea/wrench_intake.py, no ROS): which state compensates a balance sample, the wait for its command,
+the hold when the rig is not tracking, the interval-mean acceleration, the clip."""
+import numpy as np
+import pytest
+
+from hexaglide_hil.sea.inertial_compensation import InertialCompensator, RigidPayload
+from hexaglide_hil.sea.wrench_intake import IntakeConfig, WrenchIntake
+from hexaglide_kinematics import load_robot
+
+HOME = np.array([0.0, 0.0, 0.98, 0.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def payload():
+    return RigidPayload.from_robot(load_robot())
+
+
+def _intake(payload, **kw):
+    return WrenchIntake(InertialCompensator.from_payload(payload), IntakeConfig(**kw))
+
+
+def _heave(t):
+    """A heave oscillation: pose, twist, accel at t."""
+    w = 2 * np.pi * 0.64
+    pose, tw, ac = HOME.copy(), np.zeros(6), np.zeros(6)
+    pose[2] += 0.005 * np.sin(w * t)
+    tw[2] = 0.005 * w * np.cos(w * t)
+    ac[2] = -0.005 * w * w * np.sin(w * t)
+    return pose, tw, ac
+
+
+def test_command_state_removes_the_payload_and_the_sample_waits_for_it(payload):
+    it = _intake(payload)
+    thrust = np.array([2.45, 0, 0, 0, 4.16, 0])
+    for k in range(21):                                   # 50 Hz command stream up to 0.40 s, rig tracking it
+        t = 0.02 * k
+        it.add_command(t, *_heave(t))
+        it.add_measured(t, _heave(t)[0])
+    tw_ = 0.39                                            # a sample between the last two commands, one after them
+    it.add_wrench(tw_, payload.balance_wrench(*_heave(tw_)) + thrust)
+    it.add_wrench(0.41, payload.balance_wrench(*_heave(0.41)) + thrust)
+    out = it.process(0.412)
+    assert len(out) == 1 and out[0][0] == "apply" and it.source == "command"      # the second waits
+    np.testing.assert_allclose(out[0][2], thrust, atol=2e-3)
+    it.add_command(0.42, *_heave(0.42))
+    out = it.process(0.415)
+    assert len(out) == 1 and it.source == "command"
+    np.testing.assert_allclose(out[0][2], thrust, atol=2e-3)
+
+
+def test_not_tracking_holds_the_last_tracked_input(payload):
+    it = _intake(payload)
+    for k in range(10):
+        it.add_command(0.02 * k, HOME, np.zeros(6), np.zeros(6))
+        it.add_measured(0.02 * k, HOME + np.array([0.01, 0, 0, 0, 0, 0]))      # 10 mm off its command
+    it.add_wrench(0.1, payload.balance_wrench(HOME, np.zeros(6), np.zeros(6)))
+    out = it.process(0.2)
+    assert out == [("hold", None)] and it.source == "held (rig not tracking its command)" and it.n_held == 1
+
+
+def test_own_setpoints_without_controller_streams_and_the_clip(payload):
+    it = _intake(payload, aero_limit=(1.0, 1.0, 1.0, 1.0, 1.0, 1.0))
+    it.add_setpoint(0.1, HOME, np.zeros(6), np.zeros(6))
+    it.add_wrench(0.1, payload.balance_wrench(HOME, np.zeros(6), np.zeros(6)) + np.array([5.0, 0, 0, 0, 0, 0]))
+    out = it.process(0.1)
+    assert it.source == "own_setpoints" and out[0][2][0] == pytest.approx(1.0) and it.n_clipped == 1
+
+
+def test_a_one_cycle_impulse_in_the_command_is_counted_once(payload):
+    """The command stream sampled a one-cycle pitch impulse (-5.5 rad/s^2; the velocity after it is back): the
+    sampled acceleration would be subtracted for the whole 20 ms, the interval mean is small."""
+    it = _intake(payload)
+    for k in range(10):
+        t = 0.02 * k
+        ac = np.zeros(6)
+        if k == 5:
+            ac[4] = -5.5
+        it.add_command(t, HOME, np.zeros(6), ac)
+        it.add_measured(t, HOME)
+    it.add_wrench(0.1, payload.balance_wrench(HOME, np.zeros(6), np.zeros(6)))
+    out = it.process(0.2)
+    assert abs(out[0][2][4]) < 0.05          # the 5.5 rad/s^2 x ~16 kg m^2 would leave ~90 N m
