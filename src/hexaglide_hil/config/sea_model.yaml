@@ -39,6 +39,8 @@ sea_model:
                                 # added to the compensated delay. docs/sea_model.md "Stability of the closed loop"
       max_force: 30.0           # compensated aero force beyond this is clipped (diagnostic count) [N]
       max_moment: 60.0          # ... and moment [N m]
+      max_step_force: 5.0       # spike gate: a compensated sample this far [N] from the last accepted one and from the
+      max_step_moment: 8.0      # sample before is held ([N m]; 0: off); counted in aero_spikes (docs/sea_model.md)
       wrench_topic: /hexaglide/balance/wrench
     compensation:
       inertial: true            # subtract robot.balance_wrench(commanded state) from the balance wrench

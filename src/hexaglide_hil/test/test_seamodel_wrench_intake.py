@@ -80,3 +80,21 @@ def test_a_one_cycle_impulse_in_the_command_is_counted_once(payload):
     it.add_wrench(0.1, payload.balance_wrench(HOME, np.zeros(6), np.zeros(6)))
     out = it.process(0.2)
     assert abs(out[0][2][4]) < 0.05          # the 5.5 rad/s^2 x ~16 kg m^2 would leave ~90 N m
+
+
+def test_spike_gate_holds_an_isolated_outlier_and_follows_a_real_step(payload):
+    it = _intake(payload)
+    for k in range(40):
+        it.add_command(0.02 * k, HOME, np.zeros(6), np.zeros(6))
+        it.add_measured(0.02 * k, HOME)
+    w0 = payload.balance_wrench(HOME, np.zeros(6), np.zeros(6))
+    base = np.array([2.45, 0, 0, 0, 4.16, 0])
+    spike = np.array([-9.0, 0, 9.0, 0, -13.0, 0])          # a controller glitch's residual
+    got = []
+    for k, extra in enumerate([0, 0, spike, 0, 0, [1.0, 0, 0, 0, 10.0, 0], [1.0, 0, 0, 0, 10.0, 0], 0]):
+        it.add_wrench(0.1 + 0.01 * k, w0 + base + np.asarray(extra, dtype=float))
+        got += [r[2] for r in it.process(0.8)]
+    got = np.array(got)
+    np.testing.assert_allclose(got[2], base, atol=1e-9)                 # the spike: the last accepted value
+    assert it.n_spikes == 3              # the spike, and the first sample of each real step (up, and back down)
+    np.testing.assert_allclose(got[6], base + [1.0, 0, 0, 0, 10.0, 0], atol=1e-9)   # the step, its second sample

@@ -61,6 +61,7 @@ DIAG_NAME = "hexaglide/sea_model"
 _NODE_DEFAULTS: dict[str, Any] = {
     "publish_rate": 100.0, "frame_id": "hexaglide_base", "robot_config": "", "workspace_check": True,
     "workspace_check_every": 5, "diagnostics_period": 1.0, "aero.max_force": 30.0, "aero.max_moment": 60.0,
+    "aero.max_step_force": 5.0, "aero.max_step_moment": 8.0,
     "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
     "compensation.command_timeout": 0.2, "compensation.match_timeout": 0.03,
@@ -136,7 +137,8 @@ class SeaModelNode(Node):
             tracking_tolerance=float(values["compensation.tracking_tolerance"]),
             tracking_tolerance_rot=float(values["compensation.tracking_tolerance_rot"]),
             aero_limit=tuple([float(values["aero.max_force"])] * 3 + [float(values["aero.max_moment"])] * 3),
-            mean_pose=tuple(float(v) for v in self.cfg.mean_pose)))
+            mean_pose=tuple(float(v) for v in self.cfg.mean_pose),
+            max_step=tuple([float(values["aero.max_step_force"])] * 3 + [float(values["aero.max_step_moment"])] * 3)))
         self.comp = comp
         self.loop_gain = inertial_loop_gain(self.payload.mass_matrix(), self.sea.params.inertia_total, self.cfg.scale)
         self.loop_status = LoopStatus()
@@ -507,6 +509,7 @@ class SeaModelNode(Node):
             "loop_open_now": self.loop_why,
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
             "aero_clipped": str(self.intake.n_clipped), "aero_samples_held": str(self.intake.n_held),
+            "aero_spikes": str(self.intake.n_spikes),
             "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.intake.source,
             "payload_source": self.payload.source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",

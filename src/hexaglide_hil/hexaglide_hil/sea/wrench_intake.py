@@ -12,7 +12,13 @@ state comes, in this order of preference (diagnostic ``inertial_compensation_sou
 * ``own_setpoints`` -- no controller streams at all: the sea model's own published points, filed at the time the rig
   is expected to be there; ``measured_pose`` / ``mean_pose`` without any motion information.
 
-Clipped to ``aero_limit`` (implausible values, counted).
+Clipped to ``aero_limit`` (implausible values, counted). **Spike gate:** a compensated sample that differs from the
+last accepted one by more than ``max_step`` in any component *and* from the sample before it (two consecutive
+samples that agree are a real change) is replaced by the last accepted value and counted (``aero_spikes``). Measured
+why: a one-cycle glitch of the controller's command (velocity -39 -> -25 -> -58 mm/s in 40 ms on slider 1, no
+missed deadline, not reproduced by the same setpoint stream replayed in-process) left residuals of 11 N / 16 N m
+that the +-30 N / 60 N m clip let through; the loop then diverged in 0.3 s. The true aero input changes by well
+under 1 N / 1 N m per 10 ms sample.
 """
 from __future__ import annotations
 
@@ -36,6 +42,7 @@ class IntakeConfig:
     tracking_tolerance_rot: float = 0.005   # [rad]
     aero_limit: tuple = (30.0, 30.0, 30.0, 60.0, 60.0, 60.0)   # [N, N m] clip of the compensated wrench
     mean_pose: tuple = (0.0, 0.0, 0.98, 0.0, 0.0, 0.0)          # the pose assumed without any motion information
+    max_step: tuple = (5.0, 5.0, 5.0, 8.0, 8.0, 8.0)            # [N, N m] spike gate (0: off), see WrenchIntake
 
 
 class WrenchIntake:
@@ -57,6 +64,10 @@ class WrenchIntake:
         self.source = "none"                 # inertial_compensation_source
         self.n_held = 0
         self.n_clipped = 0
+        self.n_spikes = 0
+        self._max_step = np.asarray(self.cfg.max_step, dtype=float)
+        self._last_ok: np.ndarray | None = None   # last sample the gate accepted
+        self._prev_raw: np.ndarray | None = None  # the sample before this one, as compensated
         self.last_tracked: np.ndarray | None = None
         self.apply_delays: deque = deque(maxlen=101)    # sample stamp -> into the model [s]
 
@@ -135,7 +146,20 @@ class WrenchIntake:
                 if acc is not None:
                     state = (state[0], state[1], acc)
             aero = self.comp.compensate(w, *state)
-        return ("apply", t_w, self._clip(aero), header)
+        return ("apply", t_w, self._gate(self._clip(aero)), header)
+
+    def _gate(self, aero: np.ndarray) -> np.ndarray:
+        """The spike gate (module doc)."""
+        prev, self._prev_raw = self._prev_raw, aero
+        if not np.any(self._max_step > 0) or self._last_ok is None:
+            self._last_ok = aero
+            return aero
+        lim = np.where(self._max_step > 0, self._max_step, np.inf)
+        if np.all(np.abs(aero - self._last_ok) <= lim) or (prev is not None and np.all(np.abs(aero - prev) <= lim)):
+            self._last_ok = aero
+            return aero
+        self.n_spikes += 1
+        return self._last_ok
 
     def _clip(self, aero: np.ndarray) -> np.ndarray:
         lim = self.aero_limit
