@@ -9,7 +9,8 @@ One cycle, in order:
 
 1. read the slider feedback (CycleFeedback of hexaglide_drivers.master); a drive fault or a drive that left
    Operation Enabled ends the motion (the master halts all six in the same cycle);
-2. take the latest *valid* setpoint and sample it at ``now + command_lead`` (the known loop delay: the command
+2. take the latest *valid* setpoint and sample it at ``now + command_lead`` (``now`` on the cycle grid, the
+   wake-up jitter filtered out: :meth:`Controller._sample_time`; the known loop delay: the command
    written now is applied by the drives one SYNC later). Points are interpolated, beyond the last point the
    setpoint is extrapolated (Taylor, at most ``supervisor.max_extrapolation``);
 3. inverse kinematics position/velocity/acceleration of the setpoint (eq. 2.8, 2.18, 2.19). The IK of every
@@ -60,6 +61,7 @@ DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, EST
 MOVING_STATES = (SOFT_START, TRACKING, STOPPING, PARKING)
 STATES = (DISARMED, WAITING, SOFT_START, TRACKING, STOPPING, HOLDING, PARKING, PARKED, ESTOP, FAULT)
 STATE_CODE = {name: i for i, name in enumerate(STATES)}
+SAMPLE_PULL = 0.05          # per cycle: how fast the setpoint's sample time follows the clock (Controller._sample_time)
 
 
 # ----------------------------------------------------------------------------------------------- records
@@ -130,6 +132,7 @@ class Controller:
         self._requests: collections.deque = collections.deque()
         self._disarm_after_stop = False
         self._cycle = 0
+        self._t_sample: float | None = None    # the setpoint's sample time on the cycle grid (see _sample_time)
         self._slow = 0
         self._belt_k = float(cfg.belt_stiffness)
         self._prev_tau: np.ndarray | None = None
@@ -211,6 +214,30 @@ class Controller:
             self.events.append((now, f"{self.state} -> {state}: {reason}"))
         self.state = state
         self.reason = reason
+
+    def _sample_time(self, now: float) -> float:
+        """The time the setpoint is sampled at (before the command lead): exactly one period after the last one
+        while the clock stays within half a period of it, pulled towards the clock by ``SAMPLE_PULL`` of the error per
+        cycle beyond that (a skipped deadline), re-synced to the clock after a gap of more than two periods.
+
+        The generator steps exactly ``dt`` per cycle. Sampled at the wall clock of the cycle's wake-up, the target
+        moved by ``v (dt + jitter)``: a wake-up late by 1-7 ms (measured in the closed loop, with and without a
+        missed deadline) made ruckig catch up within one cycle, -5.5 / +5.5 rad/s^2 in pitch and a 25 Hz ringing of
+        the plant that the balance measured and the 50 Hz command stream did not (docs/sea_model.md
+        "Continuity"); even a 20 us noise of the sample time makes ruckig leave the exact reproduction at some phases
+        of the motion (up to 14 m/s^2 of slider acceleration, test_ctrl_sample_time.py). On the grid the jitter
+        leaves the target alone; a skipped deadline is caught up over ~20 cycles."""
+        t = self._t_sample
+        step = self.dt
+        err = now - (t + step) if t is not None else math.inf
+        if abs(err) > 2.0 * step:           # start, a gap: on the clock
+            t = now
+        elif abs(err) > 0.5 * step:         # a skipped deadline / drift: pulled, smoothly
+            t = t + step + SAMPLE_PULL * err
+        else:                               # wake-up jitter: exactly one period on (the generator steps dt)
+            t = t + step
+        self._t_sample = t
+        return t
 
     def _sample(self, sp: Setpoint, t: float):
         """Setpoint at time t: (lam, lamd, lamdd, tau, pose, twist, accel) or None when stale.
@@ -307,7 +334,7 @@ class Controller:
         sp = self._latest
         target = None
         if sp is not None:
-            target = self._sample(sp, now + self.cfg.command_lead)
+            target = self._sample(sp, self._sample_time(now) + self.cfg.command_lead)
         fresh = sp is not None and target is not None and now - sp.received <= self.cfg.supervisor.stall_timeout
         st = self.state
 
