@@ -79,11 +79,12 @@ def test_diagnostics_report_how_long_the_loop_was_closed_and_why_it_opened(ctx):
             assert k in first, k
         assert first["loop_state"] == "waiting" and first["loop_open_now"] == "no balance wrench yet"
         assert first["payload_source"] == "robot config"
-        # a balance and a controller command stream at the rig's rate: the loop closes
+        # a balance and a controller command stream at the rig's rate, the rig on the sea model's setpoints (an
+        # ideal controller: the command is the published point 0): the loop closes
         robot = load_robot()
-        pose = robot.home_pose
         z = np.zeros(6)
         for _ in range(30):
+            pose = node.sea.last_pose.copy()
             now = node.get_clock().now().nanoseconds
             node.on_command(make_trajectory(now, "hexaglide_base", [0.0], [pose], [z], [z]))
             msg = WrenchStamped()

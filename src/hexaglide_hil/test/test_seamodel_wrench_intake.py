@@ -98,3 +98,24 @@ def test_spike_gate_holds_an_isolated_outlier_and_follows_a_real_step(payload):
     np.testing.assert_allclose(got[2], base, atol=1e-9)                 # the spike: the last accepted value
     assert it.n_spikes == 3              # the spike, and the first sample of each real step (up, and back down)
     np.testing.assert_allclose(got[6], base + [1.0, 0, 0, 0, 10.0, 0], atol=1e-9)   # the step, its second sample
+
+
+def test_rig_not_on_the_sea_models_setpoints_holds(payload):
+    """The controller soft-starts onto the stream (or stops, holds): its command is not the sea model's setpoint,
+    the compensation residual of that transient is not aero load -> held until the rig is on the setpoints."""
+    it = _intake(payload)
+    off = HOME + np.array([0, 0, 0, 0, 0.014, 0])           # the stream is 0.8 deg away from the rig
+    for k in range(10):
+        it.add_command(0.02 * k, HOME, np.zeros(6), np.zeros(6))
+        it.add_measured(0.02 * k, HOME)
+        it.add_published(0.02 * k, off)
+    w = payload.balance_wrench(HOME, np.zeros(6), np.zeros(6))
+    it.add_wrench(0.1, w)
+    assert it.process(0.2) == [("hold", None)] and it.source == "held (rig not on the sea model's setpoints)"
+    for k in range(10, 20):
+        it.add_command(0.02 * k, HOME, np.zeros(6), np.zeros(6))
+        it.add_measured(0.02 * k, HOME)
+        it.add_published(0.02 * k, HOME)                    # on the setpoints again
+    it.add_wrench(0.3, w)
+    out = it.process(0.4)
+    assert out[0][0] == "apply" and it.source == "command"

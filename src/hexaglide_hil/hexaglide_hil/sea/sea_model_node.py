@@ -425,6 +425,8 @@ class SeaModelNode(Node):
         self._last_pub_wall = wall
         t_target = batch.t + (batch.delay if batch.mode == "running" else 0.0)
         self.intake.add_setpoint(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
+        if batch.mode == "running":
+            self.intake.add_published(batch.t, batch.poses[0])
         self.lag.add_setpoint(batch.t, batch.poses[0])
         self.timing_pub.add_reference(batch.t, batch.poses[0], batch.twists[0], batch.accels[0])
         new_clamp = batch.clamped and batch.clamp_reason != self._last_clamp_reason

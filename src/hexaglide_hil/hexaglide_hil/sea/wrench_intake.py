@@ -8,7 +8,10 @@ state comes, in this order of preference (diagnostic ``inertial_compensation_sou
   interpolated, its acceleration the interval mean (:class:`~.inertial_compensation.IntervalAccel`: a one-cycle
   impulse of the 50 Hz stream counted once); a sample waits up to ``match_timeout`` for the command at its stamp;
 * ``held (...)`` -- the command's inertia is not what the balance saw (the rig not tracking its command, or the
-  streams stale): the last tracked aero input is held instead (with a loop gain > 1 guessing would diverge);
+  streams stale), or the rig is not on the sea model's own setpoints (the controller's soft start onto them, a stop,
+  a hold: measured, a soft start 1.7 s late because the controller refused the first setpoints moved the rig
+  0.8 deg in 0.15 s, and the compensation residual of that transient drove the model away): the last tracked aero
+  input is held instead (with a loop gain > 1 guessing would diverge);
 * ``own_setpoints`` -- no controller streams at all: the sea model's own published points, filed at the time the rig
   is expected to be there; ``measured_pose`` / ``mean_pose`` without any motion information.
 
@@ -59,6 +62,7 @@ class WrenchIntake:
         self.cmd_accel = IntervalAccel(span=2.0)
         self.sp_hist = StateHistory(span=2.0)
         self.meas_hist = StateHistory(span=2.0)
+        self.pub_hist = StateHistory(span=2.0)        # the published stream at its stamps (point 0)
         self.pending: deque = deque()
         self.servo_lag = 0.0                 # compensation shift in use [s] (the node's estimators set it)
         self.source = "none"                 # inertial_compensation_source
@@ -72,7 +76,7 @@ class WrenchIntake:
         self.apply_delays: deque = deque(maxlen=101)    # sample stamp -> into the model [s]
 
     def clear(self) -> None:
-        for h in (self.cmd_hist, self.cmd_accel, self.sp_hist, self.meas_hist):
+        for h in (self.cmd_hist, self.cmd_accel, self.sp_hist, self.meas_hist, self.pub_hist):
             h.clear()
 
     # ------------------------------------------------------------------ streams
@@ -85,6 +89,10 @@ class WrenchIntake:
 
     def add_setpoint(self, t_target: float, pose, twist, accel) -> None:
         self.sp_hist.add(t_target, pose, twist, accel)
+
+    def add_published(self, t_stamp: float, pose) -> None:
+        """Point 0 of a published message at its stamp: where the rig should be then."""
+        self.pub_hist.add(t_stamp, pose, np.zeros(6), np.zeros(6))
 
     def add_wrench(self, t_w: float, w: np.ndarray, header=None) -> None:
         self.pending.append((t_w, w, header))
@@ -135,6 +143,12 @@ class WrenchIntake:
                 if d[0:3].max() > c.tracking_tolerance or d[3:6].max() > c.tracking_tolerance_rot:
                     # soft start, hold, halt, fault: the command's inertia is not what the balance sees
                     return self._hold("held (rig not tracking its command)")
+            if self.source == "command" and state is not None:
+                ref = self.pub_hist.at(t_c, tolerance=0.05)
+                if ref is not None:
+                    d = np.abs(state[0] - ref[0])
+                    if d[0:3].max() > c.tracking_tolerance or d[3:6].max() > c.tracking_tolerance_rot:
+                        return self._hold("held (rig not on the sea model's setpoints)")
             if state is None and meas is not None:
                 state = (meas[0], np.zeros(6), np.zeros(6))
                 self.source = "measured_pose"
