@@ -511,7 +511,7 @@ class SeaModelNode(Node):
             "loop_open_now": self.loop_why,
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
             "aero_clipped": str(self.intake.n_clipped), "aero_samples_held": str(self.intake.n_held),
-            "aero_spikes": str(self.intake.n_spikes),
+            "aero_spikes": str(self.intake.n_spikes), "command_impulses": str(self.intake.n_impulses),
             "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.intake.source,
             "payload_source": self.payload.source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",

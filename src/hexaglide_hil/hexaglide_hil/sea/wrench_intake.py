@@ -4,9 +4,10 @@ A balance sample measures the aerodynamic load plus the payload's inertia and we
 it was taken: ``aero = measured - W_payload(state)`` (:class:`~.inertial_compensation.InertialCompensator`). The
 state comes, in this order of preference (diagnostic ``inertial_compensation_source``, docs/sea_model.md):
 
-* ``command`` -- the controller's ``platform/command`` at (stamp - compensation shift), its pose and twist
-  interpolated, its acceleration the interval mean (:class:`~.inertial_compensation.IntervalAccel`: a one-cycle
-  impulse of the 50 Hz stream counted once); a sample waits up to ``match_timeout`` for the command at its stamp;
+* ``command`` -- the controller's ``platform/command`` at (stamp - compensation shift), interpolated; where its
+  sampled acceleration disagrees with the interval mean (:class:`~.inertial_compensation.IntervalAccel`) by more
+  than ``IMPULSE``, the mean (a one-cycle impulse of the 50 Hz stream counted once); a sample waits up to
+  ``match_timeout`` for the command at its stamp;
 * ``held (...)`` -- the command's inertia is not what the balance saw (the rig not tracking its command, or the
   streams stale), or the rig is not on the sea model's own setpoints (the controller's soft start onto them, a stop,
   a hold: measured, a soft start 1.7 s late because the controller refused the first setpoints moved the rig
@@ -33,6 +34,8 @@ import numpy as np
 from .inertial_compensation import InertialCompensator, IntervalAccel, StateHistory
 
 __all__ = ["IntakeConfig", "WrenchIntake"]
+
+IMPULSE = 1.0       # [m/s^2, rad/s^2] sampled command acceleration this far from the interval mean: an impulse
 
 
 @dataclass
@@ -69,6 +72,7 @@ class WrenchIntake:
         self.n_held = 0
         self.n_clipped = 0
         self.n_spikes = 0
+        self.n_impulses = 0                  # command samples replaced by the interval-mean acceleration
         self._max_step = np.asarray(self.cfg.max_step, dtype=float)
         self._last_ok: np.ndarray | None = None   # last sample the gate accepted
         self._prev_raw: np.ndarray | None = None  # the sample before this one, as compensated
@@ -156,8 +160,12 @@ class WrenchIntake:
                 state = (np.asarray(c.mean_pose, dtype=float), np.zeros(6), np.zeros(6))
                 self.source = "mean_pose"
             if self.source == "command":
+                # the sampled acceleration, unless it disagrees with the interval mean (the twist difference) by
+                # more than IMPULSE: a one-cycle impulse the 50 Hz stream caught. Not the mean everywhere: beyond
+                # the last interval's midpoint it is an extrapolation, 7-28 % off at 6 Hz
                 acc = self.cmd_accel.at(t_c)
-                if acc is not None:
+                if acc is not None and np.any(np.abs(state[2] - acc) > IMPULSE):
+                    self.n_impulses += 1
                     state = (state[0], state[1], acc)
             aero = self.comp.compensate(w, *state)
         return ("apply", t_w, self._gate(self._clip(aero)), header)
