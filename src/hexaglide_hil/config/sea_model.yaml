@@ -39,6 +39,8 @@ sea_model:
                                 # added to the compensated delay. docs/sea_model.md "Stability of the closed loop"
       max_force: 30.0           # compensated aero force beyond this is clipped (diagnostic count) [N]
       max_moment: 60.0          # ... and moment [N m]
+      max_step_force: 5.0       # spike gate: a compensated sample this far [N] from the last accepted one and from the
+      max_step_moment: 8.0      # sample before is held ([N m]; 0: off); counted in aero_spikes (docs/sea_model.md)
       wrench_topic: /hexaglide/balance/wrench
     compensation:
       inertial: true            # subtract robot.balance_wrench(commanded state) from the balance wrench
@@ -64,6 +66,11 @@ sea_model:
                                 # horizon, which leaves the rig's pitch under-damped by ~4-7 % std at the in-phase
                                 # delay; -10 ms calibrated against the offline truth (numpy loop, rig and session
                                 # timing: pitch std +1.5 / -1.3 % at -12 ms, -3.9 / -6.6 % at 0); docs/sea_model.md
+      blend_time: 0.2           # [s] continuity across messages: each message starts where the previous one says the
+                                # rig is (pose, velocity, acceleration) and blends into the fresh prediction over this
+                                # time; 0: off (each message a fresh prediction: the controller turns the steps
+                                # between them into acceleration impulses; docs/sea_model.md "Continuity")
+      delay_slew: 0.005         # [s/s] rate limit of changes of the prediction delay (a step dD is a pose step v dD)
       aero_extrapolation: false # prediction extrapolates the aero input with its slope (better pitch fidelity, less
       extrapolation_hz: 1.0     # delay margin: docs/sea_model.md); low-pass of that slope [Hz]
     limits:

@@ -31,11 +31,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from sensor_msgs.msg import JointState
@@ -43,13 +41,15 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics.configio import ConfigError, load_yaml
+from hexaglide_kinematics.ros_node import run_node
 from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
 
 from .floater import DOF_NAMES
-from .inertial_compensation import (InertialCompensator, RigidPayload, StateHistory, WrenchTimingEstimator,
-                                    inertial_loop_gain, load_payload_overlay)
+from .inertial_compensation import (InertialCompensator, RigidPayload, WrenchTimingEstimator, inertial_loop_gain,
+                                    load_payload_overlay)
 from .loop_supervisor import LoopStatus
-from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_config, load_sea_params
+from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_params
+from .wrench_intake import IntakeConfig, WrenchIntake
 from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
 
 SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"
@@ -61,6 +61,7 @@ DIAG_NAME = "hexaglide/sea_model"
 _NODE_DEFAULTS: dict[str, Any] = {
     "publish_rate": 100.0, "frame_id": "hexaglide_base", "robot_config": "", "workspace_check": True,
     "workspace_check_every": 5, "diagnostics_period": 1.0, "aero.max_force": 30.0, "aero.max_moment": 60.0,
+    "aero.max_step_force": 5.0, "aero.max_step_moment": 8.0,
     "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
     "compensation.command_timeout": 0.2, "compensation.match_timeout": 0.03,
@@ -129,25 +130,29 @@ class SeaModelNode(Node):
         overlay = str(values["compensation.payload_overlay"])
         robot_payload = RigidPayload.from_robot(self.robot)
         self.payload = load_payload_overlay(overlay, gravity=robot_payload.gravity) if overlay else robot_payload
-        self.comp = InertialCompensator.from_payload(self.payload) if values["compensation.inertial"] else None
+        comp = InertialCompensator.from_payload(self.payload) if values["compensation.inertial"] else None
+        self.intake = WrenchIntake(comp, IntakeConfig(
+            command_timeout=float(values["compensation.command_timeout"]),
+            match_timeout=float(values["compensation.match_timeout"]),
+            tracking_tolerance=float(values["compensation.tracking_tolerance"]),
+            tracking_tolerance_rot=float(values["compensation.tracking_tolerance_rot"]),
+            aero_limit=tuple([float(values["aero.max_force"])] * 3 + [float(values["aero.max_moment"])] * 3),
+            mean_pose=tuple(float(v) for v in self.cfg.mean_pose),
+            max_step=tuple([float(values["aero.max_step_force"])] * 3 + [float(values["aero.max_step_moment"])] * 3)))
+        self.comp = comp
         self.loop_gain = inertial_loop_gain(self.payload.mass_matrix(), self.sea.params.inertia_total, self.cfg.scale)
         self.loop_status = LoopStatus()
         self.loop_why = "no balance wrench yet"
-        self.cmd_hist = StateHistory(span=2.0)
-        self.sp_hist = StateHistory(span=2.0)
-        self.meas_hist = StateHistory(span=2.0)
-        self.n_not_tracking = 0
-        self._last_tracked_aero: np.ndarray | None = None
+        self._cmd_prev: tuple | None = None         # the previous command sample, filed to the timing estimator late
         self.lag = LagEstimator(max_lag=self.cfg.delay_max)
         # lag of the measured platform pose behind the controller's command (servo + measurement): the fallback of
         # the compensation shift until the balance itself tells (wrench timing)
         self.servo_lag_est = LagEstimator(max_lag=0.1, window=3.0)
-        self.servo_lag = 0.0
         sl = str(values["compensation.servo_lag"])
         self.servo_lag_auto = sl == "auto"
         if not self.servo_lag_auto:
             try:
-                self.servo_lag = float(sl)
+                self.intake.servo_lag = float(sl)
             except ValueError:
                 raise ConfigError(f"{cfg_file}: compensation.servo_lag: expected 'auto' or a number of seconds, "
                                   f"got {sl!r}") from None
@@ -156,7 +161,6 @@ class SeaModelNode(Node):
         tw, tmax = float(values["compensation.timing_window"]), float(values["compensation.timing_max"])
         self.timing_cmd = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
         self.timing_pub = WrenchTimingEstimator(self.payload.balance_wrench, window=tw, max_lag=tmax)
-        self._apply_delays: deque = deque(maxlen=101)
         self._wrench_dt: deque = deque(maxlen=101)
         self._last_wrench_stamp: float | None = None
         self.loop_delay = float("nan")
@@ -169,11 +173,7 @@ class SeaModelNode(Node):
         self.n_wrench_rejected = 0
         self.wrench_reject_reason = ""
         self._pose_for_wrench = np.asarray(self.robot.home_pose, dtype=float).copy()  # latest measured TCP pose
-        self.comp_source = "none"
-        self._pending: deque = deque()
         self._ages: deque = deque(maxlen=101)
-        self.n_aero_clipped = 0
-        self.aero_limit = np.array([values["aero.max_force"]] * 3 + [values["aero.max_moment"]] * 3, dtype=float)
         self.last_aero = np.zeros(6)
         self.publish_period = 1.0 / float(values["publish_rate"])
         self._n_pub = 0
@@ -181,6 +181,9 @@ class SeaModelNode(Node):
         self._last_mode = "running"
         self._last_clamp_reason = ""
         self.overruns = 0
+        self.cb_max: dict[str, float] = {}     # longest run of each callback [s] (diagnostic callback_max_ms)
+        self._last_pub_wall: float | None = None
+        self.publish_gap_max = 0.0             # longest wall-clock gap between two setpoint messages [s]
         self.step_time_max = 0.0
         self.step_time_sum = 0.0
         self.step_count = 0
@@ -190,19 +193,23 @@ class SeaModelNode(Node):
         self.pub_aero = self.create_publisher(WrenchStamped, AERO_TOPIC, 10)
         self.pub_state = self.create_publisher(JointState, STATE_TOPIC, 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(WrenchStamped, values["aero.wrench_topic"], self.on_wrench, best_effort)
-        self.create_subscription(MultiDOFJointTrajectory, values["compensation.command_topic"], self.on_command,
-                                 best_effort)
-        self.create_subscription(PoseStamped, values["compensation.measured_pose_topic"], self.on_measured_pose,
-                                 best_effort)
+        # the wrench: only the newest samples matter. With a deep queue a node that falls behind (a loaded machine)
+        # feeds every sample depth x 10 ms late: measured 195 ms with depth 20, beyond the analysed delay limit
+        latest = QoSProfile(depth=2, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
+        self.create_subscription(WrenchStamped, values["aero.wrench_topic"], self._timed("wrench", self.on_wrench),
+                                 latest)
+        self.create_subscription(MultiDOFJointTrajectory, values["compensation.command_topic"],
+                                 self._timed("command", self.on_command), best_effort)
+        self.create_subscription(PoseStamped, values["compensation.measured_pose_topic"],
+                                 self._timed("pose", self.on_measured_pose), best_effort)
         self.create_service(Trigger, "/hexaglide/sea_model/reset", self.on_reset)
         self.create_service(Trigger, "/hexaglide/sea_model/safe_stop", self.on_safe_stop)
         self.t0_ns = self.get_clock().now().nanoseconds
         # one timer at the publish rate; each tick advances the fixed-step (rate >= 200 Hz) model to the wall clock
-        self.create_timer(self.publish_period, self.on_tick)
+        self.create_timer(self.publish_period, self._timed("tick", self.on_tick))
         if values["diagnostics_period"] > 0:
-            self.create_timer(float(values["diagnostics_period"]), self.publish_diagnostics)
-        self.create_timer(1.0, self.update_delay)
+            self.create_timer(float(values["diagnostics_period"]), self._timed("diagnostics", self.publish_diagnostics))
+        self.create_timer(1.0, self._timed("estimators", self.update_delay))
         p = self.sea.params
         self.get_logger().info(
             f"sea_model ready: {p.name} 1:{self.cfg.scale:g}, {self.cfg.rate:g} Hz, waves {self.cfg.wave_kind}, "
@@ -213,6 +220,18 @@ class SeaModelNode(Node):
             f"{self.cfg.filter_text()} Hz); payload {self.payload.describe()}; loop delay margin "
             f"{self.delay_margin:.2f}x of {1e3 * self.nominal_loop_delay:.1f} ms; "
             f"{values['aero.wrench_topic']} -> {SETPOINT_TOPIC}")
+
+    def _timed(self, name: str, fn):
+        """``fn`` as a callback that records its longest run (a callback of ~0.1 s stalls the controller)."""
+        def run(*args):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                dt = time.perf_counter() - t0
+                if dt > self.cb_max.get(name, 0.0):
+                    self.cb_max[name] = dt
+        return run
 
     def _force_ratio(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray) -> float:
         """Peak slider force the rig needs for a published point (full model with the payload) / max_force."""
@@ -261,69 +280,22 @@ class SeaModelNode(Node):
         self._last_wrench_stamp = t_w
         self.timing_cmd.add_wrench(t_w, w)
         self.timing_pub.add_wrench(t_w, w)
-        self._pending.append((t_w, w, msg.header))
+        self.intake.add_wrench(t_w, w, msg.header)
         self._process_pending(self.model_time(now_ns))
 
-    def _process_pending(self, t_now: float, force: bool = False) -> None:
-        """Compensate buffered wrench samples once the commanded state at their stamp is known.
-
-        A sample waits (at most ``compensation.match_timeout``) for a command at or after its stamp, so the
-        inertial wrench is removed with the state the rig had when the sample was taken, not a neighbour's."""
-        latest = self.cmd_hist.latest_time
-        # the controller's command stream exists (recently heard): wait for the command matching each sample
-        fresh = latest is not None and t_now - latest < max(2.0, self.values["compensation.command_timeout"])
-        while self._pending:
-            t_w, w, header = self._pending[0]
-            if (self.comp is not None and fresh and latest < t_w - self.servo_lag and not force
-                    and t_now - t_w < self.values["compensation.match_timeout"]):
-                return                      # wait for the matching command
-            self._pending.popleft()
-            self._apply_wrench(t_w, w, header, fresh, t_now)
-
-    def _apply_wrench(self, t_w: float, w: np.ndarray, header, fresh: bool, t_now: float) -> None:
-        aero = w
-        if self.comp is not None:
-            # the command the rig is executing at t_w: commanded states lead the measured motion by the servo lag
-            t_c = t_w - self.servo_lag
-            state = self.cmd_hist.at(t_c, tolerance=self.values["compensation.command_timeout"]) if fresh else None
-            self.comp_source = "command"
-            meas = self.meas_hist.at(t_w, tolerance=0.1)
-            if (state is None and self.cmd_hist.latest_time is not None) or \
-                    (meas is None and self.meas_hist.latest_time is not None):
-                # the controller's streams exist but do not cover this sample (stalled, stopped): the rig's state
-                # is unknown -> hold the last tracked aero input rather than guess
-                self._hold_aero(t_now, "held (command/pose stream stale)")
-                return
-            if state is None:
-                # no controller streams at all: own setpoint history, each entry filed at the time the rig is
-                # expected to be there (t + delay)
-                state = self.sp_hist.at(t_w, tolerance=0.5)
-                self.comp_source = "own_setpoints"
-            if state is not None and meas is not None:
-                d = np.abs(state[0] - meas[0])
-                if d[0:3].max() > self.values["compensation.tracking_tolerance"] or \
-                        d[3:6].max() > self.values["compensation.tracking_tolerance_rot"]:
-                    # the rig does not follow its command (soft start, held, halted, faulted): the command's
-                    # inertia is not what the balance sees, and with an inertial loop gain > 1 feeding that error
-                    # back would drive the model away. Hold the last tracked aero input instead.
-                    self._hold_aero(t_now, "held (rig not tracking its command)")
-                    return
-            if state is None and meas is not None:
-                state = (meas[0], np.zeros(6), np.zeros(6))
-                self.comp_source = "measured_pose"
-            if state is None:
-                p = self.cfg.mean_pose
-                state = (p, np.zeros(6), np.zeros(6))
-                self.comp_source = "mean_pose"
-            aero = self.comp.compensate(w, *state)
-        lim = self.aero_limit
-        if np.any(np.abs(aero) > lim):
-            self.n_aero_clipped += 1
-            aero = np.clip(aero, -lim, lim)
-        if self.sea.set_aero(aero, t_now):
-            if not self.comp_source.startswith("held"):
-                self._last_tracked_aero = aero
-            self._apply_delays.append(t_now - t_w)
+    def _process_pending(self, t_now: float) -> None:
+        """The compensated samples (wrench_intake.WrenchIntake) into the model; the held input when the rig's state
+        is not known; each applied sample republished on /hexaglide/sea_model/aero_wrench with its stamp."""
+        for res in self.intake.process(t_now):
+            if res[0] == "hold":
+                if res[1] is not None:
+                    self.sea.set_aero(res[1], t_now)
+                continue
+            _, t_w, aero, header = res
+            if not self.sea.set_aero(aero, t_now):
+                self.n_wrench_rejected += 1
+                continue
+            self.intake.accepted(t_w, aero, t_now)
             self.n_wrench += 1
             self.last_aero = aero
             out = WrenchStamped()
@@ -332,14 +304,6 @@ class SeaModelNode(Node):
             f, m = out.wrench.force, out.wrench.torque
             f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in aero)
             self.pub_aero.publish(out)
-        else:
-            self.n_wrench_rejected += 1
-
-    def _hold_aero(self, t_now: float, why: str) -> None:
-        self.n_not_tracking += 1
-        self.comp_source = why
-        if self._last_tracked_aero is not None:
-            self.sea.set_aero(self._last_tracked_aero, t_now)
 
     def on_command(self, msg: MultiDOFJointTrajectory) -> None:
         try:
@@ -349,10 +313,14 @@ class SeaModelNode(Node):
         if not (np.all(np.isfinite(poses[0])) and np.all(np.isfinite(twists[0])) and np.all(np.isfinite(accels[0]))):
             return
         t_c = self.model_time(stamp_ns) + float(t_off[0])
-        self.cmd_hist.add(t_c, poses[0], twists[0], accels[0])
+        self.intake.add_command(t_c, poses[0], twists[0], accels[0])
         self.servo_lag_est.add_setpoint(t_c, poses[0])
-        self.timing_cmd.add_reference(t_c, poses[0], twists[0], accels[0])
-        if self._pending:
+        prev, self._cmd_prev = self._cmd_prev, (t_c, poses[0], twists[0])
+        if prev is not None:     # the timing reference with the interval-mean acceleration, one sample late
+            acc = self.intake.cmd_accel.at(prev[0])
+            if acc is not None:
+                self.timing_cmd.add_reference(prev[0], prev[1], prev[2], acc)
+        if self.intake.pending:
             self._process_pending(self.model_time())
 
     def on_measured_pose(self, msg: PoseStamped) -> None:
@@ -364,7 +332,7 @@ class SeaModelNode(Node):
         t = self.model_time(stamp_ns)
         self.lag.add_measurement(t, pose)
         self.servo_lag_est.add_measurement(t, pose)
-        self.meas_hist.add(t, pose, np.zeros(6), np.zeros(6))
+        self.intake.add_measured(t, pose)
         self._pose_for_wrench = pose
 
     def update_delay(self) -> None:
@@ -380,11 +348,12 @@ class SeaModelNode(Node):
         w_lag = self.timing_cmd.update() if self.comp is not None else None
         if self.servo_lag_auto:
             if w_lag is not None:
-                self.servo_lag = w_lag
+                self.intake.servo_lag = w_lag
             elif pose_lag is not None:
-                self.servo_lag = pose_lag
+                self.intake.servo_lag = pose_lag
         rig_lag = self.timing_pub.update()
-        apply = float(np.median(self._apply_delays)) if self._apply_delays else math.nan
+        delays = self.intake.apply_delays
+        apply = float(np.median(delays)) if delays else math.nan
         hold = 0.5 * float(np.median(self._wrench_dt)) if self._wrench_dt else 0.0
         lag = self.lag.update()
         if rig_lag is not None and math.isfinite(apply):
@@ -398,16 +367,17 @@ class SeaModelNode(Node):
         # not observable here) + balance timing behind the command + wrench to model input + hold
         if math.isfinite(apply):
             info = 0.5 * self.publish_period + 0.001
-            self.loop_delay = info + self.servo_lag + apply + hold
+            self.loop_delay = info + self.intake.servo_lag + apply + hold
         if self.cfg.delay_mode == "auto":
             target = min(max(target + self.cfg.delay_offset, 0.0), self.cfg.delay_max)
-            self.sea.delay = 0.7 * self.sea.delay + 0.3 * target
+            prev = self.sea.delay if self.sea.delay_target is None else self.sea.delay_target
+            self.sea.delay_target = 0.7 * prev + 0.3 * target     # followed slew-limited (prediction.delay_slew)
 
     # ------------------------------------------------------------------ loop
     def on_tick(self) -> None:
         t = self.model_time()
         t_start = time.perf_counter()
-        if self._pending:
+        if self.intake.pending:
             self._process_pending(t)
         n = self.sea.advance_to(t, max_steps=50)
         if self.sea.t + self.cfg.dt < t:        # fell behind by more than 50 steps: skip ahead, count it
@@ -428,12 +398,12 @@ class SeaModelNode(Node):
             why = f"safe stop: {sea.diverged_reason}"
         elif not self.cfg.aero_enabled:
             why = "aero input disabled (aero.enabled false)"
-        elif self.n_wrench == 0 and self._last_tracked_aero is None:
+        elif self.n_wrench == 0 and self.intake.last_tracked is None:
             why = "no balance wrench yet"
         elif sea.aero_stale:
             why = f"balance wrench stale (none for aero.timeout {self.cfg.aero_timeout:g} s)"
-        elif self.comp_source.startswith("held"):
-            why = f"compensation {self.comp_source}"
+        elif self.intake.source.startswith("held"):
+            why = f"compensation {self.intake.source}"
         else:
             why = ""
         self.loop_why = why
@@ -449,8 +419,14 @@ class SeaModelNode(Node):
         stamp_ns = self.t0_ns + int(round(batch.t * 1e9))
         self.pub_sp.publish(make_trajectory(stamp_ns, self.frame_id, batch.t_offsets, batch.poses, batch.twists,
                                             batch.accels))
+        wall = time.monotonic()
+        if self._last_pub_wall is not None:
+            self.publish_gap_max = max(self.publish_gap_max, wall - self._last_pub_wall)
+        self._last_pub_wall = wall
         t_target = batch.t + (batch.delay if batch.mode == "running" else 0.0)
-        self.sp_hist.add(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
+        self.intake.add_setpoint(t_target, batch.poses[0], batch.twists[0], batch.accels[0])
+        if batch.mode == "running":
+            self.intake.add_published(batch.t, batch.poses[0])
         self.lag.add_setpoint(batch.t, batch.poses[0])
         self.timing_pub.add_reference(batch.t, batch.poses[0], batch.twists[0], batch.accels[0])
         new_clamp = batch.clamped and batch.clamp_reason != self._last_clamp_reason
@@ -479,8 +455,8 @@ class SeaModelNode(Node):
     def on_reset(self, request, response):
         self.sea.reset()
         self.t0_ns = self.get_clock().now().nanoseconds
-        self.cmd_hist.clear()
-        self.sp_hist.clear()
+        self.intake.clear()
+        self._cmd_prev = None
         self.timing_cmd.clear()
         self.timing_pub.clear()
         self._last_wrench_stamp = None
@@ -534,21 +510,25 @@ class SeaModelNode(Node):
         kv.update({
             "loop_open_now": self.loop_why,
             "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
-            "aero_clipped": str(self.n_aero_clipped), "aero_samples_held": str(self.n_not_tracking),
-            "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.comp_source,
+            "aero_clipped": str(self.intake.n_clipped), "aero_samples_held": str(self.intake.n_held),
+            "aero_spikes": str(self.intake.n_spikes), "command_impulses": str(self.intake.n_impulses),
+            "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.intake.source,
             "payload_source": self.payload.source,
             "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
-            "servo_lag_s": f"{self.servo_lag:.4f}",
+            "servo_lag_s": f"{self.intake.servo_lag:.4f}",
             "wrench_timing_s": "n/a" if self.timing_cmd.lag is None else f"{self.timing_cmd.lag:.4f}",
             "wrench_timing_residual": f"{self.timing_cmd.residual:.3f}",
             "rig_lag_s": "n/a" if self.timing_pub.lag is None else f"{self.timing_pub.lag:.4f}",
-            "wrench_apply_delay_s": f"{np.median(self._apply_delays):.4f}" if self._apply_delays else "n/a",
+            "wrench_apply_delay_s": (f"{np.median(self.intake.apply_delays):.4f}" if self.intake.apply_delays
+                                     else "n/a"),
             "loop_delay_s": f"{self.loop_delay:.4f}",
             "loop_delay_limit_s": f"{self.delay_margin * self.nominal_loop_delay:.4f}",
             "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",
             "aero_filter_delay_s": f"{self.sea.filter_delay:.4f}",
             "tick_compute_mean_us": f"{1e6 * self.step_time_sum / max(self.step_count, 1):.1f}",
             "tick_compute_max_us": f"{1e6 * self.step_time_max:.1f}",
+            "callback_max_ms": " ".join(f"{k} {1e3 * v:.1f}" for k, v in sorted(self.cb_max.items())),
+            "publish_gap_max_s": f"{self.publish_gap_max:.4f}",
             "aero_wrench_model": " ".join(f"{v:.4g}" for v in self.last_aero),
         })
         st.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
@@ -562,83 +542,29 @@ class SeaModelNode(Node):
             self.sea.clamp_count = 0
 
 
-def offline_main(argv: list[str]) -> int:
-    """``sea_model --offline``: the offline truth (no ROS, no rig): the same sea, floater and rotor-thrust model in
-    numpy; prints surge, heave and pitch std, spectral peak and mean offset (model scale, rig TCP) and, with
-    ``--compare``, the table against a HIL session's platform motion."""
-    import argparse
-    import json
-
-    import yaml
-
-    from .loop_sim import OfflineTruth, compare_motion
-    ap = argparse.ArgumentParser(prog="sea_model --offline", description=offline_main.__doc__.split("\n")[0])
-    ap.add_argument("--offline", action="store_true", required=True)
-    ap.add_argument("--config", default="sea_model.yaml", help="sea model parameters (config/sea_model.yaml)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a parameter, e.g. waves.hs=6 (repeatable)")
-    ap.add_argument("--aero-params", default="{}", help="RotorThrustModel parameters as JSON (as mock_drives' "
-                    "aero_params); 'none' = no aerodynamic load")
-    ap.add_argument("--duration", type=float, default=600.0, help="model-scale seconds (default 600)")
-    ap.add_argument("--skip", type=float, default=60.0, help="seconds left out of the statistics (ramp-ins)")
-    ap.add_argument("--json", default="", help="write the statistics (and the comparison) to this file")
-    ap.add_argument("--compare", default="", help="CSV of a HIL session's platform motion: t, x, y, z, roll, "
-                    "pitch, yaw per line (model scale, rad); prints the comparison table")
-    a = ap.parse_args(argv)
+def usage() -> str:
+    """``sea_model --help``: the module's first paragraph and the parameters of config/sea_model.yaml."""
+    first = (__doc__ or "").strip().split("\n\n")[0]
     try:
-        overrides = {k.strip(): yaml.safe_load(v) for k, _, v in (item.partition("=") for item in a.set)}
-        cfg = load_sea_config(a.config, overrides)
-        aero = False
-        if a.aero_params.strip().lower() != "none":
-            from hexaglide_drivers.aero_model import RotorThrustModel
-            aero = RotorThrustModel.from_params(json.loads(a.aero_params))
-        res = OfflineTruth(cfg, aero=aero).run(a.duration)
-        stats = res.stats(skip=a.skip)
-    except (ConfigError, ValueError) as e:
-        print(f"sea_model --offline: {e}", file=sys.stderr)
-        return 2
-    print(f"offline truth: {cfg.floater} 1:{cfg.scale:g}, waves {cfg.wave_kind} Hs {cfg.wave_hs:g} m Tp "
-          f"{cfg.wave_tp:g} s seed {cfg.wave_seed}, rotor thrust {'on' if aero is not False else 'off'}, "
-          f"{a.duration:g} s (statistics after {a.skip:g} s), model scale, rig TCP about mean_pose:")
-    print("\n".join(stats.lines()))
-    out = {"offline": {"std": stats.std, "peak_hz": stats.peak_hz, "mean": stats.mean, "duration": stats.duration}}
-    code = 0
-    if a.compare:
-        data = np.loadtxt(a.compare, delimiter=",", ndmin=2)
-        if data.shape[1] < 7:
-            print(f"sea_model --offline: {a.compare}: expected 7 columns t, x, y, z, roll, pitch, yaw", file=sys.stderr)
-            return 2
-        tab = compare_motion(stats, data[:, 0], data[:, 1:7], cfg.mean_pose, skip=a.skip)
-        print("\n".join(tab.lines()))
-        out["comparison"] = tab.rows()
-        out["passed"] = tab.passed()
-        code = 0 if tab.passed() else 1
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=2)
-    return code
+        defaults = dict(_NODE_DEFAULTS)
+        defaults.update(_file_defaults("sea_model.yaml"))
+    except ConfigError as exc:
+        defaults = {"(config/sea_model.yaml not readable)": str(exc)}
+    w = max(len(k) for k in defaults)
+    return "\n".join([
+        "usage: sea_model [--help] [--ros-args -p name:=value ... | --params-file FILE]",
+        "       sea_model --offline [--duration S] [--skip S] [--set KEY=VALUE] [--aero-params JSON] [--json FILE] "
+        "[--compare CSV]   (sea_model --offline --help)", "", first, "",
+        "parameters (defaults from config/sea_model.yaml; docs/sea_model.md explains each):"]
+        + [f"  {k:<{w}}  {v}" for k, v in defaults.items()])
 
 
 def main(args: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if args is None else args)
     if "--offline" in argv:
+        from .sea_model_offline import offline_main
         return offline_main(argv)
-    rclpy.init(args=sys.argv if args is None else args)
-    node = None
-    try:
-        node = SeaModelNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as e:
-        print(f"sea_model: configuration error: {e}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(SeaModelNode, args, "sea_model", usage=usage)
 
 
 if __name__ == "__main__":
