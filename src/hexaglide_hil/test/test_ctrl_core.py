@@ -22,7 +22,7 @@ from hexaglide_drivers.shm import SharedRegion
 from hexaglide_hil.control import channels as ch
 from hexaglide_hil.control.controller import Controller
 from hexaglide_hil.control.controller_config import ControllerConfig
-from hexaglide_hil.control.core import Core
+from hexaglide_hil.control.core import Core, SyncClock
 from hexaglide_hil.control.setpoints import SetpointValidator, pack_setpoint, setpoint_capacity
 from hexaglide_hil.control.supervisor import Setpoint, Supervisor
 from hexaglide_kinematics import load_robot
@@ -120,8 +120,9 @@ def core_rig(tmp_path):
     mock = MockDriveSet(dcfg)
     mock.start()
     master = DriveMaster(dcfg)
-    ctl = Controller(robot, cfg, dcfg.cycle_period, clock=time.time)
-    core = Core(region, ctl, master, park_timeout=10.0, adapter_timeout=0.5)
+    clock = SyncClock()                      # as core.main: the controller's time is the cycle's SYNC time
+    ctl = Controller(robot, cfg, dcfg.cycle_period, clock=clock)
+    core = Core(region, ctl, master, park_timeout=10.0, adapter_timeout=0.5, clock=clock)
     adapter = Adapter(region, robot, cfg, dcfg.cycle_period)
     result = {}
 
@@ -140,6 +141,7 @@ def core_rig(tmp_path):
 
 def test_commands_setpoints_records_and_shutdown(core_rig):
     adapter, core, mock, th, result, robot = core_rig
+    period = core.master.cfg.cycle_period
     t_end = time.monotonic() + 60
     while not adapter.status().get("homed"):
         assert time.monotonic() < t_end
@@ -165,6 +167,13 @@ def test_commands_setpoints_records_and_shutdown(core_rig):
     recs = ch.Records(np.concatenate(adapter.records))
     cycles = recs.col("cycle")
     assert np.all(np.diff(cycles) == 1)                       # every cycle's record, none lost
+    # the controller's clock is the SYNC grid (the deadlines), not the moment the cycle ran: its times step by
+    # exactly one period (plus the deadlines a stall dropped), whatever the wake-up jitter
+    # (a homing that stops the cycle restarts the grid: only consecutive deadlines are compared)
+    steps = np.diff(recs.col("t")) - period * (1.0 + recs.col("skipped")[1:])
+    consecutive = np.abs(steps) < 0.5 * period
+    assert consecutive.mean() > 0.99
+    assert np.abs(steps[consecutive]).max() < 1e-4, np.abs(steps[consecutive]).max()
     lam = recs.vec("lam_cmd")
     assert np.all(lam >= robot.lam_min) and np.all(lam <= robot.lam_max)
     assert np.abs(recs.vec("lam_meas")[-1] - robot.ik(robot.home_pose)).max() < 2e-3   # parked at home

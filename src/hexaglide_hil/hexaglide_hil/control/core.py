@@ -38,6 +38,7 @@ from hexaglide_kinematics import load_robot, warmup
 from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import unflatten
 
+from ..clock_offset import ClockOffset
 from . import channels as ch
 from .controller import DISARMED, ESTOP, FAULT, MOVING_STATES, PARKED, STATE_CODE, Controller
 from .controller_config import ControllerConfig
@@ -57,12 +58,37 @@ class _Job:
         self.id, self.kind, self.stage, self.deadline = cid, kind, stage, deadline
 
 
+class SyncClock:
+    """The controller's clock: the wall-clock time of the SYNC the cycle's command goes out with (the cycle's
+    deadline, ``CycleFeedback.t`` on time.monotonic), not the moment the cycle happens to run.
+
+    The master wakes an adaptive lead (0.1 ms .. max_lead x period, re-tuned every 256 cycles) before the deadline
+    and the receive / decode work before the controller varies by up to a millisecond, while the SYNC itself leaves
+    on the deadline grid. Sampling the setpoint at the wake-up time moved each cycle's target along the trajectory
+    by that jitter; 0.1 ms of it already asks ruckig for more than the jerk limit in one cycle, so the generator left
+    the exact (fast) path and its jerk-limited corrections put several m/s^2 of acceleration noise, i.e. hundreds of
+    newtons of force feedforward at 5-125 Hz, into the command (docs/identification.md, "The mock's chatter")."""
+
+    def __init__(self) -> None:
+        self._wall = ClockOffset(time.time)
+        self.t: float | None = None
+
+    def set(self, deadline_mono: float) -> None:
+        self._wall.update()
+        self.t = self._wall.to_other(deadline_mono)
+
+    def __call__(self) -> float:
+        return self.t if self.t is not None else time.time()
+
+
 class Core:
     """The real-time core's state: master, controller, channels, the command in progress."""
 
-    def __init__(self, region, ctl: Controller, master: DriveMaster, park_timeout: float, adapter_timeout: float):
+    def __init__(self, region, ctl: Controller, master: DriveMaster, park_timeout: float, adapter_timeout: float,
+                 clock: SyncClock | None = None):
         self.region = region
         self.ctl = ctl
+        self.clock = clock                         # the controller's clock, set to each cycle's SYNC time
         self.master = master
         self.park_timeout = park_timeout
         self.setpoints = SetpointReader(region["setpoint"])
@@ -212,6 +238,8 @@ class Core:
             self._start_shutdown(0, self.terminate)
         for cid, code, arg, _ in self.commands.pop(8):
             self._command(int(cid), ch.COMMANDS[int(code) - 1], arg, fb)
+        if self.clock is not None:
+            self.clock.set(fb.t)
         self._advance_job(fb)
         got = self.setpoints.poll()
         if got is not None and self.ctl.accept(*got):
@@ -396,7 +424,8 @@ def main(argv: list[str] | None = None) -> int:
         cfg = ControllerConfig.from_dict(unflatten(json.loads(args.controller_params)), "controller parameters")
         dcfg = load_drive_config(args.drive_config, overrides=parse_overrides(args.drive_overrides) or None)
         robot = load_robot(cfg.robot_config, payload=cfg.include_payload)
-        ctl = Controller(robot, cfg, float(dcfg.cycle_period), clock=time.time)
+        clock = SyncClock()
+        ctl = Controller(robot, cfg, float(dcfg.cycle_period), clock=clock)
     except (ConfigError, ValueError, OSError) as e:
         log.error("configuration error: %s", e)
         ch.write_text(region["status_text"], ch.dumps({"boot_error": f"configuration error: {e}"}))
@@ -404,7 +433,7 @@ def main(argv: list[str] | None = None) -> int:
     warm_up(robot, ctl)
     _lock_and_pin(list(dcfg.cpu_affinity), dcfg.lock_memory)
     master = DriveMaster(dcfg)
-    core = Core(region, ctl, master, args.park_timeout, args.adapter_timeout)
+    core = Core(region, ctl, master, args.park_timeout, args.adapter_timeout, clock)
     signal.signal(signal.SIGTERM, lambda *_: core.request_terminate("SIGTERM"))
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # the adapter decides; Ctrl-C reaches the whole group
     code = EXIT_OK
