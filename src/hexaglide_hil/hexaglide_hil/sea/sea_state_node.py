@@ -41,6 +41,7 @@ from hexaglide_kinematics import names
 from hexaglide_kinematics.configio import ConfigError, deep_merge
 from hexaglide_kinematics.ros_node import Param, declare_params, reject_unless, run_node, yaml_defaults
 
+from ..clock_offset import ClockOffset
 from ..setpoint_msgs import BASE_FRAME, make_pose_stamped, make_trajectory
 from .setpoint_sources import MotionRefused, SetpointSource, build_source, controller_limits, ensure_feasible
 
@@ -247,6 +248,9 @@ class SeaStateNode(Node):
         self.ticks = 0
         self.late_ticks = 0
         self.last_tick: float | None = None
+        # the stamp of a message is the ROS time of the SAME monotonic reading its motion time comes from
+        self._ros_clock = ClockOffset(lambda: self.get_clock().now().nanoseconds * 1e-9)
+        self._now = 0.0
         self.timer = self.create_timer(1.0 / self.rate, self._tick)
         self.diag_timer = self.create_timer(max(0.1, float(cfg["diagnostics_period"])), self._publish_diagnostics)
         self.get_logger().info(f"publishing {self.source.describe()} at {self.rate:g} Hz with "
@@ -295,6 +299,8 @@ class SeaStateNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
+        self._now = now
+        self._ros_clock.update()
         if self.last_tick is not None and now - self.last_tick > 1.5 / self.rate:
             self.late_ticks += 1
         self.last_tick = now
@@ -331,7 +337,9 @@ class SeaStateNode(Node):
         self._publish(t)
 
     def _publish(self, t: float, at_rest: bool = False) -> None:
-        stamp_ns = self.get_clock().now().nanoseconds
+        # the stamp goes with the content: the ROS time of the tick's monotonic reading (a separate clock read
+        # here would add whatever the scheduler put in between as jitter of the stamp against the motion time)
+        stamp_ns = int(round(self._ros_clock.to_other(self._now) * 1e9))
         if at_rest:
             pose, _, _ = self.source.sample(np.array([t]))
             k = len(self.offsets)
