@@ -38,13 +38,18 @@ VECTORS = ("lam", "lamd", "xm", "force", "tau", "pose", "twist", "accel", "aero_
            "error_code", "silent", "no_heartbeat")
 SNAPSHOT_SIZE = len(SCALARS) + N * len(VECTORS)
 COMMAND_WIDTH = 4            # [command id, fault kind index, axis (-1 = all), value (NaN = none)]
+# per-SYNC samples (--sync-samples): [wall-clock stamp of the state, plant time, then 6-vectors in this order]
+SAMPLE_VECTORS = ("lam", "lamd", "tau", "pose", "twist", "accel", "aero_wrench")
+SAMPLE_WIDTH = 2 + N * len(SAMPLE_VECTORS)
+SAMPLE_RING_ROWS = 1024      # 4 s of SYNCs at 250 Hz; the node drains them every 10 ms
 EXIT_CONFIG = 2
 
 
 def mock_layout() -> Layout:
     """Channels shared between the mock_drives node and this process."""
     return (Layout().beat("child_beat").beat("parent_beat").slot("snapshot", SNAPSHOT_SIZE)
-            .ring("commands", 64, COMMAND_WIDTH).ring("log", 256, 512, "u1"))
+            .ring("commands", 64, COMMAND_WIDTH).ring("samples", SAMPLE_RING_ROWS, SAMPLE_WIDTH)
+            .ring("log", 256, 512, "u1"))
 
 
 def pack_snapshot(drives: MockDriveSet, out: np.ndarray) -> None:
@@ -63,6 +68,27 @@ def pack_snapshot(drives: MockDriveSet, out: np.ndarray) -> None:
         out[i + 2 * N + d.k] = d.error_code
         out[i + 3 * N + d.k] = 1.0 if d.silent else 0.0
         out[i + 4 * N + d.k] = 1.0 if d.no_heartbeat else 0.0
+
+
+def pack_sample(drives: MockDriveSet, out: np.ndarray) -> None:
+    """The plant state after a SYNC's integration into ``out`` (SAMPLE_WIDTH float64), stamped with the wall-clock
+    time it stands for: the plant is integrated up to ``plant_wall`` (monotonic), one period ahead of the SYNC."""
+    p = drives.plant
+    out[0] = drives.plant_wall + (time.time() - time.monotonic())
+    out[1] = p.t
+    wrench = p.wrench if p.aero is not None else np.zeros(N)
+    i = 2
+    for vec in (p.lam, p.lamd, p.tau, p.pose, p.twist, p.accel, wrench):
+        out[i:i + N] = vec
+        i += N
+
+
+def unpack_samples(rows: np.ndarray) -> dict:
+    """The inverse of :func:`pack_sample` for a block of rows: 'stamp', 't' (n,) and the vectors (n, 6)."""
+    out = {"stamp": rows[:, 0], "t": rows[:, 1]}
+    for j, name in enumerate(SAMPLE_VECTORS):
+        out[name] = rows[:, 2 + N * j:2 + N * (j + 1)]
+    return out
 
 
 def unpack_snapshot(buf: np.ndarray) -> dict:
@@ -86,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--aero-params", default="{}", help="JSON parameters of the aero model")
     ap.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the firmware thread")
     ap.add_argument("--parent-timeout", type=float, default=2.0, help="[s] stop when the node is silent this long")
+    ap.add_argument("--sync-samples", action="store_true", help="push every SYNC's plant state to the samples ring")
     args = ap.parse_args(argv)
     region = attach_child(args.shm, mock_layout())
     log = logging.getLogger("hexaglide_drivers.mock")
@@ -103,11 +130,18 @@ def main(argv: list[str] | None = None) -> int:
     snap_slot, commands, beat = region["snapshot"], region["commands"], region["child_beat"]
     watch = ParentWatch(region["parent_beat"], args.parent_timeout)
     buf = np.zeros(SNAPSHOT_SIZE)
+    sample, samples = np.zeros(SAMPLE_WIDTH), region["samples"]
     exit_code = [0]
 
-    def after_sync() -> None:
+    def keep_snapshot() -> None:
         pack_snapshot(drives, buf)
         snap_slot.write(buf)
+
+    def after_sync() -> None:
+        keep_snapshot()
+        if args.sync_samples:
+            pack_sample(drives, sample)
+            samples.push(sample)          # a full ring (node stalled > 4 s) drops and counts the rows
 
     def every_tick() -> None:
         beat.tick()
@@ -120,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
             except ValueError as e:
                 log.error("fault injection refused: %s", e)
         if drives.last_sync is None or time.monotonic() - drives.last_sync > 2.0 * cfg.cycle_period:
-            after_sync()                     # keep the snapshot fresh while no SYNC arrives
+            keep_snapshot()                  # keep the snapshot fresh while no SYNC arrives
         why = watch.lost()
         if why:
             log.error("mock drives stop: %s", why)

@@ -8,7 +8,9 @@ origin of ``header.frame_id`` = ``wrench_frame``, i.e. about the TCP in the plat
 (what a 6-axis balance between platform and payload measures; the default), about the base origin in base axes for
 ``hexaglide_base``), the true
 carriage state (sensor_msgs/JointState, ``mock/joint_states``: lambda [m], lambda-dot [m/s], rail force tau [N]) and
-``/diagnostics``. Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
+``/diagnostics``. With ``sync_samples`` the firmware process hands over the plant state of every SYNC (a ring) and
+both topics carry one message per SYNC, stamped with the wall-clock time the state stands for (what a balance DAQ
+sampling at the SYNC rate records; identification data, docs/identification.md). Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
 emcy [code], overcurrent, glitch [m], silent, stop_heartbeat, clear [slider]). If the firmware process dies the
 node reports it and exits with an error code.
 """
@@ -21,6 +23,7 @@ import sys
 import numpy as np
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -32,7 +35,7 @@ from hexaglide_kinematics.ros_node import (DEFAULT_NAMESPACE, Param, declare_par
 
 from .bus_params import BUS_PARAMS
 from .config import SLIDER_NAMES, load_drive_config, parse_overrides
-from .mock_core import COMMAND_WIDTH, SNAPSHOT_SIZE, mock_layout, unpack_snapshot
+from .mock_core import COMMAND_WIDTH, SNAPSHOT_SIZE, mock_layout, unpack_samples, unpack_snapshot
 from .mock_drives import FAULT_KINDS
 from .plant import PlantParams
 from .rt_process import RtChild
@@ -47,6 +50,9 @@ PARAMS = (
     Param("wrench_frame", "hexaglide_platform", "frame of the balance wrench: its origin is the point the moment is "
           "about (hexaglide_platform = the TCP, platform axes)", choices=("hexaglide_base", "hexaglide_platform")),
     Param("joint_state_rate", 50.0, "true carriage state publish rate [Hz]", (0.1, 1000.0)),
+    Param("sync_samples", False, "balance/wrench and mock/joint_states carry the plant state of EVERY SYNC, stamped "
+          "with the time it stands for (a DAQ sampling at the SYNC rate), instead of the latest state at wrench_rate "
+          "/ joint_state_rate stamped at publication"),
     Param("diagnostics_rate", 1.0, "diagnostics publish rate [Hz]", (0.01, 100.0)),
     Param("inject_fault", "", "fault injection '<kind> <slider 1..6> [value]'", read_only=False),
     Param("realtime_priority", 0, "SCHED_FIFO priority of the firmware thread (0 = normal scheduling)", (0, 99)),
@@ -96,7 +102,8 @@ class MockDrivesNode(Node):
         self.snapshot: dict | None = None
         self.child = RtChild("hexaglide_drivers.mock_core", [
             "--config", self.p["config"], "--overrides", json.dumps(over), "--aero-model", self.p["aero_model"],
-            "--aero-params", self.p["aero_params"], "--rt-priority", str(self.p["realtime_priority"])],
+            "--aero-params", self.p["aero_params"], "--rt-priority", str(self.p["realtime_priority"]),
+            *(["--sync-samples"] if self.p["sync_samples"] else [])],
             mock_layout(), "mock_core", die_with_parent=True)
         if not self.child.wait_attached(30.0):
             code = self.child.stop()
@@ -104,8 +111,11 @@ class MockDrivesNode(Node):
         self.pub_w = self.create_publisher(WrenchStamped, "balance/wrench", 10)
         self.pub_js = self.create_publisher(JointState, "mock/joint_states", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0 / self.p["wrench_rate"], self._publish_wrench)
-        self.create_timer(1.0 / self.p["joint_state_rate"], self._publish_js)
+        if self.p["sync_samples"]:
+            self.create_timer(0.01, self._publish_samples)
+        else:
+            self.create_timer(1.0 / self.p["wrench_rate"], self._publish_wrench)
+            self.create_timer(1.0 / self.p["joint_state_rate"], self._publish_js)
         self.create_timer(1.0 / self.p["diagnostics_rate"], self._publish_diag)
         self.create_timer(0.05, self._watch)
         reject_unless(self, {"inject_fault": self._on_inject})
@@ -147,34 +157,57 @@ class MockDrivesNode(Node):
         return ""
 
     # -------------------------------------------------------------------- publishing
-    def _publish_wrench(self) -> None:
-        s = self._read()
-        if s is None:
-            return
-        w = self.robot.balance_wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"] if self.aero else None,
-                                      frame=self.frame)
+    def _wrench(self, pose: np.ndarray, twist: np.ndarray, accel: np.ndarray, aero: np.ndarray) -> np.ndarray:
+        """Balance wrench(es) of plant state(s) in ``wrench_frame`` (one (6,) or a batch (n, 6))."""
+        w = np.array(self.robot.balance_wrench(pose, twist, accel, aero if self.aero else None, frame=self.frame),
+                     dtype=float)
         if self.frame == "base":       # about the base origin (the frame's origin), not the TCP
-            w = np.array(w, dtype=float)
-            w[3:6] += np.cross(np.asarray(s["pose"][:3], dtype=float), w[0:3])
+            w[..., 3:6] += np.cross(np.asarray(pose, dtype=float)[..., :3], w[..., 0:3])
+        return w
+
+    def _send_wrench(self, stamp, w: np.ndarray) -> None:
         msg = WrenchStamped()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp
         msg.header.frame_id = self.p["wrench_frame"]
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(x) for x in w[0:3])
         msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(x) for x in w[3:6])
         self.pub_w.publish(msg)
 
+    def _send_js(self, stamp, lam: np.ndarray, lamd: np.ndarray, tau: np.ndarray) -> None:
+        msg = JointState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "hexaglide_base"
+        msg.name = list(SLIDER_NAMES)
+        msg.position = [float(x) for x in lam]
+        msg.velocity = [float(x) for x in lamd]
+        msg.effort = [float(x) for x in tau]
+        self.pub_js.publish(msg)
+
+    def _publish_wrench(self) -> None:
+        s = self._read()
+        if s is None:
+            return
+        w = self._wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"])
+        self._send_wrench(self.get_clock().now().to_msg(), w)
+
     def _publish_js(self) -> None:
         s = self._read()
         if s is None:
             return
-        msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = "hexaglide_base"
-        msg.name = list(SLIDER_NAMES)
-        msg.position = [float(x) for x in s["lam"]]
-        msg.velocity = [float(x) for x in s["lamd"]]
-        msg.effort = [float(x) for x in s["tau"]]
-        self.pub_js.publish(msg)
+        self._send_js(self.get_clock().now().to_msg(), s["lam"], s["lamd"], s["tau"])
+
+    def _publish_samples(self) -> None:
+        """sync_samples: every SYNC's plant state since the last call, each stamped with the time it stands for."""
+        rows = self.child.region["samples"].pop()
+        if not rows.shape[0]:
+            return
+        s = unpack_samples(rows)
+        w = self._wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"]).reshape(-1, 6)
+        for k in range(rows.shape[0]):
+            ns = int(round(s["stamp"][k] * 1e9))
+            stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            self._send_wrench(stamp, w[k])
+            self._send_js(stamp, s["lam"][k], s["lamd"][k], s["tau"][k])
 
     def _publish_diag(self) -> None:
         s = self._read()
@@ -206,6 +239,8 @@ class MockDrivesNode(Node):
                          KeyValue(key="end_stop_hits", value=str(int(s["end_stop_hits"]))),
                          KeyValue(key="overruns", value=str(int(s["overruns"]))),
                          KeyValue(key="firmware_pid", value=str(self.child.pid))]
+            if self.p["sync_samples"]:
+                st.values.append(KeyValue(key="sync_samples_dropped", value=str(self.child.region["samples"].dropped)))
         arr.status.append(st)
         self.pub_diag.publish(arr)
 

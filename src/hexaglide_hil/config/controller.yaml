@@ -29,6 +29,8 @@ controller:
     transition_dynamics_every: 1     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
     publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command,
                                      # joint_states (the core's records arrive every cycle; these are decimated)
+    cycle_topics: false              # true: sliders/state and sliders/command carry every cycle's record (250 Hz,
+                                     # each stamped with its cycle time; identification data, session_identification)
     marker_rate: 10.0                # [Hz] /hexaglide/markers
     diagnostics_rate: 2.0            # [Hz] /diagnostics
     auto_home: false                 # home and arm at start-up without service calls (demo / bring-up)

@@ -8,7 +8,8 @@ in the cycle. It
 - turns services into core commands and answers when the core reports the outcome (asynchronous service
   callbacks: no executor thread waits): ``~/home``, ``~/arm``, ``~/disarm``, ``~/estop``, ``~/recover``,
   ``~/park`` (std_srvs/Trigger), ``~/reset_statistics``; the e-stop topic ``estop`` (std_msgs/Bool);
-- drains every cycle's record and publishes ``platform/pose`` (FK of the measured sliders), ``platform/command``,
+- drains every cycle's record (``cycle_topics``: ``sliders/state`` and ``sliders/command`` carry every one of them,
+  stamped with its cycle time) and publishes ``platform/pose`` (FK of the measured sliders), ``platform/command``,
   ``sliders/state``, ``sliders/command``, ``sliders/feedforward``, ``joint_states``, ``tracking_error``
   (PoseStamped of the measured platform in the delay-aligned commanded frame), ``controller/state`` (latched) and
   ``markers``, ``robot_description`` (latched), ``/tf`` and ``/tf_static`` (control/robot_state.py), and
@@ -298,6 +299,8 @@ class ControllerNode(Node):
             self.tracking.add_forces(recs)
             self._last_rec = recs
             self._publish_state_changes(recs)
+            if self.p["cycle_topics"]:
+                self._publish_cycles(recs)
         n, _ = core.region["status"].read(self._status_buf)
         if n == ch.STATUS_SIZE:
             self.status = ch.status_dict(self._status_buf)
@@ -367,10 +370,12 @@ class ControllerNode(Node):
                                                  r[ch.record_index("twist_cmd")][None, :],
                                                  r[ch.record_index("accel_cmd")][None, :]))
         state_js = self._joint_state(stamp, lam, r[ch.record_index("lamd_meas")], r[ch.record_index("force_meas")])
-        self.pub_state.publish(state_js)
+        if not self.p["cycle_topics"]:
+            self.pub_state.publish(state_js)
+            self.pub_slider_cmd.publish(self._joint_state(stamp, r[ch.record_index("lam_cmd")],
+                                                          r[ch.record_index("lamd_cmd")],
+                                                          r[ch.record_index("force_ff")]))
         self.pub_joints.publish(state_js)
-        self.pub_slider_cmd.publish(self._joint_state(stamp, r[ch.record_index("lam_cmd")],
-                                                      r[ch.record_index("lamd_cmd")], r[ch.record_index("force_ff")]))
         self.pub_ff.publish(self._joint_state(stamp, eff=r[ch.record_index("force_ff")]))
         ref = r[ch.record_index("pose_ref_meas")]
         self.robot_state.publish(stamp, lam, self._meas_pose, ref)
@@ -383,6 +388,16 @@ class ControllerNode(Node):
             rel[:3] = R_ref.T @ (self._meas_pose[:3] - ref[:3])
             rel[3:] = rot.matrix_to_rpy(R_ref.T @ rot.rpy_to_matrix(self._meas_pose[3:]))
             self.pub_err.publish(spm.make_pose_stamped(t_ns, platform, rel))
+
+    def _publish_cycles(self, recs: ch.Records) -> None:
+        """cycle_topics: sliders/state and sliders/command of every drained cycle record, each with its cycle's
+        stamp (the decimated _publish leaves these two topics out)."""
+        t, lam, lamd, force = recs.col("t"), recs.vec("lam_meas"), recs.vec("lamd_meas"), recs.vec("force_meas")
+        cmd, cmd_v, ff = recs.vec("lam_cmd"), recs.vec("lamd_cmd"), recs.vec("force_ff")
+        for k in range(len(recs)):
+            stamp = spm.ns_to_stamp(int(t[k] * 1e9))
+            self.pub_state.publish(self._joint_state(stamp, lam[k], lamd[k], force[k]))
+            self.pub_slider_cmd.publish(self._joint_state(stamp, cmd[k], cmd_v[k], ff[k]))
 
     def _publish_markers(self) -> None:
         recs = self._last_rec

@@ -77,6 +77,8 @@ NODE_PARAMS = (
     Param("bus_port", 0, "hub TCP port (remote) or multicast UDP port (udp_multicast); 0 = drives.yaml", (0, 65535)),
     Param("publish_rate", 50.0, "[Hz] state, command, feedforward, tracking error, platform pose, joint_states, TF",
           (0.1, 250.0)),
+    Param("cycle_topics", False, "sliders/state and sliders/command carry EVERY cycle's record (stamped with its cycle "
+          "time) instead of the publish_rate decimation (identification data at the SYNC rate)"),
     Param("marker_rate", 10.0, "[Hz] markers", (0.0, 100.0)),
     Param("diagnostics_rate", 2.0, "[Hz] /diagnostics", (0.1, 50.0)),
     Param("auto_home", False, "home at start-up without a service call"),
