@@ -68,7 +68,7 @@ def true_servo_lag(t_true: dict, seconds: float = 16.0, dt: float = 0.004) -> fl
                         "identification": {"design": "identification/excitation.yaml"}}, robot)
     nsub = 4
     s = (np.arange(1, nsub + 1) / nsub)[:, None]
-    fb = lambda: CycleFeedback.simulated(plant.xm, plant.vm, plant.force)  # noqa: E731 - motor side, as a drive reads
+    fb = lambda: CycleFeedback.simulated(plant.xm, plant.vm, plant.force_mean)  # noqa: E731 - motor side, as a drive reads
     ctl.cycle(fb())
     assert ctl.arm()[0]
     t0, prev, rec = clock.t, plant.xm.copy(), []

@@ -58,7 +58,8 @@ class _AxisPort:
         return float(self.s.plant.vm[self.k])
 
     def force(self) -> float:
-        return float(self.s.plant.force[self.k])
+        """Torque actual (0x6077) as a force: the motor force averaged over the last SYNC period (plant.py)."""
+        return float(self.s.plant.force_mean[self.k])
 
     def reference(self) -> float:
         return float(self.s.motion.position(self.s.plant.t)[self.k])

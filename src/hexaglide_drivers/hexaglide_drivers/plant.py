@@ -9,7 +9,12 @@ Per axis (slider coordinates, motor side reduced to the slider: x_m = theta * fe
     carriage and mechanism:  tau = F_belt - c_v lambda' - F_c tanh(lambda' / eps)
              lambda'' = forward dynamics of the full model (sliders, legs, platform + payload, gravity, TCP wrench)
 
-``tau`` is the rail force the mechanism model sees (its slider masses included). Without power (any state other
+``tau`` is the rail force the mechanism model sees (its slider masses included). ``force_mean`` is F averaged over
+the sub-steps of the last step (one SYNC period): what the drive reports as its torque actual value (0x6077). The
+instantaneous F at the end of a period is the quietest sample of the cycle - the velocity demand steps with each
+SYNC's velocity offset and the stiff velocity loop accelerates the motor within the first sub-step - so it missed
+the motor's inertial force m_m x_m'' almost entirely (identified armature ~0 instead of 6 kg) and added the step
+pattern as sample noise. Without power (any state other
 than OPERATION ENABLED / QUICK STOP ACTIVE) the holding brake locks the motor shaft: v_m = 0, the belt stays elastic.
 Integration: semi-implicit Euler with a fixed sub-step; every sub-step evaluates the EXACT coupled forward dynamics
 of the full model (FK warm-started from the last pose, S-d = J lambda', S-dd = A^-1 (tau - b), lambda'' by
@@ -38,8 +43,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 FK_TOL, FK_ITER = 1e-12, 30                 # forward kinematics of the plant (as robot.fk_solve's defaults)
 # rows of the plant state SliderPlant._x (6 values each)
-LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH = range(11)
-STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench")
+LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH, FMEAN = range(12)
+STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench", "force_mean")
 # rows of the servo table SliderPlant._servo
 S_KV, S_KP, S_KI, S_FLIM, S_MM, S_CM, S_KB, S_CB, S_CV, S_FC, S_IEPS, S_VMAX = range(12)
 # status bits of the step kernel
@@ -129,10 +134,13 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
     x: the plant state rows (LAM .. WRENCH) updated in place; x_ref, v_ff (nsub, 6); v_off, f_off (6);
     powered (6) bool. FK_FAILED: the forward kinematics did not converge (state left at that sub-step)."""
     lam, lamd, xm, vm, integ, force, tau = x[LAM], x[LAMD], x[XM], x[VM], x[INTEG], x[FORCE], x[TAU]
+    fmean = x[FMEAN]
     lamdd = ws[3, 2]
     status = 0
     if x_ref.shape[0] == 0:
         return status, t
+    for k in range(6):
+        fmean[k] = 0.0
     for j in range(x_ref.shape[0]):
         for k in range(6):
             on = 1.0 if powered[k] else 0.0
@@ -155,6 +163,7 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
             else:
                 integ[k] += servo[S_KI, k] * h * on * (vdem - vm_new)
             force[k] = f
+            fmean[k] += f * on
             vm[k] = vm_new * on
             xm[k] += h * vm[k]
             tau[k] = fb - servo[S_CV, k] * lamd[k] - servo[S_FC, k] * math.tanh(lamd[k] * servo[S_IEPS, k])
@@ -173,6 +182,7 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
         on = 1.0 if powered[k] else 0.0
         integ[k] *= on
         force[k] *= on
+        fmean[k] /= x_ref.shape[0]
         if lam[k] < lam_lo[k] or lam[k] > lam_hi[k]:   # mechanical end stop of the rail
             status |= END_STOP
             lam[k] = _clip(lam[k], lam_lo[k], lam_hi[k])
@@ -202,6 +212,7 @@ class SliderPlant:
     """State and integration of the six axes; ``robot`` is a hexaglide_kinematics Robot."""
 
     lam, lamd, xm, vm, integ, force, tau = (_StateRow(r) for r in (LAM, LAMD, XM, VM, INTEG, FORCE, TAU))
+    force_mean = _StateRow(FMEAN)        # mean motor force over the sub-steps of the last step (the drive's 0x6077)
     pose, twist, accel, wrench = (_StateRow(r) for r in (POSE, TWIST, ACCEL, WRENCH))
 
     def __init__(self, params: PlantParams, robot: "Robot", aero: Optional[Callable] = None):
@@ -233,6 +244,7 @@ class SliderPlant:
             self.xm = self.lam + tau0 / params.k_belt
             self.integ = tau0
             self.force = tau0
+            self.force_mean = tau0
             self.tau = tau0
         self._run(np.zeros((0, 6)), np.zeros((0, 6)), np.zeros(6), np.zeros(6), np.zeros(6, dtype=bool), 0.0)  # compile
 

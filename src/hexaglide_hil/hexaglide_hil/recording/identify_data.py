@@ -2,7 +2,8 @@
 (when recorded) the carriage-side positions, on one uniform time grid, smoothed and differentiated alike.
 
 Read with :func:`~.session_data.load_session` (sliders/state: the carriage estimate lambda = motor side - F / k_c,
-its velocity and the measured motor force ("torque actual" in N); sliders/command: the motor-side command and the
+its velocity and the measured motor force ("torque actual" in N), each record the drives' state at the previous
+SYNC, so put one period before its stamp; sliders/command: the motor-side command and the
 commanded velocity; balance/wrench) plus ``/hexaglide/mock/joint_states`` (a carriage-side measurement: the mock's
 true carriage; on the rig a linear scale on the carriage would publish it). Only the samples while the controller
 tracked are used. Every signal is resampled onto the grid of the median slider-state interval and filtered with
@@ -120,7 +121,12 @@ def load(bag: str | Path, belt_stiffness: float, min_duration: float = 20.0, f_p
                             f"{min_duration:.0f} s (run the identification excitation for 60 s)")
     st, cm = s.state, s.command
     keep = (st.t >= t0) & (st.t <= t1) & np.all(np.isfinite(st.position) & np.isfinite(st.effort), axis=1)
-    ts, lam, force = st.t[keep], st.position[keep], st.effort[keep]
+    ts_rec, lam, force = st.t[keep], st.position[keep], st.effort[keep]
+    # a record's feedback (synchronous TPDOs) is the drives' state at the PREVIOUS SYNC: its physical time is one
+    # period before the record's stamp. The series are put on that time, so that the motor force lines up with a
+    # carriage-side position and the balance, which are stamped with their own sample times
+    period = _sync_period(s, default_period)
+    ts = ts_rec - period
     h = float(np.median(np.diff(ts)))
     grid = np.arange(ts[0], ts[-1], h)
     cut = slice(int(round(trim / h)), grid.size - int(round(trim / h)))    # the filter's edge transients
@@ -149,7 +155,7 @@ def load(bag: str | Path, belt_stiffness: float, min_duration: float = 20.0, f_p
     shift = 0.0
     wrench_u = resample(tw, w)
     cm_keep = (cm.t >= t0 - 1.0) & (cm.t <= t1 + 1.0) & np.all(np.isfinite(cm.position), axis=1)
-    raw = {"t": ts, "lam": lam, "force": force, "motor": lam + force / k,
+    raw = {"t": ts_rec, "t_state": ts, "lam": lam, "force": force, "motor": lam + force / k,
            "cmd_t": cm.t[cm_keep], "cmd": cm.position[cm_keep], "cmd_v": cm.velocity[cm_keep],
            "wrench_t": tw, "wrench": w, "carriage": carriage, "window": (t0, t1), "grid": grid, "cut": cut, "h": h,
            "f_pass": f_pass, "f_stop": f_stop}
@@ -158,8 +164,7 @@ def load(bag: str | Path, belt_stiffness: float, min_duration: float = 20.0, f_p
         raise IdentifyError(f"{bag}: not exciting: the sliders moved {np.ptp(lam_f, axis=0).max() * 1e3:.2f} mm at "
                             f"most while tracking (run the identification excitation: sea_state source "
                             f"identification)")
-    return Series(grid[cut], lam_f, lamd_f, lamdd_f, force_f, motor, smooth(wrench_u)[0], shift,
-                  _sync_period(s, default_period), raw)
+    return Series(grid[cut], lam_f, lamd_f, lamdd_f, force_f, motor, smooth(wrench_u)[0], shift, period, raw)
 
 
 def _platform_wrench(w: np.ndarray, frame: str, tw: np.ndarray, ts: np.ndarray, lam: np.ndarray) -> np.ndarray:

@@ -162,9 +162,9 @@ def command_delay(ser: Series, max_delay: float = 0.05, step: float = 1e-4) -> t
 
 def belt_stiffness(ser: Series, armature: np.ndarray, sync_period: float) -> tuple[float, float, np.ndarray] | None:
     """(k [N/m], standard error, per-slider k) from the stretch x_m - lambda_c against the belt force, or None
-    when no carriage-side position was recorded. lambda_c is stamped when it was published, up to a SYNC off the
-    motor-side samples: the shift is fitted too (a velocity column), and each row is weighted by the timing noise
-    it carries (|v| T / sqrt(12)) on top of a 5 um floor."""
+    when no carriage-side position was recorded. A lambda_c stamped when it was published (not when it was sampled)
+    is up to a SYNC off the motor-side samples: the shift is fitted too (a velocity column), and each row is
+    weighted by the timing noise it may carry (|v| T / sqrt(12)) on top of a 5 um floor."""
     car = ser.raw["carriage"]
     if car is None:
         return None
@@ -175,7 +175,8 @@ def belt_stiffness(ser: Series, armature: np.ndarray, sync_period: float) -> tup
     tcar, lc = tcar[keep], lc[keep]
     if tcar.size < 50:
         return None
-    xm = np.stack([np.interp(tcar, r["t"], r["motor"][:, j]) for j in range(6)], -1)
+    t_state = r.get("t_state", r["t"])            # the motor side at its physical time (identify_data.load)
+    xm = np.stack([np.interp(tcar, t_state, r["motor"][:, j]) for j in range(6)], -1)
     v = np.stack([np.interp(tcar, ser.t, ser.lamd[:, j]) for j in range(6)], -1)
     a = np.stack([np.interp(tcar, ser.t, ser.lamdd[:, j]) for j in range(6)], -1)
     f = np.stack([np.interp(tcar, ser.t, ser.force[:, j]) for j in range(6)], -1) - armature * a
