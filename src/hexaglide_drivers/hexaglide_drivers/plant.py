@@ -33,7 +33,6 @@ import numpy as np
 from hexaglide_kinematics.configio import ConfigError, Section
 from hexaglide_kinematics.jit import kernel
 from hexaglide_kinematics.kernels import dynamics as KD
-from hexaglide_kinematics.kernels import fk as KF
 from hexaglide_kinematics.kernels.layout import SL_M
 
 from .config import DriveConfig, per_axis
@@ -187,11 +186,16 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
             status |= END_STOP
             lam[k] = _clip(lam[k], lam_lo[k], lam_hi[k])
             lamd[k] = 0.0
-    if full:                                          # pose and twist of the state at the end of the step
-        _, res = KF.fk_pose(kc, lam, x[POSE], FK_TOL, FK_ITER, ws, x[POSE])
-        if not res <= FK_TOL:
+    if full:
+        # pose, twist AND acceleration of the state at the end of the step (the rail forces of that state through
+        # the forward dynamics once more): the balance wrench and the carriage sample are then of one instant; the
+        # last sub-step's acceleration belonged to its start, one sub-step earlier
+        for k in range(6):
+            tau[k] = (servo[S_KB, k] * (xm[k] - lam[k]) + servo[S_CB, k] * (vm[k] - lamd[k])
+                      - servo[S_CV, k] * lamd[k] - servo[S_FC, k] * math.tanh(lamd[k] * servo[S_IEPS, k]))
+        if not KD.forward_dynamics(kc, kg, lam, lamd, tau, x[WRENCH], x[POSE], FK_TOL, FK_ITER, ws, lamdd,
+                                   x[POSE], x[TWIST], x[ACCEL]):
             return status | FK_FAILED, t
-        KD.twist_from_sliders(kc, x[POSE], lamd, ws, x[TWIST])
     return status, t
 
 
@@ -297,7 +301,7 @@ class SliderPlant:
 
     def balance_wrench(self, frame: str = "base") -> np.ndarray:
         """Wrench a 6-axis balance between platform and payload measures ("base" or "platform" frame), at the
-        state of the last step (pose and twist at its end, the platform acceleration of its last sub-step)."""
+        state at the end of the last step (pose, twist and platform acceleration of that instant)."""
         return self.robot.balance_wrench(self.pose, self.twist, self.accel,
                                          self.wrench if self.aero is not None else None, frame)
 

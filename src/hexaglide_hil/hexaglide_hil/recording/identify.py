@@ -92,6 +92,7 @@ def overlay_dict(res: dict, out_path: Path) -> dict:
         "residual_rms": {k: float(v) for k, v in est.sigma.items()},
         "servo_lag_s": float(res["servo_lag"]), "command_to_feedback_delay_s": float(res["delay"]),
         "sync_period_s": float(res["sync_period"]), "balance_shift_s": float(fit.wrench_shift),
+        "force_shift_s": float(fit.force_shift),
         "belt_stiffness_standard_error": None if res["belt"] is None else float(res["belt"][1]),
         "physically_consistent": chk.ok, "problems": list(chk.problems)}
     return out

@@ -24,6 +24,7 @@ class Fit:
     check: Consistency
     wrench_shift: float                    # [s] balance stamp - state of the slider grid it measured
     excitation_condition: float            # scaled condition number of the weighted regressor of the session
+    force_shift: float = 0.0               # [s] the measured motor force's lag behind the slider state it goes with
     rows: dict = field(default_factory=dict)
     model: dict = field(default_factory=dict)     # predictions on the grid for the plots
 
@@ -49,6 +50,44 @@ def _shifted(ser: Series, shift: float) -> np.ndarray:
     tw, w = r["wrench_t"], r["wrench"]
     res = np.stack([np.interp(r["grid"] + shift, tw, w[:, j]) for j in range(6)], -1)
     return lowpass(res, r["h"], r["f_pass"], r["f_stop"])[0][r["cut"]]
+
+
+def _force_at(ser: Series, shift: float) -> np.ndarray:
+    """The measured motor force read ``shift`` seconds after each grid time, filtered like the other series."""
+    from .identify_data import lowpass
+    r = ser.raw
+    t = r.get("t_state", r["t"])
+    res = np.stack([np.interp(r["grid"] + shift, t, r["force"][:, j]) for j in range(6)], -1)
+    return lowpass(res, r["h"], r["f_pass"], r["f_stop"])[0][r["cut"]]
+
+
+def force_shift(ser: Series, Y: np.ndarray, tau_known: np.ndarray, keep: np.ndarray, rows: list[np.ndarray],
+                span: tuple[float, float] = (-0.004, 0.008), step: float = 0.0005) -> tuple[float, np.ndarray]:
+    """(shift [s], force (N, 6) read at it): the lag of the measured force behind the state, by the least residual
+    of each slider's own least squares on its regressor rows (grid + parabola). A drive's torque actual value is
+    usually filtered (the mock's: the mean over the last SYNC period, half a period late); read at the wrong time,
+    the slider inertia's force looks like viscous friction (m omega^2 per second of lag)."""
+    qs = [np.linalg.qr(Y[ok, i, :])[0] for i, ok in enumerate(rows)]
+    shifts = np.arange(span[0], span[1] + 0.5 * step, step)
+    cost, forces = [], []
+    for d in shifts:
+        f = _force_at(ser, d)
+        y = (f[keep] - tau_known)
+        c = 0.0
+        for i, (ok, q) in enumerate(zip(rows, qs)):
+            yi = y[ok, i]
+            c += float(np.sum((yi - q @ (q.T @ yi)) ** 2) / max(float(np.sum(yi * yi)), 1e-12))
+        cost.append(c)
+        forces.append(f)
+    cost = np.asarray(cost)
+    i = int(np.argmin(cost))
+    d = float(shifts[i])
+    if 0 < i < len(cost) - 1:
+        c0, c1, c2 = cost[i - 1:i + 2]
+        den = c0 - 2 * c1 + c2
+        if den > 0:
+            d = float(shifts[i] + 0.5 * (c0 - c2) / den * step)
+    return d, _force_at(ser, d)
 
 
 class _parallel_filter:
@@ -97,8 +136,12 @@ def fit_parameters(robot, ser: Series, force_limit: float = 1000.0, use_balance:
     keep = lp.keep
     blocks = []
     lamd, force = ser.lamd[keep], ser.force[keep]
-    for i in range(6):
-        ok = (np.abs(lamd[:, i]) > dead_velocity) & (np.abs(force[:, i]) < FORCE_MARGIN * force_limit)
+    rows = [(np.abs(lamd[:, i]) > dead_velocity) & (np.abs(force[:, i]) < FORCE_MARGIN * force_limit)
+            for i in range(6)]
+    f_shift, f_all = force_shift(ser, Y, tau_known, keep, rows)
+    ser.force = f_all                      # the force at the time of the state it goes with (belt estimate too)
+    force = ser.force[keep]
+    for i, ok in enumerate(rows):
         blocks.append(Block(f"slider_{i + 1}", Y[ok, i, :], force[ok, i] - tau_known[ok, i]))
     shift = math.nan
     if use_balance:
@@ -118,7 +161,7 @@ def fit_parameters(robot, ser: Series, force_limit: float = 1000.0, use_balance:
     if use_balance:
         model["wrench"] = w
         model["wrench_model"] = Yb @ est.pi
-    return Fit(est, consistency(est.pi[:10]), shift, est.condition, est.rows, model)
+    return Fit(est, consistency(est.pi[:10]), shift, est.condition, f_shift, est.rows, model)
 
 
 # ----------------------------------------------------------------------------------------------- timing

@@ -64,7 +64,9 @@ def write_report(res: dict, out: Path, plots: bool = True) -> Path:
               "- belt stiffness: " + ("not determined (no carriage-side position recorded)" if belt is None else
                                       f"{belt[0]:.4g} ± {belt[1]:.2g} N/m (per slider "
                                       f"{', '.join(f'{k:.3g}' for k in belt[2])})"),
-              f"- balance samples read {fit.wrench_shift * 1e3:.2f} ms after the slider state they measure", "",
+              f"- balance samples read {fit.wrench_shift * 1e3:.2f} ms after the slider state they measure",
+              f"- measured motor force read {fit.force_shift * 1e3:.2f} ms after the slider state it goes with "
+              f"(the drive's torque actual filter)", "",
               "## Residuals (RMS per block, the weights' noise levels)", "", "| block | rows | RMS |", "|---|---|---|"]
     for k, v in est.sigma.items():
         lines.append(f"| {k} | {est.rows[k]} | {v:.3g} |")
