@@ -93,6 +93,7 @@ def overlay_dict(res: dict, out_path: Path) -> dict:
         "servo_lag_s": float(res["servo_lag"]), "command_to_feedback_delay_s": float(res["delay"]),
         "sync_period_s": float(res["sync_period"]), "balance_shift_s": float(fit.wrench_shift),
         "force_shift_s": float(fit.force_shift),
+        "feedback_gaps_left_out": int(len(res["series"].raw.get("gaps", ()))),
         "belt_stiffness_standard_error": None if res["belt"] is None else float(res["belt"][1]),
         "physically_consistent": chk.ok, "problems": list(chk.problems)}
     return out

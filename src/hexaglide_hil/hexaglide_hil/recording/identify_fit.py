@@ -15,6 +15,7 @@ from hexaglide_kinematics.identification.estimation import Block, Consistency, E
 from .identify_data import IdentifyError, Series
 
 DEAD_VELOCITY = 0.02      # [m/s] rows of a slider slower than this are left out (Coulomb sign undefined there)
+GAP_WINDOW = (-1.0, 2.0)  # [s] rows this close to a feedback gap (dropped deadlines) are left out (identify_data)
 FORCE_MARGIN = 0.95       # rows within 5 % of the drive force limit are left out (saturated)
 
 
@@ -136,7 +137,10 @@ def fit_parameters(robot, ser: Series, force_limit: float = 1000.0, use_balance:
     keep = lp.keep
     blocks = []
     lamd, force = ser.lamd[keep], ser.force[keep]
-    rows = [(np.abs(lamd[:, i]) > dead_velocity) & (np.abs(force[:, i]) < FORCE_MARGIN * force_limit)
+    quiet = np.ones(lamd.shape[0], dtype=bool)
+    for g in ser.raw.get("gaps", ()):
+        quiet &= ~((ser.t[keep] > g + GAP_WINDOW[0]) & (ser.t[keep] < g + GAP_WINDOW[1]))
+    rows = [quiet & (np.abs(lamd[:, i]) > dead_velocity) & (np.abs(force[:, i]) < FORCE_MARGIN * force_limit)
             for i in range(6)]
     f_shift, f_all = force_shift(ser, Y, tau_known, keep, rows)
     ser.force = f_all                      # the force at the time of the state it goes with (belt estimate too)
@@ -148,8 +152,9 @@ def fit_parameters(robot, ser: Series, force_limit: float = 1000.0, use_balance:
         Yb = lp(reg.balance(pose, twist, accel, "platform"))
         shift = balance_shift(Yb, ser, keep)
         w = _shifted(ser, shift)[keep]
-        blocks.append(Block("balance_force", Yb[:, 0:3, :].reshape(-1, Y.shape[-1]), w[:, 0:3].reshape(-1)))
-        blocks.append(Block("balance_moment", Yb[:, 3:6, :].reshape(-1, Y.shape[-1]), w[:, 3:6].reshape(-1)))
+        blocks.append(Block("balance_force", Yb[quiet, 0:3, :].reshape(-1, Y.shape[-1]), w[quiet, 0:3].reshape(-1)))
+        blocks.append(Block("balance_moment", Yb[quiet, 3:6, :].reshape(-1, Y.shape[-1]),
+                            w[quiet, 3:6].reshape(-1)))
     if sum(b.y.size for b in blocks) < 10 * Y.shape[-1]:
         raise IdentifyError("not exciting: too few samples with the sliders moving faster than "
                             f"{DEAD_VELOCITY} m/s")
