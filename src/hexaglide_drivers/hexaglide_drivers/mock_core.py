@@ -39,7 +39,7 @@ VECTORS = ("lam", "lamd", "xm", "force", "tau", "pose", "twist", "accel", "aero_
 SNAPSHOT_SIZE = len(SCALARS) + N * len(VECTORS)
 COMMAND_WIDTH = 4            # [command id, fault kind index, axis (-1 = all), value (NaN = none)]
 # per-SYNC samples (--sync-samples): [wall-clock stamp of the state, plant time, then 6-vectors in this order]
-SAMPLE_VECTORS = ("lam", "lamd", "tau", "pose", "twist", "accel", "aero_wrench")
+SAMPLE_VECTORS = ("lam", "lamd", "tau", "pose", "twist", "accel", "aero_wrench", "balance_mean")
 SAMPLE_WIDTH = 2 + N * len(SAMPLE_VECTORS)
 SAMPLE_RING_ROWS = 1024      # 4 s of SYNCs at 250 Hz; the node drains them every 10 ms
 EXIT_CONFIG = 2
@@ -78,7 +78,7 @@ def pack_sample(drives: MockDriveSet, out: np.ndarray) -> None:
     out[1] = p.t
     wrench = p.wrench if p.aero is not None else np.zeros(N)
     i = 2
-    for vec in (p.lam, p.lamd, p.tau, p.pose, p.twist, p.accel, wrench):
+    for vec in (p.lam, p.lamd, p.tau, p.pose, p.twist, p.accel, wrench, p.balance_mean):
         out[i:i + N] = vec
         i += N
 

@@ -10,7 +10,8 @@ origin of ``header.frame_id`` = ``wrench_frame``, i.e. about the TCP in the plat
 carriage state (sensor_msgs/JointState, ``mock/joint_states``: lambda [m], lambda-dot [m/s], rail force tau [N]) and
 ``/diagnostics``. With ``sync_samples`` the firmware process hands over the plant state of every SYNC (a ring) and
 both topics carry one message per SYNC, stamped with the wall-clock time the state stands for (what a balance DAQ
-sampling at the SYNC rate records; identification data, docs/identification.md). Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
+sampling at the SYNC rate records; identification data, docs/identification.md); the wrench is then the mean
+over the SYNC period's sub-steps (an anti-aliased DAQ sample). Fault injection through the parameter ``inject_fault`` ("<kind> <slider 1..6> [value]", kinds:
 emcy [code], overcurrent, glitch [m], silent, stop_heartbeat, clear [slider]). If the firmware process dies the
 node reports it and exits with an error code.
 """
@@ -30,6 +31,7 @@ from sensor_msgs.msg import JointState
 
 from hexaglide_kinematics import load_robot
 from hexaglide_kinematics.configio import ConfigError
+from hexaglide_kinematics.rotations import rpy_to_matrix
 from hexaglide_kinematics.ros_node import (DEFAULT_NAMESPACE, Param, declare_params, reject_unless, run_node,
                                           yaml_defaults)
 
@@ -93,7 +95,9 @@ class MockDrivesNode(Node):
         self.cfg = load_drive_config(self.p["config"] or None, overrides=over)
         json.loads(self.p["aero_params"] or "{}")                       # a bad JSON is a config error here
         self.aero = self.p["aero_model"] != "none"
-        self.robot = load_robot(PlantParams.from_config(self.cfg).robot_config)
+        plant_params = PlantParams.from_config(self.cfg)
+        self.robot = load_robot(plant_params.robot_config)
+        self.full = plant_params.mechanism == "full"
         self.frame = "base" if self.p["wrench_frame"] == "hexaglide_base" else "platform"
         self.exit_code = 0
         self._cmd_id = 0
@@ -202,7 +206,14 @@ class MockDrivesNode(Node):
         if not rows.shape[0]:
             return
         s = unpack_samples(rows)
-        w = self._wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"]).reshape(-1, 6)
+        if self.full:      # the balance averaged over the SYNC period (plant.balance_mean: platform frame, TCP)
+            w = np.array(s["balance_mean"], dtype=float)
+            if self.frame == "base":
+                R = rpy_to_matrix(s["pose"][:, 3:6])
+                w = np.concatenate([np.einsum("nij,nj->ni", R, w[:, :3]), np.einsum("nij,nj->ni", R, w[:, 3:])], -1)
+                w[:, 3:6] += np.cross(s["pose"][:, :3], w[:, 0:3])
+        else:
+            w = self._wrench(s["pose"], s["twist"], s["accel"], s["aero_wrench"]).reshape(-1, 6)
         for k in range(rows.shape[0]):
             ns = int(round(s["stamp"][k] * 1e9))
             stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)

@@ -33,6 +33,7 @@ import numpy as np
 from hexaglide_kinematics.configio import ConfigError, Section
 from hexaglide_kinematics.jit import kernel
 from hexaglide_kinematics.kernels import dynamics as KD
+from hexaglide_kinematics.kernels import fk as KF
 from hexaglide_kinematics.kernels.layout import SL_M
 
 from .config import DriveConfig, per_axis
@@ -42,8 +43,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 FK_TOL, FK_ITER = 1e-12, 30                 # forward kinematics of the plant (as robot.fk_solve's defaults)
 # rows of the plant state SliderPlant._x (6 values each)
-LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH, FMEAN = range(12)
-STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench", "force_mean")
+LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH, FMEAN, BMEAN, BTMP = range(14)
+STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench", "force_mean",
+         "balance_mean", "balance_tmp")
 # rows of the servo table SliderPlant._servo
 S_KV, S_KP, S_KI, S_FLIM, S_MM, S_CM, S_KB, S_CB, S_CV, S_FC, S_IEPS, S_VMAX = range(12)
 # status bits of the step kernel
@@ -133,13 +135,14 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
     x: the plant state rows (LAM .. WRENCH) updated in place; x_ref, v_ff (nsub, 6); v_off, f_off (6);
     powered (6) bool. FK_FAILED: the forward kinematics did not converge (state left at that sub-step)."""
     lam, lamd, xm, vm, integ, force, tau = x[LAM], x[LAMD], x[XM], x[VM], x[INTEG], x[FORCE], x[TAU]
-    fmean = x[FMEAN]
+    fmean, bmean = x[FMEAN], x[BMEAN]
     lamdd = ws[3, 2]
     status = 0
     if x_ref.shape[0] == 0:
         return status, t
     for k in range(6):
         fmean[k] = 0.0
+        bmean[k] = 0.0
     for j in range(x_ref.shape[0]):
         for k in range(6):
             on = 1.0 if powered[k] else 0.0
@@ -170,6 +173,9 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
             if not KD.forward_dynamics(kc, kg, lam, lamd, tau, x[WRENCH], x[POSE], FK_TOL, FK_ITER, ws, lamdd,
                                        x[POSE], x[TWIST], x[ACCEL]):
                 return FK_FAILED, t
+            KD.balance_wrench(kc, kg, x[POSE], x[TWIST], x[ACCEL], x[WRENCH], True, x[BTMP])
+            for k in range(6):
+                bmean[k] += x[BTMP, k]
         else:
             for k in range(6):
                 lamdd[k] = tau[k] / kc[k, SL_M]        # a free carriage
@@ -182,20 +188,16 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
         integ[k] *= on
         force[k] *= on
         fmean[k] /= x_ref.shape[0]
+        bmean[k] /= x_ref.shape[0]
         if lam[k] < lam_lo[k] or lam[k] > lam_hi[k]:   # mechanical end stop of the rail
             status |= END_STOP
             lam[k] = _clip(lam[k], lam_lo[k], lam_hi[k])
             lamd[k] = 0.0
-    if full:
-        # pose, twist AND acceleration of the state at the end of the step (the rail forces of that state through
-        # the forward dynamics once more): the balance wrench and the carriage sample are then of one instant; the
-        # last sub-step's acceleration belonged to its start, one sub-step earlier
-        for k in range(6):
-            tau[k] = (servo[S_KB, k] * (xm[k] - lam[k]) + servo[S_CB, k] * (vm[k] - lamd[k])
-                      - servo[S_CV, k] * lamd[k] - servo[S_FC, k] * math.tanh(lamd[k] * servo[S_IEPS, k]))
-        if not KD.forward_dynamics(kc, kg, lam, lamd, tau, x[WRENCH], x[POSE], FK_TOL, FK_ITER, ws, lamdd,
-                                   x[POSE], x[TWIST], x[ACCEL]):
+    if full:                                          # pose and twist of the state at the end of the step
+        _, res = KF.fk_pose(kc, lam, x[POSE], FK_TOL, FK_ITER, ws, x[POSE])
+        if not res <= FK_TOL:
             return status | FK_FAILED, t
+        KD.twist_from_sliders(kc, x[POSE], lamd, ws, x[TWIST])
     return status, t
 
 
@@ -217,6 +219,7 @@ class SliderPlant:
 
     lam, lamd, xm, vm, integ, force, tau = (_StateRow(r) for r in (LAM, LAMD, XM, VM, INTEG, FORCE, TAU))
     force_mean = _StateRow(FMEAN)        # mean motor force over the sub-steps of the last step (the drive's 0x6077)
+    balance_mean = _StateRow(BMEAN)      # mean balance wrench (platform frame, about the TCP) over those sub-steps
     pose, twist, accel, wrench = (_StateRow(r) for r in (POSE, TWIST, ACCEL, WRENCH))
 
     def __init__(self, params: PlantParams, robot: "Robot", aero: Optional[Callable] = None):
@@ -301,7 +304,10 @@ class SliderPlant:
 
     def balance_wrench(self, frame: str = "base") -> np.ndarray:
         """Wrench a 6-axis balance between platform and payload measures ("base" or "platform" frame), at the
-        state at the end of the last step (pose, twist and platform acceleration of that instant)."""
+        state of the last step (pose and twist at its end, the platform acceleration of its last sub-step).
+        ``balance_mean`` is the same wrench averaged over the step's sub-steps (what a balance sampled at the SYNC
+        rate behind an anti-aliasing filter reads): an instantaneous sample at a fixed phase of the SYNC cycle
+        carries the cycle's velocity-offset step pattern (a share proportional to the motion) into the data."""
         return self.robot.balance_wrench(self.pose, self.twist, self.accel,
                                          self.wrench if self.aero is not None else None, frame)
 
