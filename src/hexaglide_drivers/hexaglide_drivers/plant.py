@@ -9,7 +9,12 @@ Per axis (slider coordinates, motor side reduced to the slider: x_m = theta * fe
     carriage and mechanism:  tau = F_belt - c_v lambda' - F_c tanh(lambda' / eps)
              lambda'' = forward dynamics of the full model (sliders, legs, platform + payload, gravity, TCP wrench)
 
-``tau`` is the rail force the mechanism model sees (its slider masses included). Without power (any state other
+``tau`` is the rail force the mechanism model sees (its slider masses included). ``force_mean`` is F averaged over
+the sub-steps of the last step (one SYNC period): what the drive reports as its torque actual value (0x6077). The
+instantaneous F at the end of a period is the quietest sample of the cycle - the velocity demand steps with each
+SYNC's velocity offset and the stiff velocity loop accelerates the motor within the first sub-step - so it missed
+the motor's inertial force m_m x_m'' almost entirely (identified armature ~0 instead of 6 kg) and added the step
+pattern as sample noise. Without power (any state other
 than OPERATION ENABLED / QUICK STOP ACTIVE) the holding brake locks the motor shaft: v_m = 0, the belt stays elastic.
 Integration: semi-implicit Euler with a fixed sub-step; every sub-step evaluates the EXACT coupled forward dynamics
 of the full model (FK warm-started from the last pose, S-d = J lambda', S-dd = A^-1 (tau - b), lambda'' by
@@ -38,8 +43,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 FK_TOL, FK_ITER = 1e-12, 30                 # forward kinematics of the plant (as robot.fk_solve's defaults)
 # rows of the plant state SliderPlant._x (6 values each)
-LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH = range(11)
-STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench")
+LAM, LAMD, XM, VM, INTEG, FORCE, TAU, POSE, TWIST, ACCEL, WRENCH, FMEAN, BMEAN, BTMP = range(14)
+STATE = ("lam", "lamd", "xm", "vm", "integ", "force", "tau", "pose", "twist", "accel", "wrench", "force_mean",
+         "balance_mean", "balance_tmp")
 # rows of the servo table SliderPlant._servo
 S_KV, S_KP, S_KI, S_FLIM, S_MM, S_CM, S_KB, S_CB, S_CV, S_FC, S_IEPS, S_VMAX = range(12)
 # status bits of the step kernel
@@ -129,10 +135,14 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
     x: the plant state rows (LAM .. WRENCH) updated in place; x_ref, v_ff (nsub, 6); v_off, f_off (6);
     powered (6) bool. FK_FAILED: the forward kinematics did not converge (state left at that sub-step)."""
     lam, lamd, xm, vm, integ, force, tau = x[LAM], x[LAMD], x[XM], x[VM], x[INTEG], x[FORCE], x[TAU]
+    fmean, bmean = x[FMEAN], x[BMEAN]
     lamdd = ws[3, 2]
     status = 0
     if x_ref.shape[0] == 0:
         return status, t
+    for k in range(6):
+        fmean[k] = 0.0
+        bmean[k] = 0.0
     for j in range(x_ref.shape[0]):
         for k in range(6):
             on = 1.0 if powered[k] else 0.0
@@ -155,6 +165,7 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
             else:
                 integ[k] += servo[S_KI, k] * h * on * (vdem - vm_new)
             force[k] = f
+            fmean[k] += f * on
             vm[k] = vm_new * on
             xm[k] += h * vm[k]
             tau[k] = fb - servo[S_CV, k] * lamd[k] - servo[S_FC, k] * math.tanh(lamd[k] * servo[S_IEPS, k])
@@ -162,6 +173,9 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
             if not KD.forward_dynamics(kc, kg, lam, lamd, tau, x[WRENCH], x[POSE], FK_TOL, FK_ITER, ws, lamdd,
                                        x[POSE], x[TWIST], x[ACCEL]):
                 return FK_FAILED, t
+            KD.balance_wrench(kc, kg, x[POSE], x[TWIST], x[ACCEL], x[WRENCH], True, x[BTMP])
+            for k in range(6):
+                bmean[k] += x[BTMP, k]
         else:
             for k in range(6):
                 lamdd[k] = tau[k] / kc[k, SL_M]        # a free carriage
@@ -173,6 +187,8 @@ def plant_step(kc: np.ndarray, kg: np.ndarray, servo: np.ndarray, x: np.ndarray,
         on = 1.0 if powered[k] else 0.0
         integ[k] *= on
         force[k] *= on
+        fmean[k] /= x_ref.shape[0]
+        bmean[k] /= x_ref.shape[0]
         if lam[k] < lam_lo[k] or lam[k] > lam_hi[k]:   # mechanical end stop of the rail
             status |= END_STOP
             lam[k] = _clip(lam[k], lam_lo[k], lam_hi[k])
@@ -202,6 +218,8 @@ class SliderPlant:
     """State and integration of the six axes; ``robot`` is a hexaglide_kinematics Robot."""
 
     lam, lamd, xm, vm, integ, force, tau = (_StateRow(r) for r in (LAM, LAMD, XM, VM, INTEG, FORCE, TAU))
+    force_mean = _StateRow(FMEAN)        # mean motor force over the sub-steps of the last step (the drive's 0x6077)
+    balance_mean = _StateRow(BMEAN)      # mean balance wrench (platform frame, about the TCP) over those sub-steps
     pose, twist, accel, wrench = (_StateRow(r) for r in (POSE, TWIST, ACCEL, WRENCH))
 
     def __init__(self, params: PlantParams, robot: "Robot", aero: Optional[Callable] = None):
@@ -233,6 +251,7 @@ class SliderPlant:
             self.xm = self.lam + tau0 / params.k_belt
             self.integ = tau0
             self.force = tau0
+            self.force_mean = tau0
             self.tau = tau0
         self._run(np.zeros((0, 6)), np.zeros((0, 6)), np.zeros(6), np.zeros(6), np.zeros(6, dtype=bool), 0.0)  # compile
 
@@ -285,7 +304,10 @@ class SliderPlant:
 
     def balance_wrench(self, frame: str = "base") -> np.ndarray:
         """Wrench a 6-axis balance between platform and payload measures ("base" or "platform" frame), at the
-        state of the last step (pose and twist at its end, the platform acceleration of its last sub-step)."""
+        state of the last step (pose and twist at its end, the platform acceleration of its last sub-step).
+        ``balance_mean`` is the same wrench averaged over the step's sub-steps (what a balance sampled at the SYNC
+        rate behind an anti-aliasing filter reads): an instantaneous sample at a fixed phase of the SYNC cycle
+        carries the cycle's velocity-offset step pattern (a share proportional to the motion) into the data."""
         return self.robot.balance_wrench(self.pose, self.twist, self.accel,
                                          self.wrench if self.aero is not None else None, frame)
 
