@@ -82,11 +82,13 @@ def _run(jitter: float, seconds: float = 5.0):
     return np.asarray(dv)
 
 
-def test_a_target_sampled_at_the_sync_time_is_reproduced_exactly_and_a_jittered_one_is_not():
+def test_a_target_sampled_at_the_sync_time_is_reproduced_exactly_and_wake_up_jitter_is_filtered():
     exact = _run(0.0)
     assert exact.shape[0] > 500
     assert np.abs(exact).max() < 1e-6                          # ruckig on the exact (fast) path every cycle
-    jittered = _run(1e-4)                                      # 0.1 ms of wake-up jitter
-    # the generator chases the jittered targets jerk-limited: mm/s of velocity error, i.e. m/s^2 of acceleration
-    # (force feedforward) noise
-    assert np.sqrt(np.mean(jittered ** 2)) > 1e-3
+    jittered = _run(1e-4)                                      # 0.1 ms of wake-up jitter on the controller's clock
+    # the controller samples on its cycle grid (Controller._sample_time), so the jitter leaves no cycle-to-cycle
+    # noise: what remains is the grid's constant phase (the first cycle's jitter) times the motion's acceleration
+    # (sampled at the jittered clock itself, this run had mm/s of velocity noise: m/s^2 of feedforward noise)
+    assert np.abs(np.diff(jittered, axis=0)).max() < 1e-4
+    assert np.sqrt(np.mean(jittered ** 2)) < 1e-3
