@@ -158,7 +158,7 @@ def load(bag: str | Path, belt_stiffness: float, min_duration: float = 20.0, f_p
     # feedback gaps: deadlines the real-time cycle dropped (a stall of the machine). The controller's generator then
     # chases its target jerk-limited for ~0.5 s: a transient far above the pass band that the regressor, nonlinear
     # in the state, does not filter like the measurements; the fit leaves out the rows around each gap
-    gaps = ts[1:][np.diff(ts) > 1.5 * period]
+    gaps = ts[1:][np.diff(ts) > 1.5 * max(period, h)]       # h: the records' own interval (decimated bags)
     raw = {"t": ts_rec, "t_state": ts, "gaps": gaps, "lam": lam, "force": force, "motor": lam + force / k,
            "cmd_t": cm.t[cm_keep], "cmd": cm.position[cm_keep], "cmd_v": cm.velocity[cm_keep],
            "wrench_t": tw, "wrench": w, "carriage": carriage, "window": (t0, t1), "grid": grid, "cut": cut, "h": h,
