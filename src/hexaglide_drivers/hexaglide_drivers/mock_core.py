@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from . import cia402 as ds
+from hexaglide_kinematics.clock_offset import ClockOffset
 from hexaglide_kinematics.configio import ConfigError
 
 from .config import load_drive_config, parse_overrides
@@ -70,11 +71,13 @@ def pack_snapshot(drives: MockDriveSet, out: np.ndarray) -> None:
         out[i + 4 * N + d.k] = 1.0 if d.no_heartbeat else 0.0
 
 
-def pack_sample(drives: MockDriveSet, out: np.ndarray) -> None:
+def pack_sample(drives: MockDriveSet, out: np.ndarray, wall: ClockOffset) -> None:
     """The plant state after a SYNC's integration into ``out`` (SAMPLE_WIDTH float64), stamped with the wall-clock
-    time it stands for: the plant is integrated up to ``plant_wall`` (monotonic), one period ahead of the SYNC."""
+    time it stands for: the plant is integrated up to ``plant_wall`` (monotonic), one period ahead of the SYNC;
+    ``wall`` converts that monotonic time (its offset re-read from a bracketed pair, not two separate reads)."""
     p = drives.plant
-    out[0] = drives.plant_wall + (time.time() - time.monotonic())
+    wall.update()
+    out[0] = wall.to_other(drives.plant_wall)
     out[1] = p.t
     wrench = p.wrench if p.aero is not None else np.zeros(N)
     i = 2
@@ -131,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     watch = ParentWatch(region["parent_beat"], args.parent_timeout)
     buf = np.zeros(SNAPSHOT_SIZE)
     sample, samples = np.zeros(SAMPLE_WIDTH), region["samples"]
+    wall = ClockOffset()
     exit_code = [0]
 
     def keep_snapshot() -> None:
@@ -140,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     def after_sync() -> None:
         keep_snapshot()
         if args.sync_samples:
-            pack_sample(drives, sample)
+            pack_sample(drives, sample, wall)
             samples.push(sample)          # a full ring (node stalled > 4 s) drops and counts the rows
 
     def every_tick() -> None:

@@ -1,4 +1,4 @@
-"""The controller's time base (hexaglide_hil.clock_offset, control.core.SyncClock) and why it matters: a target
+"""The controller's time base (hexaglide_kinematics.clock_offset, control.core.SyncClock) and why it matters: a target
 sampled at a jittered time leaves ruckig's exact path (docs/identification.md, "The mock's chatter")."""
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hexaglide_hil.clock_offset import ClockOffset
+from hexaglide_kinematics.clock_offset import ClockOffset
 from hexaglide_hil.control.core import SyncClock
 
 

@@ -35,10 +35,10 @@ from hexaglide_drivers.rt_process import EXIT_PEER_LOST, ParentWatch, attach_chi
 from hexaglide_drivers.shm import LEVELS, push_text
 from hexaglide_drivers.transport import TransportError
 from hexaglide_kinematics import load_robot, warmup
+from hexaglide_kinematics.clock_offset import ClockOffset
 from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import unflatten
 
-from ..clock_offset import ClockOffset
 from . import channels as ch
 from .controller import DISARMED, ESTOP, FAULT, MOVING_STATES, PARKED, STATE_CODE, Controller
 from .controller_config import ControllerConfig

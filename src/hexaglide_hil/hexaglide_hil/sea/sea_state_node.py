@@ -38,11 +38,11 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from hexaglide_kinematics import names
+from hexaglide_kinematics.clock_offset import ClockOffset
 from hexaglide_kinematics.configio import ConfigError, deep_merge
 from hexaglide_kinematics.ros_node import (Param, declare_params, flatten, reject_unless, run_node, unflatten,
                                           yaml_defaults)
 
-from ..clock_offset import ClockOffset
 from ..setpoint_msgs import BASE_FRAME, make_pose_stamped, make_trajectory
 from .feasibility import MotionRefused, controller_limits, ensure_feasible
 from .setpoint_sources import build_source
