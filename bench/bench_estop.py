@@ -92,7 +92,7 @@ def main() -> int:
                     wait_for(lambda: _all_quick_stop(sniff, t0, ds) is not None, 10)
                     t1 = _all_quick_stop(sniff, t0, ds)
                     latencies.append(sum(1 for s in sniff.syncs if t0 <= s <= t1))
-                    if not _wait(lambda: state(rt) == "estop", 10):
+                    if not wait_for(lambda: state(rt) == "estop", 10, raise_on_timeout=False):
                         faults.append(f"trial {k + 1}: state {state(rt)} after the e-stop")
                     assert trigger(rt, "recover").success
                     if k % 10 == 9:
@@ -115,16 +115,6 @@ def main() -> int:
     return 0
 
 
-def _wait(predicate, timeout: float) -> bool:
-    """True when ``predicate`` holds within ``timeout`` s (polled every 50 ms)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def _track(rt, faults: list, trigger, state, wait_for) -> None:
     """Arm until tracking; a fault on the way (e.g. a drive's TPDO missing) is recorded with its reason, recovered."""
     from hil_helpers import diag
@@ -135,10 +125,11 @@ def _track(rt, faults: list, trigger, state, wait_for) -> None:
         if st == "fault":
             faults.append(diag(rt, "controller: state").get("reason") or "fault")
             trigger(rt, "recover")
-            _wait(lambda: state(rt) != "fault", 30)
+            wait_for(lambda: state(rt) != "fault", 30, raise_on_timeout=False)
             continue
         trigger(rt, "arm")
-        if _wait(lambda: state(rt) in ("tracking", "fault"), 30) and state(rt) == "tracking":
+        wait_for(lambda: state(rt) in ("tracking", "fault"), 30, raise_on_timeout=False)
+        if state(rt) == "tracking":
             return
     raise SystemExit(f"controller not tracking after 5 attempts: state {state(rt)}")
 
