@@ -101,6 +101,8 @@ def main() -> int:
                 stream.stop()
     finally:
         sniff.stop_ev.set()
+        sniff.join(1.0)                 # its recv() returns within 0.1 s
+        sniff.bus.shutdown()
         mgr.stop_all()
         rosproc.release_domain(dom)
     lat = np.array(latencies)
