@@ -17,10 +17,11 @@ from rosproc import params
 pytestmark = pytest.mark.ros
 
 
-def _start_session(proc_manager, tmp_path, duration, name='session'):
+def _start_session(proc_manager, tmp_path, duration, name='session', wait_topics=()):
     log = tmp_path / f'{name}.json'
+    extra = [a for t in wait_topics for a in ('--wait-topic', t)]
     pub = proc_manager.start_cmd([sys.executable, '-m', 'hexaglide_hil.recording.bag_testsession', '--duration', str(duration),
-                                  '--wait-subscribers', '1', '--log', str(log), '--linger', '1.0'], name=name)
+                                  '--wait-subscribers', '1', *extra, '--log', str(log), '--linger', '1.0'], name=name)
     return pub, log
 
 
@@ -46,7 +47,10 @@ def test_recorder_live_session_matches_published(proc_manager, tmp_path):
                                              exclude=['command$']))
     rec.wait_for_log('recording to', timeout=60)
     sel.wait_for_log('recording to', timeout=60)
-    pub, log = _start_session(proc_manager, tmp_path, duration=3.0)
+    # both recorders subscribe the sliders' topics before the first cycle (discovery of the second one can take
+    # seconds on a loaded machine)
+    pub, log = _start_session(proc_manager, tmp_path, duration=3.0,
+                              wait_topics=('/hexaglide/sliders/state=2', '/hexaglide/sliders/feedforward=2'))
     assert pub.wait(timeout=180) == 0, pub.log_tail()
     rec.stop()
     sel.stop()
@@ -54,8 +58,8 @@ def test_recorder_live_session_matches_published(proc_manager, tmp_path):
     assert sel.clean_exit(), sel.log_tail()
     selected = bag_check.per_topic(bag_check.read_anyreader(tmp_path / 'selected'))
     assert set(selected) == {'/hexaglide/sliders/state', '/hexaglide/sliders/feedforward', '/hexaglide/session/info'}
-    # (the publisher waits for the first recorder only: this one may miss the first cycles)
-    assert len(selected['/hexaglide/sliders/state']) >= 650
+    # (reliable, matched before the first cycle: every cycle)
+    assert len(selected['/hexaglide/sliders/state']) == 750
     bag = tmp_path / 'live'
     published = {t: [h for h, _ in v] for t, v in json.loads(log.read_text()).items()}
     assert len(published['/hexaglide/sliders/state']) == 750

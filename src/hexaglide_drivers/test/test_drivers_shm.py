@@ -2,11 +2,13 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hexaglide_drivers.rt_process import ParentWatch, RtChild
+from hexaglide_drivers.rt_process import ParentWatch, RtChild, child_env
 from hexaglide_drivers.shm import Layout, SharedRegion, ShmError, pop_texts, push_text
 from hexaglide_drivers.transport import TransportError, check_multicast_group, only_loopback, open_bus
 
@@ -90,6 +92,9 @@ def test_child_process_attaches_forwards_its_log_and_leaves_nothing_in_dev_shm()
     from hexaglide_drivers.mock_core import mock_layout
     child = RtChild("hexaglide_drivers.mock_core", ["--config", "/nonexistent/drives.yaml"], mock_layout(), "mock")
     try:
+        # (read before it attaches: it cannot exit sooner) a real-time child runs single-threaded BLAS
+        environ = dict(e.split("=", 1) for e in Path(f"/proc/{child.pid}/environ").read_text().split("\0") if "=" in e)
+        assert environ.get("OPENBLAS_NUM_THREADS") == os.environ.get("OPENBLAS_NUM_THREADS", "1")
         assert child.wait_attached(30.0)
         assert not child.region.path.exists()                 # the name is gone once the child has attached
         assert child.popen.wait(30) == 2
@@ -103,6 +108,11 @@ def test_child_process_attaches_forwards_its_log_and_leaves_nothing_in_dev_shm()
         assert any("configuration error" in t and "drives.yaml" in t for t in lines), lines
     finally:
         child.stop()
+
+
+def test_child_env_keeps_what_is_set_and_adds_single_threaded_blas():
+    env = child_env({"PATH": "/bin", "OMP_NUM_THREADS": "2"})
+    assert env == {"PATH": "/bin", "OMP_NUM_THREADS": "2", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def test_parent_watch_sees_a_silent_parent(tmp_path):

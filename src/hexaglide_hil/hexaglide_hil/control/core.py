@@ -393,6 +393,10 @@ def warm_up(robot, ctl: Controller) -> None:
     robot.check(pose)
     for mode in FEEDFORWARD_MODES[1:]:
         robot.inverse_dynamics(pose, z, z, model=mode)
+    # the controller's setpoint sampling (a (3, 6) basis times (6, 6) coefficients) is the cycle's first BLAS call:
+    # OpenBLAS allocates its buffers then - after mlockall each page is faulted in, 15-150 ms measured, which the
+    # drives saw as a lost SYNC at the first setpoint
+    np.ones((3, 6)) @ np.ones((6, 6))
 
 
 def _lock_and_pin(cpus: list[int], lock_memory: bool) -> None:

@@ -160,10 +160,15 @@ class SessionPublisher:
         self._send(LATCHED, String(data=json.dumps({'session': 'bag_testsession', 'rate': self.rate})),
                    self.latched)
 
-    def wait_for_subscribers(self, n: int, timeout: float) -> bool:
+    def wait_for_subscribers(self, n: int, timeout: float, per_topic: Optional[dict[str, int]] = None) -> bool:
+        """Wait until every cycle topic has `n` subscribers and each topic in `per_topic` its own count."""
+        need = {topic: max(n, (per_topic or {}).get(topic, 0)) for topic in self.pubs}
+        unknown = set(per_topic or {}) - set(self.pubs)
+        if unknown:
+            raise ValueError(f'not a cycle topic: {", ".join(sorted(unknown))}')
         end = time.monotonic() + timeout
         while time.monotonic() < end:
-            if all(p.get_subscription_count() >= n for p in self.pubs.values()):
+            if all(p.get_subscription_count() >= need[t] for t, p in self.pubs.items()):
                 return True
             rclpy.spin_once(self.node, timeout_sec=0.05)
         return False
@@ -269,6 +274,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument('--counts', help='write per-topic message counts to this JSON file')
     ap.add_argument('--wait-subscribers', type=int, default=0,
                     help='wait until every cycle topic has this many subscribers before publishing')
+    ap.add_argument('--wait-topic', action='append', default=[], metavar='TOPIC=N',
+                    help='also wait until this cycle topic has N subscribers (repeatable)')
     ap.add_argument('--wait-timeout', type=float, default=60.0)
     ap.add_argument('--linger', type=float, default=1.0, help='s to stay alive after the last message')
     ap.add_argument('--depth', type=int, default=500, help='keep_last depth of the publishers')
@@ -276,13 +283,20 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument('--delay-cycles', type=int, default=2, help='measured pose = setpoint this many cycles late')
     ap.add_argument('--seed', type=int, default=1, help='seed of the measurement noise')
     args = ap.parse_args(argv)
+    per_topic = {}
+    for item in args.wait_topic:
+        topic, sep, count = item.rpartition('=')
+        if not sep or not topic or not count.isdigit():
+            ap.error(f'--wait-topic wants TOPIC=N, got {item!r}')
+        per_topic[topic] = int(count)
     rclpy.init()
     node = rclpy.create_node('bag_testsession')
     try:
         sp = SessionPublisher(node, args.rate, args.duration, log=bool(args.log), depth=args.depth, seed=args.seed,
                               rest=args.rest, delay=args.delay_cycles)
         sp.publish_latched()
-        if args.wait_subscribers and not sp.wait_for_subscribers(args.wait_subscribers, args.wait_timeout):
+        if (args.wait_subscribers or per_topic) and not sp.wait_for_subscribers(args.wait_subscribers,
+                                                                                 args.wait_timeout, per_topic):
             print('bag_testsession: subscribers did not appear', file=sys.stderr)
             return 3
         print('bag_testsession: publishing', flush=True)
