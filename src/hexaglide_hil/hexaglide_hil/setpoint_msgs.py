@@ -24,7 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3
+from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3, WrenchStamped
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from hexaglide_kinematics.names import BASE_FRAME
@@ -34,8 +34,8 @@ PLATFORM_JOINT = "hexaglide_platform"
 TRAJECTORY_TOPIC = "/hexaglide/setpoint/trajectory"
 POSE_TOPIC = "/hexaglide/setpoint/pose"
 
-__all__ = ["make_trajectory", "parse_trajectory", "make_pose_stamped", "pose_stamped_to_pose", "quaternion_problem",
-           "pose_to_quat", "quat_to_pose_rpy", "stamp_to_ns", "ns_to_stamp", "duration_to_s", "s_to_duration",
+__all__ = ["make_trajectory", "parse_trajectory", "make_pose_stamped", "pose_stamped_to_pose", "wrench_from_msg",
+           "quaternion_problem", "pose_to_quat", "quat_to_pose_rpy", "stamp_to_ns", "ns_to_stamp", "duration_to_s", "s_to_duration",
            "PLATFORM_JOINT", "BASE_FRAME", "TRAJECTORY_TOPIC", "POSE_TOPIC"]
 
 
@@ -197,3 +197,9 @@ def pose_stamped_to_pose(msg: PoseStamped) -> np.ndarray:
     p, o = msg.pose.position, msg.pose.orientation
     rpy = quat_to_pose_rpy(np.array([o.x, o.y, o.z, o.w], dtype=float))
     return np.array([p.x, p.y, p.z, rpy[0], rpy[1], rpy[2]], dtype=float)
+
+
+def wrench_from_msg(msg: WrenchStamped) -> np.ndarray:
+    """(force, torque) (6,) of a WrenchStamped, in its header's frame."""
+    f, m = msg.wrench.force, msg.wrench.torque
+    return np.array([f.x, f.y, f.z, m.x, m.y, m.z], dtype=float)

@@ -7,7 +7,7 @@ import numpy as np
 
 from hexaglide_hil.bringup.closed_loop_summary import (ClosedLoopMonitor, closed_loop_summary, force_lines,
                                                        loop_state_lines)
-from hexaglide_hil.sea.loop_sim import motion_stats
+from hexaglide_hil.sea.motion_stats import motion_stats
 
 MEAN = np.array([0.0, 0.0, 0.98, 0.0, 0.0, 0.0])
 CLOSED = {"loop_state": "closed", "loop_closed_s": "120.0", "loop_open_s": "0.0", "loop_closed_fraction": "1.0",

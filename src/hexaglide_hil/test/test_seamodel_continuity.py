@@ -16,7 +16,8 @@ import pytest
 
 from hexaglide_hil.sea.inertial_compensation import IntervalAccel
 from hexaglide_hil.sea.loop_sim import HilLoopSim
-from hexaglide_hil.sea.sea_model import SeaModel, SeaModelConfig, _hermite5, _twist_to_q, load_sea_config
+from hexaglide_hil.sea.sea_model import SeaModel, SeaModelConfig, load_sea_config
+from hexaglide_hil.sea.setpoint_shapes import trajectory_at, twist_to_rpy_rates
 from hexaglide_kinematics import load_robot
 
 
@@ -37,7 +38,7 @@ def _stream(blend: float, n: int = 40):
         sea.set_aero(np.array([2.4, 0, 0, 0, 4.2, 0]) + rng.normal(0, [0.3, 0.3, 0.3, 0.5, 0.5, 0.5]), sea.t)
         sea.advance_to(sea.t + 0.01)
         b = sea.setpoints()
-        out.append((b.t + b.t_offsets, *_twist_to_q(b.poses, b.twists, b.accels)))
+        out.append((b.t + b.t_offsets, *twist_to_rpy_rates(b.poses, b.twists, b.accels)))
     return out
 
 
@@ -46,7 +47,7 @@ def _steps(stream):
     k sampled there (quintic Hermite, as the controller interpolates)."""
     d = []
     for (t0, p0, v0, a0), (t1, p1, v1, a1) in zip(stream[:-1], stream[1:]):
-        p, v, a = _hermite5(t1[:1], t0, p0, v0, a0)
+        p, v, a = trajectory_at(t1[:1], t0, p0, v0, a0)
         d.append([np.abs(p[0] - p1[0]).max(), np.abs(v[0] - v1[0]).max(), np.abs(a[0] - a1[0]).max()])
     return np.array(d)
 

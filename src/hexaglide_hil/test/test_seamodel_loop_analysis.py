@@ -9,7 +9,8 @@ import pytest
 from hexaglide_hil.sea.floater import load_floater
 from hexaglide_hil.sea.inertial_compensation import RigidPayload
 from hexaglide_hil.sea.loop_analysis import (LoopPlant, LoopTiming, default_timing, delay_margin, error_range,
-                                             gain_margin, main, poles, spectral_radius)
+                                             gain_margin, poles, spectral_radius)
+from hexaglide_hil.sea.loop_analysis_cli import main
 from hexaglide_hil.sea.loop_sim import HilLoopSim, RigTiming
 from hexaglide_hil.sea.loop_supervisor import SupervisorConfig
 from hexaglide_hil.sea.sea_model import SeaModel, load_sea_config

@@ -277,7 +277,7 @@ def test_per_step_phasor_recurrence_matches_exact_excitation(oc4):
     sea = SeaModel(SeaModelConfig(wave_kind="jonswap", wave_ramp_time=0.0), floater=oc4)
     dtf = sea.cfg.dt_full
     t0 = 12.3
-    seq = np.array([sea._excitation_step(float(t0 + k * dtf)) for k in range(5000)])
+    seq = np.array([sea.wave.step(float(t0 + k * dtf)) for k in range(5000)])
     ref = sea.excitation(t0 + np.arange(5000) * dtf)
     assert np.abs(seq - ref).max() <= 1e-9 * np.abs(ref).max()
 

@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hexaglide_hil.sea.loop_sim import (COMPARED_DOFS, HilLoopSim, OfflineTruth, compare_motion, motion_stats)
+from hexaglide_hil.sea.loop_sim import HilLoopSim, OfflineTruth
+from hexaglide_hil.sea.motion_stats import COMPARED_DOFS, compare_motion, motion_stats
 from hexaglide_hil.sea.sea_model import SeaModel, load_sea_config
 from hexaglide_hil.sea.sea_model_node import main as sea_model_main
 from hexaglide_kinematics import load_robot

@@ -9,7 +9,7 @@ the HIL-against-offline fidelity table.
   keys, docs/sea_model.md "Diagnostics"), whether it is closed now, the sea model's mode (a safe stop and its
   reason), the supervisor's state and reason and the largest predicted slider force against ``drives.max_force``;
 * the HIL against the offline truth (:class:`hexaglide_hil.sea.loop_sim.OfflineTruth`: the same sea, seed, floater
-  and rotor-thrust model in numpy, no rig) with :func:`hexaglide_hil.sea.loop_sim.compare_motion`: surge, heave and
+  and rotor-thrust model in numpy, no rig) with :func:`hexaglide_hil.sea.motion_stats.compare_motion`: surge, heave and
   pitch standard deviation (within 5 %), spectral peak frequency (within 2 %), mean offset.
 
 Also a command line over a recorded bag (no ROS needed)::
@@ -93,7 +93,8 @@ def fidelity_table(t: Sequence[float], poses: np.ndarray, *, sea_params: Mapping
     model's start, rig poses (N, 6)) against ``OfflineTruth`` of the same sea parameters (``sea_params`` overrides
     of ``config``, the mock's ``aero_params``), run for the session's duration unless ``offline`` (MotionStats) is
     given. Returns the ComparisonTable."""
-    from hexaglide_hil.sea.loop_sim import OfflineTruth, compare_motion
+    from hexaglide_hil.sea.loop_sim import OfflineTruth
+    from hexaglide_hil.sea.motion_stats import compare_motion
     from hexaglide_hil.sea.sea_model import load_sea_config
     t = np.asarray(t, dtype=float)
     cfg = load_sea_config(config, dict(sea_params or {}))

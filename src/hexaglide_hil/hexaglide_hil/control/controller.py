@@ -44,6 +44,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from hexaglide_kinematics import hermite5
 from hexaglide_kinematics import rotations as rot
 
 from hexaglide_drivers.cycle import CycleCommand, CycleFeedback
@@ -253,14 +254,9 @@ class Controller:
             k = min(int(np.searchsorted(ts, t, side="right")) - 1, ts.shape[0] - 2)
             h = float(ts[k + 1] - ts[k])
             s = (t - float(ts[k])) / h
-            s2, s3 = s * s, s * s * s
-            hi, hi2 = 1.0 / h, 1.0 / (h * h)
-            basis = np.array([[1.0, s, s2, s3, s2 * s2, s2 * s3],
-                              [0.0, hi, 2 * s * hi, 3 * s2 * hi, 4 * s3 * hi, 5 * s2 * s2 * hi],
-                              [0.0, 0.0, 2 * hi2, 6 * s * hi2, 12 * s2 * hi2, 20 * s3 * hi2]])
-            q = basis @ sp.coef[k]                       # (3, 6): lam, lamd, lamdd
+            lam, lamd, lamdd = hermite5.evaluate(sp.coef[k], s, h)
             lin = sp.lin[k] * (1.0 - s) + sp.lin[k + 1] * s   # tau, pose, twist, accel
-            return q[0], q[1], q[2], lin[0:6], lin[6:12], lin[12:18], lin[18:24]
+            return lam, lamd, lamdd, lin[0:6], lin[6:12], lin[12:18], lin[18:24]
         k = 0 if t < ts[0] else ts.shape[0] - 1
         h = t - ts[k]
         if abs(h) > h_max:

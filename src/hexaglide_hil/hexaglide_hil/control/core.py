@@ -393,9 +393,8 @@ def warm_up(robot, ctl: Controller) -> None:
     robot.check(pose)
     for mode in FEEDFORWARD_MODES[1:]:
         robot.inverse_dynamics(pose, z, z, model=mode)
-    # the controller's setpoint sampling (a (3, 6) basis times (6, 6) coefficients) is the cycle's first BLAS call:
-    # OpenBLAS allocates its buffers then - after mlockall each page is faulted in, 15-150 ms measured, which the
-    # drives saw as a lost SYNC at the first setpoint
+    # OpenBLAS allocates its buffers at the first matrix product of the process: after mlockall each page is
+    # faulted in there, 15-150 ms measured (the drives saw a lost SYNC when the setpoint sampling did it)
     np.ones((3, 6)) @ np.ones((6, 6))
 
 

@@ -15,6 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from hexaglide_kinematics import hermite5
 from hexaglide_kinematics import rotations as rot
 
 from .supervisor import Setpoint, Supervisor, Verdict
@@ -34,15 +35,8 @@ def setpoint_capacity(max_points: int = MAX_POINTS) -> int:
 
 def quintic(sp: Setpoint) -> np.ndarray:
     """Quintic Hermite coefficients (K-1, 6, 6) of the slider IK between points: C2, consistent pos/vel/acc."""
-    h = np.diff(sp.t)[:, None]
-    p0, p1 = sp.lam[:-1], sp.lam[1:]
-    v0, v1 = sp.lamd[:-1] * h, sp.lamd[1:] * h
-    a0, a1 = sp.lamdd[:-1] * h * h, sp.lamdd[1:] * h * h
-    dp = p1 - p0
-    c3 = 10 * dp - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
-    c4 = -15 * dp + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
-    c5 = 6 * dp - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
-    return np.stack([p0, v0, 0.5 * a0, c3, c4, c5], axis=1)
+    return hermite5.coefficients(sp.lam[:-1], sp.lamd[:-1], sp.lamdd[:-1], sp.lam[1:], sp.lamd[1:], sp.lamdd[1:],
+                                 np.diff(sp.t)[:, None])
 
 
 def feedforward_forces(robot: Any, mode: str, poses: np.ndarray, twists: np.ndarray, accels: np.ndarray

@@ -32,10 +32,8 @@ ramp-ins are left out (linear analysis at small amplitude: the least damped case
 """
 from __future__ import annotations
 
-import argparse
 import math
-import sys
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -43,77 +41,12 @@ import numpy as np
 from hexaglide_kinematics.configio import load_yaml
 
 from .floater import DOF_NAMES, FloaterModel, FloaterParams, load_floater
-from .sea_model import SeaModelConfig, butterworth2, load_sea_params
+from .loop_timing import LoopTiming, default_timing
+from .sea_model_config import SeaModelConfig
+from .setpoint_shapes import butterworth2
 
 __all__ = ["LoopTiming", "LoopPlant", "LoopResult", "Pole", "poles", "closed_loop_matrix", "analyse", "spectral_radius",
-           "gain_margin", "delay_margin", "error_range", "safe_region", "default_timing", "main"]
-
-
-# ----------------------------------------------------------------------------------------------- timing
-@dataclass
-class LoopTiming:
-    """Delays of the loop, model-scale seconds (docs/sea_model.md derives each default)."""
-
-    info_delay: float = 0.008       # age of the model state in the executed command: publish period / 2 + DDS
-                                    # transport + SYNC period / 2
-    servo_lag: float = 0.0045       # rig's physical state behind the command stamp: one SYNC (drive interpolation)
-                                    # + the servo's residual lag
-    balance_delay: float = 0.002    # balance sample older than its header stamp (signal conditioning)
-    wrench_delay: float = 0.010     # balance stamp -> model input: DDS + wrench period / 2 + wait for the command
-    comp_shift: float | None = None   # command shift of the compensation; None = servo_lag + balance_delay (measured)
-    prediction: float | None = None   # prediction horizon D; None = ideal (measured): the rig leads the model by
-                                      # what the aero signal needs to come back (servo - lead + balance + wrench +
-                                      # filter delay)
-    command_lead: float = 0.0035    # controller samples the setpoint this far ahead (config/controller.yaml)
-    command_period: float = 0.02    # the compensation interpolates the controller's command stream sampled this
-                                    # often (controller publish_rate 50 Hz); 0 = exact
-    prediction_offset: float = 0.0  # added to the measured prediction (sea model prediction.delay_offset)
-
-    @property
-    def loop_delay(self) -> float:
-        """True delay model state -> rig -> balance -> model input (without the filter) [s]."""
-        return self.info_delay + self.servo_lag + self.balance_delay + self.wrench_delay
-
-    def resolved(self, filter_delay: float) -> "LoopTiming":
-        """The same timing with ``comp_shift`` and ``prediction`` filled in as measured."""
-        cs = self.servo_lag + self.balance_delay if self.comp_shift is None else self.comp_shift
-        d = (self.servo_lag - self.command_lead + self.balance_delay + self.wrench_delay + filter_delay
-             + self.prediction_offset if self.prediction is None else self.prediction)
-        return replace(self, comp_shift=cs, prediction=max(d, 0.0))
-
-    def scaled(self, factor: float, filter_delay: float, frozen: bool) -> "LoopTiming":
-        """True delays x ``factor``; the compensation's shift and the prediction stay at their nominal values
-        (``frozen``: an unmeasured delay) or follow (measured)."""
-        nominal = self.resolved(filter_delay)
-        out = replace(self, info_delay=self.info_delay * factor, servo_lag=self.servo_lag * factor,
-                      balance_delay=self.balance_delay * factor, wrench_delay=self.wrench_delay * factor)
-        if frozen:
-            return replace(out, comp_shift=nominal.comp_shift, prediction=nominal.prediction)
-        return out.resolved(filter_delay)
-
-    @classmethod
-    def from_rig(cls, rig) -> "LoopTiming":
-        """The analysis' delays of a stand-in rig's timing (loop_sim.RigTiming): the setpoint's age at the executed
-        command = half a publish period + DDS + half a SYNC; the balance sample reaches the model after DDS, half a
-        wrench period (hold) and the wait for the 50 Hz command that covers it."""
-        wait = max(0.0, 0.5 / rig.command_rate - (rig.servo_lag + rig.balance_delay)) + rig.command_transport
-        return cls(info_delay=0.5 / rig.publish_rate + rig.sp_transport + 0.5 * rig.sync_period,
-                   servo_lag=rig.servo_lag, balance_delay=rig.balance_delay,
-                   wrench_delay=rig.wrench_transport + 0.5 / rig.wrench_rate + wait, command_lead=rig.command_lead,
-                   command_period=1.0 / rig.command_rate)
-
-
-def default_timing(profile: str = "rig", sea_cfg: SeaModelConfig | None = None, publish_rate: float = 100.0
-                   ) -> LoopTiming:
-    """The loop delays of a configuration, derived from the config files (loop_sim.RigTiming.from_config;
-    docs/sea_model.md, timing table). ``profile``: ``rig`` (the rig's SYNC, a real balance) or ``session`` (the
-    simulated session: session.yaml's drive overrides, the mock balance, a loaded machine's DDS); the prediction
-    offset from ``sea_cfg`` (default: config/sea_model.yaml)."""
-    from .loop_sim import RigTiming
-    from .sea_model import load_sea_config
-    cfg = sea_cfg if sea_cfg is not None else load_sea_config()
-    return replace(LoopTiming.from_rig(RigTiming.from_config(profile, publish_rate=publish_rate)),
-                   prediction_offset=cfg.delay_offset)
+           "gain_margin", "delay_margin", "error_range", "safe_region", "default_timing"]
 
 
 # ----------------------------------------------------------------------------------------------- plant
@@ -504,90 +437,3 @@ def analyse(plant: LoopPlant, timing: LoopTiming, inertia_error: float = 0.0) ->
         delay_margin_low=delay_margin_low(plant, timing, inertia_error),
         error_range=error_range(plant, t), error_range_2x=error_range(plant, t2),
         poles=poles(plant, t, inertia_error), inertial_loop_gain=plant.inertial_loop_gain())
-
-
-# ----------------------------------------------------------------------------------------------- CLI
-def _plot(path: str, plant: LoopPlant, timing: LoopTiming, errors, factors, frozen_map, measured_map,
-          marks: dict[str, tuple[float, float]], profile: str = "") -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7.5, 5.0))
-    e = 100 * np.asarray(errors)
-    d = 1e3 * timing.resolved(plant.filter_delay).loop_delay * np.asarray(factors)
-    cs = ax.contourf(e, d, np.log10(np.maximum(frozen_map, 1e-12)) , levels=[-1, 0.0, 1.0],
-                     colors=["#d8f0d8", "#f4c8c8"], extend="both")
-    ax.contour(e, d, frozen_map, levels=[1.0], colors="k", linewidths=1.8)
-    ax.contour(e, d, measured_map, levels=[1.0], colors="tab:blue", linewidths=1.4, linestyles="--")
-    d0 = 1e3 * timing.resolved(plant.filter_delay).loop_delay
-    ax.axhline(2 * d0, color="gray", lw=0.8, ls=":")
-    ax.axhline(0.5 * d0, color="gray", lw=0.8, ls=":")
-    ax.axvline(-10, color="gray", lw=0.8, ls=":")
-    ax.axvline(10, color="gray", lw=0.8, ls=":")
-    for label, (ee, ff) in marks.items():
-        ax.plot(100 * ee, 1e3 * timing.resolved(plant.filter_delay).loop_delay * ff, "o" if "default" in label else "x",
-                color="k", ms=7)
-        ax.annotate(label, (100 * ee, 1e3 * timing.resolved(plant.filter_delay).loop_delay * ff),
-                    textcoords="offset points", xytext=(6, 4), fontsize=8)
-    ax.set_xlabel("payload compensation error eps [%] (compensated = (1 + eps) x true)")
-    ax.set_ylabel("true loop delay [ms, model scale]")
-    ax.set_title(f"HIL loop safe region (green, compensation timing/prediction frozen; blue dashed: measured)\n"
-                 f"1:{plant.cfg.scale:g}, aero low-pass {plant.cfg.filter_text()} Hz, {profile} timing; dotted: "
-                 f"+-10 % payload error, 0.5x and 2x the loop delay", fontsize=9)
-    del cs
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="sea_loop_analysis", description=__doc__.split("\n")[0])
-    ap.add_argument("--config", default="sea_model.yaml", help="sea model parameters (config/sea_model.yaml)")
-    ap.add_argument("--profile", choices=("rig", "session"), default="rig",
-                    help="timing: the rig's 4 ms SYNC (drives.yaml) or the simulated session (session.yaml)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a sea model parameter, e.g. aero.filter_hz=4 (repeatable)")
-    ap.add_argument("--timing", action="append", default=[], metavar="FIELD=SECONDS",
-                    help="override a LoopTiming field, e.g. balance_delay=0.005 (repeatable)")
-    ap.add_argument("--error", type=float, default=0.0, help="payload compensation error eps of the operating point")
-    ap.add_argument("--map", action="store_true", help="compute the safe-region map (eps x delay factor)")
-    ap.add_argument("--plot", default="", help="PNG of the safe region (implies --map)")
-    ap.add_argument("--check", action="store_true", help="exit 1 unless gain and delay margins are >= 2")
-    a = ap.parse_args(argv)
-    import yaml as _yaml
-    overrides = {k.strip(): _yaml.safe_load(v) for k, _, v in (item.partition("=") for item in a.set)}
-    flat = load_sea_params(a.config, overrides)
-    cfg = SeaModelConfig.from_mapping(flat, where=a.config)
-    timing = default_timing(a.profile, cfg, publish_rate=float(flat.get("publish_rate", 100.0)))
-    for item in a.timing:
-        k, _, v = item.partition("=")
-        timing = replace(timing, **{k.strip(): float(v)})
-    plant = LoopPlant.build(cfg)
-    res = analyse(plant, timing, a.error)
-    print(f"HIL loop stability, profile {a.profile}, {cfg.floater} 1:{cfg.scale:g}, rate {cfg.rate:g} Hz, aero "
-          f"low-pass {cfg.filter_text()} Hz (delay {1e3 * plant.filter_delay:.0f} ms), eps {100 * a.error:+.0f} %")
-    for line in res.lines():
-        print("  " + line)
-    if a.map or a.plot:
-        errors = np.linspace(-0.5, 0.5, 41)
-        factors = np.concatenate([np.linspace(0.2, 1.0, 9), np.linspace(1.25, 4.0, 12)])
-        fm = safe_region(plant, timing, errors, factors, frozen=True)
-        mm = safe_region(plant, timing, errors, factors, frozen=False)
-        print("safe region (spectral radius < 1 marked '.', unstable '#'), rows: delay factor, columns: eps "
-              f"{100 * errors[0]:+.0f} .. {100 * errors[-1]:+.0f} %")
-        for i, f in enumerate(factors):
-            print(f"  {f:5.2f}x frozen   " + "".join("." if r < 1 else "#" for r in fm[i][::2])
-                  + "   measured " + "".join("." if r < 1 else "#" for r in mm[i][::2]))
-        if a.plot:
-            _plot(a.plot, plant, timing, errors, factors, fm, mm,
-                  {"default": (a.error, 1.0), "+20 %, 2x delay": (0.2, 2.0), "-20 %, 2x delay": (-0.2, 2.0)},
-                  profile=a.profile)
-            print(f"plot: {a.plot}")
-    if a.check and not (res.gain_margin >= 2.0 and res.delay_margin_frozen >= 2.0):
-        print("margins below 2x", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

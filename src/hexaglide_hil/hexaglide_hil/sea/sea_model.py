@@ -1,7 +1,8 @@
 """HIL sea model: the floater driven by waves and the measured aerodynamic wrench, as rig setpoints (no ROS).
 
-The parameters live in :mod:`.sea_model_config`, the stream's shapes (TCP mapping, Hermite, continuity blend, safe
-stop) in :mod:`.setpoint_shapes`, the pose-based lag estimate in :mod:`.lag_estimator`; they are re-exported here.
+The parameters live in :mod:`.sea_model_config`, the wave excitation in :mod:`.wave_excitation`, the stream's shapes
+(TCP mapping, Hermite, continuity blend, aero low-pass, safe stop) in :mod:`.setpoint_shapes`, the pose-based lag
+estimate in :mod:`.lag_estimator`.
 
 Chain per step (real time = model-scale time):
 
@@ -31,9 +32,10 @@ from . import waves
 from .floater import FloaterModel, FloaterParams, load_floater
 from .lag_estimator import LagEstimator
 from .loop_supervisor import LoopSupervisor
-from .sea_model_config import SeaModelConfig, load_sea_config, load_sea_params
-from .setpoint_shapes import (_decay5, _hermite5, _q_to_twist, _ramp, _twist_to_q, butterworth2, floater_to_tcp,
-                              plan_brake, smoothstep5, stop_stream)
+from .sea_model_config import SeaModelConfig, fit_offset_box, load_sea_config, load_sea_params
+from .wave_excitation import WaveExcitation
+from .setpoint_shapes import (LowPass2, butterworth2, decay_quintic, floater_to_tcp, plan_brake, rpy_rates_to_twist,
+                              scalar_cosine_ramp, smoothstep5, stop_stream, trajectory_at, twist_to_rpy_rates)
 
 __all__ = ["SeaModelConfig", "SeaModel", "LagEstimator", "SetpointBatch", "floater_to_tcp", "smoothstep5", "butterworth2",
            "load_sea_params", "load_sea_config"]
@@ -91,7 +93,7 @@ class SeaModel:
         self._k_rate = 1.0 - math.exp(-2 * math.pi * fr * c.dt) if fr > 0 else 1.0    # low-pass of that slope
         self.workspace_check = workspace_check
         self.n = c.scale
-        self._build_waves()
+        self.wave = WaveExcitation(c, self.params)
         self.t = 0.0
         self.steps = 0
         self.aero_model = np.zeros(6)          # latest compensated aero wrench, model scale
@@ -113,85 +115,18 @@ class SeaModel:
         self._n_clamp_calls = 0
         self.box_scale = 1.0
         if workspace_check is not None:
-            self.box_scale = self._validate_box()
+            self.box_scale = fit_offset_box(c, workspace_check)
         lim = c.divergence_factor * c.max_offset
         self._div_lim_full = lim * np.array([self.n, self.n, self.n, 1.0, 1.0, 1.0])
 
-    def _validate_box(self) -> float:
-        """Shrink max_offset until every pose of a 3^6 grid over the box passes the workspace check."""
-        c = self.cfg
-        grid = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
-        scale = 1.0
-        for _ in range(30):
-            ok = np.asarray(self.workspace_check(c.mean_pose + grid * (scale * c.max_offset)), dtype=bool)
-            if np.all(ok):
-                break
-            scale *= 0.9
-        else:
-            raise ConfigError(f"limits.max_offset: no box about mean_pose {c.mean_pose.tolist()} passes the "
-                              "workspace check; expected mean_pose inside the robot's workspace")
-        if scale < 1.0:
-            c.max_offset = c.max_offset * scale
-        return scale
-
     # ------------------------------------------------------------------ waves
-    def _build_waves(self) -> None:
-        c = self.cfg
-        self._ph_t: float | None = None
-        self._ph = None
-        self._ph_n = 0
-        depth = self.params.water_depth
-        if c.wave_kind == "none":
-            self.waves = None
-            self._exc_c = np.zeros((6, 0), dtype=complex)
-            self._exc_w = np.zeros(0)
-            return
-        if c.wave_kind == "regular":
-            comps = waves.regular_component(c.wave_height, c.wave_period, 0.0, depth=depth, g=self.params.g)
-        else:
-            gamma = c.wave_gamma or None
-            comps = waves.wave_components(lambda f: waves.jonswap_spectrum(f, c.wave_hs, c.wave_tp, gamma),
-                                          c.wave_f_min, c.wave_f_max, c.wave_components, seed=c.wave_seed,
-                                          depth=depth, g=self.params.g)
-        self.waves = comps
-        x = self.params.excitation_at(comps.omega)
-        self._exc_c = x * (comps.amplitude * np.exp(1j * comps.phase))
-        self._exc_w = comps.omega
-        self._ph_rot = np.exp(1j * self._exc_w * self.cfg.dt_full)
-
     def excitation(self, t_full) -> np.ndarray:
         """Full-scale wave excitation (6,) (or (..., 6)) at full-scale time(s), with the cosine ramp."""
-        if self._exc_w.size == 0:
-            return np.zeros(np.shape(t_full) + (6,))
-        if isinstance(t_full, float):
-            f = (self._exc_c @ np.exp(1j * self._exc_w * t_full)).real
-            return f * _ramp(t_full, self.cfg.wave_ramp_time)
-        t_full = np.asarray(t_full, dtype=float)
-        e = np.exp(1j * np.multiply.outer(t_full, self._exc_w))
-        f = (e @ self._exc_c.T).real
-        r = waves.cosine_ramp(t_full, self.cfg.wave_ramp_time)
-        return f * np.asarray(r)[..., None]
-
-    def _excitation_step(self, t_full: float) -> np.ndarray:
-        """excitation(t_full) for the sequential real-time steps: the phasors advance by one complex product per
-        step (e^{i w (t + dt)} = e^{i w t} e^{i w dt}), recomputed exactly every 2000 steps or on a time jump."""
-        if self._exc_w.size == 0:
-            return np.zeros(6)
-        dtf = self.cfg.dt_full
-        if self._ph_t is not None and abs(t_full - self._ph_t - dtf) < 1e-9 * max(1.0, t_full) and self._ph_n < 2000:
-            self._ph = self._ph * self._ph_rot
-            self._ph_n += 1
-        else:
-            self._ph = np.exp(1j * self._exc_w * t_full)
-            self._ph_n = 0
-        self._ph_t = t_full
-        return (self._exc_c @ self._ph).real * _ramp(t_full, self.cfg.wave_ramp_time)
+        return self.wave.at(t_full)
 
     def elevation(self, t_full: float) -> float:
         """Wave elevation at the reference point [m, full scale] (ramped like the excitation)."""
-        if self.waves is None:
-            return 0.0
-        return float(self.waves.elevation(t_full) * waves.cosine_ramp(t_full, self.cfg.wave_ramp_time))
+        return self.wave.elevation(t_full)
 
     # ------------------------------------------------------------------ inputs
     def set_aero(self, wrench_model: np.ndarray, t: float | None = None) -> bool:
@@ -213,8 +148,8 @@ class SeaModel:
         if not c.aero_enabled or self.aero_t is None or t - self.aero_t > c.aero_timeout:
             self.aero_stale = self.aero_t is None or t - self.aero_t > c.aero_timeout
             return np.zeros(6)
-        g = c.aero_gain * _ramp(float(t) - (self._aero_t0 or 0.0), c.aero_ramp_time)
-        w = self.aero_filtered if self._filt is not None and self._fy_init else self.aero_model
+        g = c.aero_gain * scalar_cosine_ramp(float(t) - (self._aero_t0 or 0.0), c.aero_ramp_time)
+        w = self.aero_filtered if self._filt is not None and self._filt.started else self.aero_model
         out = np.empty(6)
         out[0:3] = w[0:3] * (g * self.n ** 3)
         out[3:6] = w[3:6] * (g * self.n ** 4)
@@ -237,26 +172,8 @@ class SeaModel:
         if np.any(fc >= 0.45 * fs):
             raise ConfigError(f"aero.filter_hz: expected numbers < 0.45 x rate = {0.45 * fs:g} Hz, got "
                               f"{fc.tolist() if np.ptp(fc) else float(fc[0])}")
-        self._filt = butterworth2(fc, fs)
-        self._fx = np.zeros((2, 6))    # past inputs
-        self._fy = np.zeros((2, 6))    # past outputs
-        self._fy_init = False
+        self._filt = LowPass2(fc, fs)
         self.filter_delay = self.cfg.filter_delay
-
-    def _filter_aero(self, u: np.ndarray) -> np.ndarray:
-        if self._filt is None:
-            return u
-        if not self._fy_init:          # start at steady state on the first sample (no start transient)
-            self._fx[:] = u
-            self._fy[:] = u
-            self._fy_init = True
-        b0, b1, b2, a1, a2 = self._filt
-        y = b0 * u + b1 * self._fx[0] + b2 * self._fx[1] - a1 * self._fy[0] - a2 * self._fy[1]
-        self._fx[1] = self._fx[0]
-        self._fx[0] = u
-        self._fy[1] = self._fy[0]
-        self._fy[0] = y
-        return y
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -271,7 +188,7 @@ class SeaModel:
             return
         dtf = self.cfg.dt_full
         if self._filt is not None and self.aero_t is not None:
-            self.aero_filtered = self._filter_aero(self.aero_model)
+            self.aero_filtered = self._filt(self.aero_model)
         f_aero = self.aero_full()
         # slope of the (low-passed) aero input for the prediction's first-order extrapolation (0 across a gap)
         fresh = not self.aero_stale and self._filt is not None
@@ -281,7 +198,7 @@ class SeaModel:
         self._aero_fresh_prev = fresh
         sup = self.supervisor
         v0 = self.model.state[6:12].copy()
-        f = self._excitation_step(float(self.t_full + 0.5 * dtf)) + f_aero
+        f = self.wave.step(float(self.t_full + 0.5 * dtf)) + f_aero
         if sup is not None:
             f = f + sup.damping_force(v0)
         self.model.step(f)
@@ -463,7 +380,7 @@ class SeaModel:
         self.last_accel = accels[0].copy()
         self._last_stamp = t_ref
         if c.blend_time > 0 and k > 1 and c.horizon > 0 and clamped:
-            self._published = (t_ref + offs, *_twist_to_q(poses, twists, accels))
+            self._published = (t_ref + offs, *twist_to_rpy_rates(poses, twists, accels))
         if self.force_check is not None and self.supervisor is not None:
             self._n_force_calls += 1
             if self._n_force_calls % self.force_check_every == 0:
@@ -491,10 +408,10 @@ class SeaModel:
         prev = self._continuation(t_ref)
         if prev is not None:
             e = (prev[0] - pose[0], prev[1] - qd[0], prev[2] - qdd[0])
-            cc, cd, cdd = _decay5(offs, *e, self.cfg.blend_time)
+            cc, cd, cdd = decay_quintic(offs, *e, self.cfg.blend_time)
             pose, qd, qdd = pose + cc, qd + cd, qdd + cdd
         self._published = (t_ref + offs, pose.copy(), qd, qdd)     # replaced below if the clamp changes it
-        return _q_to_twist(pose, qd, qdd)
+        return rpy_rates_to_twist(pose, qd, qdd)
 
     def _continuation(self, t_ref: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Pose, rpy rates and rpy accelerations (6,) of the last published running trajectory at ``t_ref``, as the
@@ -505,7 +422,7 @@ class SeaModel:
             return None
         tp, pose, qd, qdd = pub
         if t_ref <= tp[-1] + 1e-12:
-            p, v, a = _hermite5(np.array([max(t_ref, tp[0])]), tp, pose, qd, qdd)
+            p, v, a = trajectory_at(np.array([max(t_ref, tp[0])]), tp, pose, qd, qdd)
             return p[0], v[0], a[0]
         h = t_ref - tp[-1]
         if h > 0.05:

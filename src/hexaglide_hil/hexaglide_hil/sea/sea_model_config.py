@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -195,6 +195,24 @@ class SeaModelConfig:
         if d.wave_gamma and not (1.0 <= d.wave_gamma <= 20.0):
             raise ConfigError(f"{where}: waves.gamma: expected 0 (default) or a number in [1, 20], got {d.wave_gamma}")
         return d
+
+
+def fit_offset_box(cfg: SeaModelConfig, workspace_check: Callable[[np.ndarray], np.ndarray]) -> float:
+    """Shrink ``cfg.max_offset`` (in place) until every pose of a 3^6 grid over the clamp box about ``mean_pose``
+    passes ``workspace_check(poses (K, 6)) -> ok (K,)``; returns the factor applied."""
+    grid = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
+    scale = 1.0
+    for _ in range(30):
+        ok = np.asarray(workspace_check(cfg.mean_pose + grid * (scale * cfg.max_offset)), dtype=bool)
+        if np.all(ok):
+            break
+        scale *= 0.9
+    else:
+        raise ConfigError(f"limits.max_offset: no box about mean_pose {cfg.mean_pose.tolist()} passes the "
+                          "workspace check; expected mean_pose inside the robot's workspace")
+    if scale < 1.0:
+        cfg.max_offset = cfg.max_offset * scale
+    return scale
 
 
 def load_sea_params(name: str = "sea_model.yaml", overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:

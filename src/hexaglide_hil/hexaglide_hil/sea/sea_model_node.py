@@ -31,7 +31,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -40,7 +40,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from hexaglide_kinematics.configio import ConfigError, load_yaml
+from hexaglide_drivers.config import load_drive_config
+from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import run_node
 from hexaglide_kinematics.wrench_frames import tcp_wrench_in_base
 
@@ -48,14 +49,14 @@ from .floater import DOF_NAMES
 from .inertial_compensation import (InertialCompensator, RigidPayload, WrenchTimingEstimator, inertial_loop_gain,
                                     load_payload_overlay)
 from .loop_supervisor import LoopStatus
+from .sea_model_diagnostics import sea_model_status
 from .sea_model import LagEstimator, SeaModel, SeaModelConfig, load_sea_params
 from .wrench_intake import IntakeConfig, WrenchIntake
-from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose
+from ..setpoint_msgs import make_trajectory, ns_to_stamp, parse_trajectory, pose_stamped_to_pose, wrench_from_msg
 
 SETPOINT_TOPIC = "/hexaglide/setpoint/trajectory"
 AERO_TOPIC = "/hexaglide/sea_model/aero_wrench"
 STATE_TOPIC = "/hexaglide/sea_model/floater_state"
-DIAG_NAME = "hexaglide/sea_model"
 
 # node-only parameters (not part of SeaModelConfig) and their defaults
 _NODE_DEFAULTS: dict[str, Any] = {
@@ -77,20 +78,6 @@ _NODE_SUPERVISOR = ("supervisor.force_limit", "supervisor.force_check_every", "s
 
 def _file_defaults(name: str) -> dict[str, Any]:
     return load_sea_params(name)
-
-
-def _drives_max_force() -> float:
-    """drives.max_force of config/drives.yaml [N] (the slider force clamp the supervisor keeps away from)."""
-    try:
-        data, _ = load_yaml("drives.yaml")
-        return float(data["drives"]["max_force"])
-    except (ConfigError, KeyError, TypeError, ValueError):
-        return 1000.0
-
-
-def wrench_from_msg(msg: WrenchStamped) -> np.ndarray:
-    f, m = msg.wrench.force, msg.wrench.torque
-    return np.array([f.x, f.y, f.z, m.x, m.y, m.z], dtype=float)
 
 
 class SeaModelNode(Node):
@@ -123,7 +110,8 @@ class SeaModelNode(Node):
         from hexaglide_kinematics import load_robot
         self.robot = load_robot(values["robot_config"] or None)
         check = (lambda poses: self.robot.check(poses).ok) if values["workspace_check"] else None  # noqa: E731
-        self.max_force = float(values["supervisor.force_limit"]) or _drives_max_force()
+        # drives.max_force (config/drives.yaml): the slider force clamp the supervisor keeps away from
+        self.max_force = float(values["supervisor.force_limit"]) or float(np.min(load_drive_config().max_force))
         self.sea = SeaModel(self.cfg, workspace_check=check, check_every=int(values["workspace_check_every"]),
                             force_check=self._force_ratio, force_check_every=int(values["supervisor.force_check_every"]))
         # the payload the compensation subtracts: an identified overlay when given, else the robot config's
@@ -179,7 +167,7 @@ class SeaModelNode(Node):
         self._n_pub = 0
         self._state_every = max(1, int(round(float(values["publish_rate"]) / 20.0)))   # floater state at ~20 Hz
         self._last_mode = "running"
-        self._last_clamp_reason = ""
+        self.last_clamp_reason = ""
         self.overruns = 0
         self.cb_max: dict[str, float] = {}     # longest run of each callback [s] (diagnostic callback_max_ms)
         self._last_pub_wall: float | None = None
@@ -429,9 +417,9 @@ class SeaModelNode(Node):
             self.intake.add_published(batch.t, batch.poses[0])
         self.lag.add_setpoint(batch.t, batch.poses[0])
         self.timing_pub.add_reference(batch.t, batch.poses[0], batch.twists[0], batch.accels[0])
-        new_clamp = batch.clamped and batch.clamp_reason != self._last_clamp_reason
+        new_clamp = batch.clamped and batch.clamp_reason != self.last_clamp_reason
         if batch.clamped:
-            self._last_clamp_reason = batch.clamp_reason
+            self.last_clamp_reason = batch.clamp_reason
         if batch.mode != self._last_mode or new_clamp:
             self._last_mode = batch.mode
             if batch.mode != "running":
@@ -472,73 +460,14 @@ class SeaModelNode(Node):
         return response
 
     def publish_diagnostics(self, batch=None, periodic: bool = True) -> None:
-        """``hexaglide/sea_model`` on /diagnostics: ERROR at a safe stop, WARN while the supervisor damps, the
-        setpoints are clamped, the wrench is stale or the loop delay leaves half its margin; the keys
-        (docs/sea_model.md "Diagnostics") include the loop account the session summary reads."""
-        st = DiagnosticStatus()
-        st.name = DIAG_NAME
-        st.hardware_id = "hexaglide"
-        mode = self.sea.mode
-        sup = self.sea.supervisor
-        margin_ok = not (math.isfinite(self.delay_margin) and math.isfinite(self.loop_delay)
-                         and self.loop_delay > 0.5 * self.delay_margin * self.nominal_loop_delay)
-        if mode != "running":
-            st.level = DiagnosticStatus.ERROR
-            st.message = f"safe stop ({mode}): {self.sea.diverged_reason}"
-        elif sup is not None and sup.state == "damping":
-            st.level = DiagnosticStatus.WARN
-            st.message = sup.reason
-        elif self.sea.clamp_count > 0:
-            st.level = DiagnosticStatus.WARN
-            st.message = f"setpoints clamped: {self._last_clamp_reason}"
-        elif self.cfg.aero_enabled and self.sea.aero_stale:
-            st.level = DiagnosticStatus.WARN
-            st.message = "no fresh balance wrench: aerodynamic input 0"
-        elif not margin_ok:
-            st.level = DiagnosticStatus.WARN
-            st.message = (f"measured loop delay {1e3 * self.loop_delay:.1f} ms beyond half the analysed limit "
-                          f"{1e3 * self.delay_margin * self.nominal_loop_delay:.1f} ms (delay margin below 2x)")
-        elif sup is not None and sup.reason:
-            st.level = DiagnosticStatus.WARN
-            st.message = sup.reason
-        else:
-            st.level = DiagnosticStatus.OK
-            st.message = "running, loop closed" if self.loop_status.state == "closed" else \
-                f"running, loop open: {self.loop_why}"
-        kv = dict(self.sea.status())
-        kv.update(self.loop_status.status())
-        kv.update({
-            "loop_open_now": self.loop_why,
-            "wrench_samples": str(self.n_wrench), "wrench_rejected": str(self.n_wrench_rejected),
-            "aero_clipped": str(self.intake.n_clipped), "aero_samples_held": str(self.intake.n_held),
-            "aero_spikes": str(self.intake.n_spikes), "command_impulses": str(self.intake.n_impulses),
-            "wrench_age_s": f"{self.wrench_age:.4f}", "inertial_compensation_source": self.intake.source,
-            "payload_source": self.payload.source,
-            "measured_lag_s": "n/a" if self.lag.lag is None else f"{self.lag.lag:.4f}",
-            "servo_lag_s": f"{self.intake.servo_lag:.4f}",
-            "wrench_timing_s": "n/a" if self.timing_cmd.lag is None else f"{self.timing_cmd.lag:.4f}",
-            "wrench_timing_residual": f"{self.timing_cmd.residual:.3f}",
-            "rig_lag_s": "n/a" if self.timing_pub.lag is None else f"{self.timing_pub.lag:.4f}",
-            "wrench_apply_delay_s": (f"{np.median(self.intake.apply_delays):.4f}" if self.intake.apply_delays
-                                     else "n/a"),
-            "loop_delay_s": f"{self.loop_delay:.4f}",
-            "loop_delay_limit_s": f"{self.delay_margin * self.nominal_loop_delay:.4f}",
-            "overruns": str(self.overruns), "inertial_loop_gain": f"{self.loop_gain:.3f}",
-            "aero_filter_delay_s": f"{self.sea.filter_delay:.4f}",
-            "tick_compute_mean_us": f"{1e6 * self.step_time_sum / max(self.step_count, 1):.1f}",
-            "tick_compute_max_us": f"{1e6 * self.step_time_max:.1f}",
-            "callback_max_ms": " ".join(f"{k} {1e3 * v:.1f}" for k, v in sorted(self.cb_max.items())),
-            "publish_gap_max_s": f"{self.publish_gap_max:.4f}",
-            "aero_wrench_model": " ".join(f"{v:.4g}" for v in self.last_aero),
-        })
-        st.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
+        """``hexaglide/sea_model`` on /diagnostics (:func:`.sea_model_diagnostics.sea_model_status`)."""
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [st]
+        arr.status = [sea_model_status(self)]
         self.pub_diag.publish(arr)
         if periodic:   # periodic report: clamp count per period
             if self.sea.clamp_count == 0:
-                self._last_clamp_reason = ""
+                self.last_clamp_reason = ""
             self.sea.clamp_count = 0
 
 

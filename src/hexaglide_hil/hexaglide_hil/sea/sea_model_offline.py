@@ -21,7 +21,8 @@ def offline_main(argv: list[str]) -> int:
 
     import yaml
 
-    from .loop_sim import OfflineTruth, compare_motion
+    from .loop_sim import OfflineTruth
+    from .motion_stats import compare_motion
     ap = argparse.ArgumentParser(prog="sea_model --offline", description=offline_main.__doc__.split("\n")[0])
     ap.add_argument("--offline", action="store_true", required=True)
     ap.add_argument("--config", default="sea_model.yaml", help="sea model parameters (config/sea_model.yaml)")

@@ -7,12 +7,14 @@ import math
 
 import numpy as np
 
+from hexaglide_kinematics import hermite5
 from hexaglide_kinematics import rotations as rot
 
-__all__ = ["floater_to_tcp", "smoothstep5", "butterworth2", "plan_brake", "stop_stream"]
+__all__ = ["floater_to_tcp", "smoothstep5", "butterworth2", "plan_brake", "stop_stream", "trajectory_at", "decay_quintic",
+           "rpy_rates_to_twist", "twist_to_rpy_rates", "scalar_cosine_ramp", "LowPass2"]
 
 
-def _ramp(t: float, t_ramp: float) -> float:
+def scalar_cosine_ramp(t: float, t_ramp: float) -> float:
     """Scalar cosine ramp, same as waves.cosine_ramp (fast path for the per-step code)."""
     if t >= t_ramp:
         return 1.0
@@ -35,6 +37,31 @@ def butterworth2(fc: np.ndarray, fs: float) -> tuple[np.ndarray, ...]:
     return b0, np.where(on, 2 * b0, 0.0), np.where(on, b0, 0.0), a1, a2
 
 
+class LowPass2:
+    """:func:`butterworth2` per channel in direct form I, started at steady state on its first sample (no start
+    transient)."""
+
+    def __init__(self, fc: np.ndarray, fs: float):
+        self.coef = butterworth2(fc, fs)
+        n = np.size(fc)
+        self._x = np.zeros((2, n))    # past inputs
+        self._y = np.zeros((2, n))    # past outputs
+        self.started = False
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        if not self.started:
+            self._x[:] = u
+            self._y[:] = u
+            self.started = True
+        b0, b1, b2, a1, a2 = self.coef
+        y = b0 * u + b1 * self._x[0] + b2 * self._x[1] - a1 * self._y[0] - a2 * self._y[1]
+        self._x[1] = self._x[0]
+        self._x[0] = u
+        self._y[1] = self._y[0]
+        self._y[0] = y
+        return y
+
+
 def smoothstep5(s):
     """Quintic 0 -> 1 on [0, 1] with zero slope and curvature at both ends, and its two derivatives."""
     s = np.clip(s, 0.0, 1.0)
@@ -42,8 +69,8 @@ def smoothstep5(s):
             60 * s - 180 * s ** 2 + 120 * s ** 3)
 
 
-def _hermite5(t: np.ndarray, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def trajectory_at(t: np.ndarray, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pose, velocity and acceleration (K, 6) of a published trajectory (points at times ``tp`` with poses, twists,
     accels) at times ``t`` inside its span: the quintic Hermite between neighbouring points, as the controller
     samples it (rotations: omega and omega-dot taken as rpy rates, the differences involved are small)."""
@@ -52,39 +79,20 @@ def _hermite5(t: np.ndarray, tp: np.ndarray, ps: np.ndarray, tw: np.ndarray, ac:
         return (np.repeat(ps[:1], t.size, 0), np.repeat(tw[:1], t.size, 0), np.repeat(ac[:1], t.size, 0))
     i = np.clip(np.searchsorted(tp, t) - 1, 0, len(tp) - 2)
     h = (tp[i + 1] - tp[i])[:, None]
-    x = ((t - tp[i])[:, None]) / h
-    x2, x3 = x * x, x * x * x
-    x4, x5 = x3 * x, x3 * x2
-    p0, v0, a0, p1, v1, a1 = ps[i], tw[i], ac[i], ps[i + 1], tw[i + 1], ac[i + 1]
-    pos = ((1 - 10 * x3 + 15 * x4 - 6 * x5) * p0 + (x - 6 * x3 + 8 * x4 - 3 * x5) * h * v0
-           + (0.5 * x2 - 1.5 * x3 + 1.5 * x4 - 0.5 * x5) * h * h * a0 + (10 * x3 - 15 * x4 + 6 * x5) * p1
-           + (-4 * x3 + 7 * x4 - 3 * x5) * h * v1 + (0.5 * x3 - x4 + 0.5 * x5) * h * h * a1)
-    vel = ((-30 * x2 + 60 * x3 - 30 * x4) * p0 / h + (1 - 18 * x2 + 32 * x3 - 15 * x4) * v0
-           + (x - 4.5 * x2 + 6 * x3 - 2.5 * x4) * h * a0 + (30 * x2 - 60 * x3 + 30 * x4) * p1 / h
-           + (-12 * x2 + 28 * x3 - 15 * x4) * v1 + (1.5 * x2 - 4 * x3 + 2.5 * x4) * h * a1)
-    acc = ((-60 * x + 180 * x2 - 120 * x3) * p0 / (h * h) + (-36 * x + 96 * x2 - 60 * x3) * v0 / h
-           + (1 - 9 * x + 18 * x2 - 10 * x3) * a0 + (60 * x - 180 * x2 + 120 * x3) * p1 / (h * h)
-           + (-24 * x + 84 * x2 - 60 * x3) * v1 / h + (3 * x - 12 * x2 + 10 * x3) * a1)
-    return pos, vel, acc
+    coef = hermite5.coefficients(ps[i], tw[i], ac[i], ps[i + 1], tw[i + 1], ac[i + 1], h)
+    return hermite5.evaluate(coef, (t - tp[i])[:, None] / h, h)
 
 
-def _decay5(t: np.ndarray, e: np.ndarray, ev: np.ndarray, ea: np.ndarray, T: float
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def decay_quintic(t: np.ndarray, e: np.ndarray, ev: np.ndarray, ea: np.ndarray, T: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Quintic from value ``e``, rate ``ev``, acceleration ``ea`` (6,) at t = 0 to zero value, rate and acceleration
     at ``T`` (zero beyond): value, rate, acceleration (K, 6) at times ``t`` (K,)."""
+    z = np.zeros_like(e)
     s = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)[:, None]
-    s2, s3 = s * s, s * s * s
-    s4, s5 = s3 * s, s3 * s2
-    c = ((1 - 10 * s3 + 15 * s4 - 6 * s5) * e + (s - 6 * s3 + 8 * s4 - 3 * s5) * T * ev
-         + (0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5) * T * T * ea)
-    cd = ((-30 * s2 + 60 * s3 - 30 * s4) * e / T + (1 - 18 * s2 + 32 * s3 - 15 * s4) * ev
-          + (s - 4.5 * s2 + 6 * s3 - 2.5 * s4) * T * ea)
-    cdd = ((-60 * s + 180 * s2 - 120 * s3) * e / (T * T) + (-36 * s + 96 * s2 - 60 * s3) * ev / T
-           + (1 - 9 * s + 18 * s2 - 10 * s3) * ea)
-    return c, cd, cdd
+    return hermite5.evaluate(hermite5.coefficients(e, ev, ea, z, z, z, T), s, T)
 
 
-def _q_to_twist(pose: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rpy_rates_to_twist(pose: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pose with rpy rates / accelerations (K, 6) -> pose, twist (v, omega), accel (a, omega-dot) (App. B)."""
     twist, acc = qd.copy(), qdd.copy()
     twist[:, 3:6] = rot.omega_from_rpy_rates(pose[:, 3:6], qd[:, 3:6])
@@ -92,8 +100,8 @@ def _q_to_twist(pose: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.n
     return pose, twist, acc
 
 
-def _twist_to_q(pose: np.ndarray, twist: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inverse of :func:`_q_to_twist`: omega-dot = E(rpy) rpy'' + E'(rpy, rpy') rpy' solved for rpy''."""
+def twist_to_rpy_rates(pose: np.ndarray, twist: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse of :func:`rpy_rates_to_twist`: omega-dot = E(rpy) rpy'' + E'(rpy, rpy') rpy' solved for rpy''."""
     rpy = pose[:, 3:6]
     rd = rot.rpy_rates_from_omega(rpy, twist[:, 3:6])
     rest = acc[:, 3:6] - rot.omega_dot_from_rpy(rpy, rd, np.zeros_like(rd))
