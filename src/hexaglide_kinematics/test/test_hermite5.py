@@ -30,3 +30,13 @@ def test_a_scalar_segment_decays_to_rest():
     np.testing.assert_allclose(pos, [e, z], atol=1e-12)
     np.testing.assert_allclose(vel, [ev, z], atol=1e-9)
     np.testing.assert_allclose(acc, [ea, z], atol=1e-7)
+
+
+def test_one_sample_of_one_segment_equals_the_batch_form():
+    rng = np.random.default_rng(5)
+    coef = hermite5.coefficients(*rng.normal(size=(6, 6)), 0.02)
+    for s in (0.0, 0.25, 0.9, 1.3):
+        one = hermite5.evaluate(coef, s, 0.02)
+        batch = hermite5.evaluate(coef[None], np.array([[s]]), np.array([[0.02]]))
+        for a, b in zip(one, batch):
+            np.testing.assert_allclose(a, b[0], rtol=1e-12, atol=1e-9)
