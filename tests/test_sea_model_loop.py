@@ -80,6 +80,10 @@ def test_full_hil_loop_sea_model_controller_can_mock_drives(proc_manager, can_bu
             modes.add(kv.get("mode"))
             ctl_states.add(_status(rt, "controller: state")[2].get("state"))
             assert ctl.alive() and sea.alive() and mock.alive()
+            # (the verdicts below, as soon as they are known: a safe stop or a controller leaving tracking ends it)
+            assert modes <= {"running"}, f"sea model left 'running' after {LOOP_DURATION - (t_end - time.time()):.1f}" \
+                                         f" s: {modes} ({msg})"
+            assert ctl_states == {"tracking"}, f"the controller left tracking: {ctl_states}"
         lvl, msg, kv = _status(rt, "hexaglide/sea_model")
         ctl_state = _status(rt, "controller: state")[2].get("state")
         timing = _status(rt, "controller: timing")[2]
