@@ -33,9 +33,9 @@ from .floater import FloaterModel, FloaterParams, load_floater
 from .lag_estimator import LagEstimator
 from .loop_supervisor import LoopSupervisor
 from .sea_model_config import SeaModelConfig, fit_offset_box, load_sea_config, load_sea_params
-from .wave_excitation import WaveExcitation
 from .setpoint_shapes import (LowPass2, butterworth2, decay_quintic, floater_to_tcp, plan_brake, rpy_rates_to_twist,
                               scalar_cosine_ramp, smoothstep5, stop_stream, trajectory_at, twist_to_rpy_rates)
+from .wave_excitation import WaveExcitation
 
 __all__ = ["SeaModelConfig", "SeaModel", "LagEstimator", "SetpointBatch", "floater_to_tcp", "smoothstep5", "butterworth2",
            "load_sea_params", "load_sea_config"]
