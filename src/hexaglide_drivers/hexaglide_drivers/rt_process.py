@@ -17,23 +17,11 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from .blas_threads import with_single_threaded_blas
 from .shm import LEVELS, Layout, SharedRegion, ShmError, pop_texts, push_text
 
 PR_SET_PDEATHSIG = 1
 EXIT_PEER_LOST = 4          # the child's exit code when its adapter stopped beating
-
-#: Single-threaded BLAS in a real-time child (its matrices are 6x6): OpenBLAS's worker threads would compete with
-#: the cycle thread on this 2-core machine; a variable already set in the environment is kept.
-CHILD_ENV_DEFAULTS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
-
-def child_env(env: dict | None = None) -> dict:
-    """``env`` (default: this process's environment) with :data:`CHILD_ENV_DEFAULTS` where not set."""
-    out = dict(os.environ if env is None else env)
-    for key, value in CHILD_ENV_DEFAULTS.items():
-        out.setdefault(key, value)
-    return out
-
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the forked child before exec
     try:
@@ -55,7 +43,7 @@ class RtChild:
         try:
             self.popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=out,
                                           preexec_fn=_die_with_parent if die_with_parent else None,
-                                          env=child_env(env))
+                                          env=with_single_threaded_blas(env))
         except OSError:
             self.region.unlink()
             raise

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexaglide_drivers.rt_process import ParentWatch, RtChild, child_env
+from hexaglide_drivers.blas_threads import with_single_threaded_blas
+from hexaglide_drivers.rt_process import ParentWatch, RtChild
 from hexaglide_drivers.shm import Layout, SharedRegion, ShmError, pop_texts, push_text
 from hexaglide_drivers.transport import TransportError, check_multicast_group, only_loopback, open_bus
 
@@ -111,7 +112,7 @@ def test_child_process_attaches_forwards_its_log_and_leaves_nothing_in_dev_shm()
 
 
 def test_child_env_keeps_what_is_set_and_adds_single_threaded_blas():
-    env = child_env({"PATH": "/bin", "OMP_NUM_THREADS": "2"})
+    env = with_single_threaded_blas({"PATH": "/bin", "OMP_NUM_THREADS": "2"})
     assert env == {"PATH": "/bin", "OMP_NUM_THREADS": "2", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 

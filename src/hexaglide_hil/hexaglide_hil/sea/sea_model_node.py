@@ -19,15 +19,14 @@ JONSWAP sea (Hs 4 m, Tp 10 s) at 1:75, with the measured wrench when a balance p
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from collections import deque
 from typing import Any
 
-# small matrices in a real-time loop on a shared machine: a multi-threaded BLAS only adds contention
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+from hexaglide_drivers.blas_threads import use_single_threaded_blas
+
+use_single_threaded_blas()      # before numpy loads (hexaglide_drivers.blas_threads says why)
 
 import numpy as np  # noqa: E402
 

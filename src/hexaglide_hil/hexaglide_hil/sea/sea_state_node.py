@@ -17,12 +17,9 @@ and published at rest. A finite motion ends at rest (cosine ramp-out); then publ
 """
 from __future__ import annotations
 
-import os
+from hexaglide_drivers.blas_threads import use_single_threaded_blas
 
-# Single-threaded BLAS for this small-matrix, periodic workload (set before numpy loads): on a shared 2-core machine
-# OpenBLAS threads made one 6-point evaluation of the sea state 10-50x slower (measured: 6-25 ms vs 0.5 ms).
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+use_single_threaded_blas()      # before numpy loads (hexaglide_drivers.blas_threads says why)
 
 import copy  # noqa: E402
 import sys
