@@ -34,7 +34,7 @@ from hexaglide_drivers.master import DriveMaster
 from hexaglide_drivers.rt_process import EXIT_PEER_LOST, ParentWatch, attach_child
 from hexaglide_drivers.shm import LEVELS, push_text
 from hexaglide_drivers.transport import TransportError
-from hexaglide_kinematics import load_robot, warmup
+from hexaglide_kinematics import hermite5, load_robot, warmup
 from hexaglide_kinematics.clock_offset import ClockOffset
 from hexaglide_kinematics.configio import ConfigError
 from hexaglide_kinematics.ros_node import unflatten
@@ -393,9 +393,9 @@ def warm_up(robot, ctl: Controller) -> None:
     robot.check(pose)
     for mode in FEEDFORWARD_MODES[1:]:
         robot.inverse_dynamics(pose, z, z, model=mode)
-    # OpenBLAS allocates its buffers at the first matrix product of the process: after mlockall each page is
-    # faulted in there, 15-150 ms measured (the drives saw a lost SYNC when the setpoint sampling did it)
-    np.ones((3, 6)) @ np.ones((6, 6))
+    # the setpoint sampling (a matrix product: OpenBLAS allocates its buffers at the first one of the process, and
+    # after mlockall each page is faulted in there - 15-150 ms measured, which the drives saw as a lost SYNC)
+    hermite5.evaluate(np.zeros((6, 6)), 0.5, ctl.dt)
 
 
 def _lock_and_pin(cpus: list[int], lock_memory: bool) -> None:
