@@ -27,7 +27,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from hexaglide_hil.sea.inertial_compensation import RigidPayload  # noqa: E402
-from hexaglide_hil.sea.loop_analysis import LoopPlant, analyse, default_timing  # noqa: E402
+from hexaglide_hil.sea.loop_analysis import LoopPlant, analyse  # noqa: E402
+from hexaglide_hil.sea.loop_timing import default_timing  # noqa: E402
 from hexaglide_hil.sea.loop_sim import HilLoopSim, OfflineTruth, RigTiming  # noqa: E402
 from hexaglide_hil.sea.motion_stats import compare_motion  # noqa: E402
 from hexaglide_hil.sea.sea_model import SeaModel, load_sea_config  # noqa: E402

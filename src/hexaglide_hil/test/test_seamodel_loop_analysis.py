@@ -8,8 +8,9 @@ import pytest
 
 from hexaglide_hil.sea.floater import load_floater
 from hexaglide_hil.sea.inertial_compensation import RigidPayload
-from hexaglide_hil.sea.loop_analysis import (LoopPlant, LoopTiming, default_timing, delay_margin, error_range,
-                                             gain_margin, poles, spectral_radius)
+from hexaglide_hil.sea.loop_analysis import (LoopPlant, delay_margin, error_range, gain_margin, poles,
+                                             spectral_radius)
+from hexaglide_hil.sea.loop_timing import LoopTiming, default_timing
 from hexaglide_hil.sea.loop_analysis_cli import main
 from hexaglide_hil.sea.loop_sim import HilLoopSim, RigTiming
 from hexaglide_hil.sea.loop_supervisor import SupervisorConfig

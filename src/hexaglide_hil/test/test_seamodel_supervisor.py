@@ -8,7 +8,7 @@ import pytest
 
 from hexaglide_hil.sea.floater import load_floater
 from hexaglide_hil.sea.inertial_compensation import RigidPayload
-from hexaglide_hil.sea.loop_analysis import default_timing
+from hexaglide_hil.sea.loop_timing import default_timing
 from hexaglide_hil.sea.loop_sim import HilLoopSim, RigTiming
 from hexaglide_hil.sea.loop_supervisor import LoopStatus, LoopSupervisor, SupervisorConfig
 from hexaglide_hil.sea.sea_model import SeaModel, SeaModelConfig

@@ -41,12 +41,12 @@ import numpy as np
 from hexaglide_kinematics.configio import load_yaml
 
 from .floater import DOF_NAMES, FloaterModel, FloaterParams, load_floater
-from .loop_timing import LoopTiming, default_timing
+from .loop_timing import LoopTiming
 from .sea_model_config import SeaModelConfig
 from .setpoint_shapes import butterworth2
 
-__all__ = ["LoopTiming", "LoopPlant", "LoopResult", "Pole", "poles", "closed_loop_matrix", "analyse", "spectral_radius",
-           "gain_margin", "delay_margin", "error_range", "safe_region", "default_timing"]
+__all__ = ["LoopPlant", "LoopResult", "Pole", "poles", "closed_loop_matrix", "analyse", "spectral_radius",
+           "gain_margin", "delay_margin", "error_range", "safe_region"]
 
 
 # ----------------------------------------------------------------------------------------------- plant

@@ -229,7 +229,8 @@ class SeaModelNode(Node):
         """Delay margin of this configuration from the linear loop analysis (docs/sea_model.md), once at start:
         the measured loop delay is checked against it at run time."""
         try:
-            from .loop_analysis import LoopPlant, default_timing, delay_margin
+            from .loop_analysis import LoopPlant, delay_margin
+            from .loop_timing import default_timing
             plant = LoopPlant.build(self.cfg, floater=self.sea.params, robot=self.robot)
             timing = default_timing("rig", self.cfg, publish_rate=float(self.values["publish_rate"]))
             self.nominal_loop_delay = timing.loop_delay
