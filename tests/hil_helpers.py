@@ -22,13 +22,14 @@ def law1(robot, t, amp):
 
 
 class SetpointStream:
-    """Publishes motion law 1 as MultiDOFJointTrajectory (6 points, 10 ms apart) at 100 Hz from a thread."""
+    """Publishes motion law 1 as MultiDOFJointTrajectory (31 points, 10 ms apart) at 100 Hz from a thread, with
+    the publisher QoS ``qos`` (default: reliable, depth 10)."""
 
-    def __init__(self, rt, robot, amp):
+    def __init__(self, rt, robot, amp, qos=10):
         from trajectory_msgs.msg import MultiDOFJointTrajectory
         from hexaglide_hil import setpoint_msgs as spm
         self.spm = spm
-        self.pub = rt.publisher(spm.TRAJECTORY_TOPIC, MultiDOFJointTrajectory)
+        self.pub = rt.publisher(spm.TRAJECTORY_TOPIC, MultiDOFJointTrajectory, qos)
         self.robot = robot
         self.amp = amp
         self.t0 = time.time()

@@ -32,9 +32,16 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_bus):
         cmds = rt.subscribe_collect("/hexaglide/sliders/command", JointState)
         wait_for(lambda: diag(rt, "controller: state").get("homed") == "True", 90,
                  message="controller did not boot and home the mock drives")
+        # the setpoint subscriptions are best effort (docs/controller.md, "Setpoint QoS"): this stream's
+        # best-effort publisher matches only such a subscription, so the tracking below proves it
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        subs = wait_for(lambda: [i for i in rt.node.get_subscriptions_info_by_topic(
+            "/hexaglide/setpoint/trajectory") if i.node_name == "controller"], 30)
+        assert subs[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT     # (discovery carries no depth)
         # 0.05 m amplitude: with feedforward none (a pure position command) the drives' CSP servo lags v / Kv,
         # which must stay inside the following-error window (drives.yaml) at the peak velocity
-        stream = SetpointStream(rt, robot, amp=0.05)
+        stream = SetpointStream(rt, robot, amp=0.05,
+                                qos=QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         try:
             # no motion unless armed: setpoints streamed while disarmed are ignored
             stream.on.set()

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -87,15 +86,24 @@ def test_attach_refuses_another_layout(tmp_path):
         region.close()
 
 
-def test_child_process_attaches_forwards_its_log_and_leaves_nothing_in_dev_shm():
-    """The mock drives' firmware process with a config that does not exist: it attaches, says why on its log
-    ring, and exits with the configuration error code."""
+def test_child_process_attaches_forwards_its_log_and_leaves_nothing_in_dev_shm(monkeypatch):
+    """The mock drives' firmware process with a config that does not exist: it starts with single-threaded BLAS,
+    attaches, says why on its log ring, and exits with the configuration error code."""
+    import subprocess
+
     from hexaglide_drivers.mock_core import mock_layout
+    spawned = []
+    real_popen = subprocess.Popen
+
+    def recording_popen(*args, **kwargs):
+        spawned.append(kwargs.get("env"))
+        return real_popen(*args, **kwargs)
+    # (the environment handed to the real Popen: /proc/PID/environ reads empty once the short-lived child exited)
+    monkeypatch.setattr(subprocess, "Popen", recording_popen)
     child = RtChild("hexaglide_drivers.mock_core", ["--config", "/nonexistent/drives.yaml"], mock_layout(), "mock")
     try:
-        # (read before it attaches: it cannot exit sooner) a real-time child runs single-threaded BLAS
-        environ = dict(e.split("=", 1) for e in Path(f"/proc/{child.pid}/environ").read_text().split("\0") if "=" in e)
-        assert environ.get("OPENBLAS_NUM_THREADS") == os.environ.get("OPENBLAS_NUM_THREADS", "1")
+        assert len(spawned) == 1 and spawned[0] is not None
+        assert spawned[0].get("OPENBLAS_NUM_THREADS") == os.environ.get("OPENBLAS_NUM_THREADS", "1")
         assert child.wait_attached(30.0)
         assert not child.region.path.exists()                 # the name is gone once the child has attached
         assert child.popen.wait(30) == 2

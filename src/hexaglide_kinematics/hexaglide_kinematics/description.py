@@ -61,14 +61,14 @@ def _rail_rotation(robot: RobotModel, i: int) -> np.ndarray:
 
 
 def _z_to(n: np.ndarray) -> np.ndarray:
-    """The shortest rotation taking e_z to the unit vector n (a leg has no meaningful twist about its axis)."""
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(np.dot(z, n))
-    v = np.cross(z, n)
-    s = float(np.linalg.norm(v))
-    if s < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    return rot.rotvec_to_matrix(v / s * math.atan2(s, c))
+    """The shortest rotations taking e_z to the unit vectors n (..., 3) (a leg has no meaningful twist about its
+    axis): Rodrigues about e_z x n, R = I + K + K^2 / (1 + c) with c = n_z; the half turn about x for n = -e_z."""
+    n = np.asarray(n, dtype=float)
+    K = rot.skew(np.stack((-n[..., 1], n[..., 0], np.zeros_like(n[..., 0])), axis=-1))
+    c = n[..., 2][..., None, None]
+    flipped = c < -1.0 + 1e-12
+    R = np.eye(3) + K + (K @ K) / np.where(flipped, 1.0, 1.0 + c)
+    return np.where(flipped, np.diag([1.0, -1.0, -1.0]), R)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -92,15 +92,16 @@ def moving_transforms(robot: RobotModel, lam: np.ndarray, pose: np.ndarray, pref
     pose = np.asarray(pose, dtype=float)
     R = rot.rpy_to_matrix(pose[3:6])
     B = pose[:3] + robot.b_body @ R.T
+    d = B - (robot.a + lam[:, None] * robot.u)                       # U-joint centre A_i0 -> platform joint B_i
+    legs = np.asarray(robot.rail_frame, dtype=float) @ _z_to(d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None])
+    q = rot.matrix_to_quat(np.concatenate((legs, R[None]), axis=0))   # one batch: legs in their slider, platform
+    identity, zero = np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
     out = []
     for i in range(robot.n):
         slider = prefix + SLIDER.format(i + 1)
-        out.append(_frame(np.eye(3), (lam[i], 0.0, 0.0), prefix + RAIL.format(i + 1), slider))
-        a0 = robot.a[i] + lam[i] * robot.u[i]
-        d = B[i] - a0
-        n = d / max(float(np.linalg.norm(d)), 1e-12)
-        out.append(_frame(_rail_rotation(robot, i).T @ _z_to(n), (0.0, 0.0, 0.0), slider, prefix + LEG.format(i + 1)))
-    out.append(_frame(R, pose[:3], prefix + names.BASE_FRAME, prefix + names.PLATFORM_FRAME))
+        out.append(Transform(prefix + RAIL.format(i + 1), slider, np.array([lam[i], 0.0, 0.0]), identity))
+        out.append(Transform(slider, prefix + LEG.format(i + 1), zero, q[i]))
+    out.append(Transform(prefix + names.BASE_FRAME, prefix + names.PLATFORM_FRAME, pose[:3].copy(), q[-1]))
     return out
 
 

@@ -9,6 +9,7 @@ prints the node's purpose and parameter table (name, default, range, read-only, 
 """
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import types
@@ -193,17 +194,28 @@ def own_arguments(argv: Sequence[str]) -> list[str]:
     return argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
 
 
+def freeze_startup_objects() -> None:
+    """Put every object alive after start-up (rclpy, numpy, numba's compiled kernels, the robot model, the node)
+    out of the cyclic garbage collector's reach (``gc.freeze``): a full collection walked them all and took
+    86-110 ms in the controller adapter, longer than the setpoint stall timeout, so the rig stopped on a healthy
+    stream (docs/controller.md, "Garbage collection"). The short-lived messages of the spin are collected as before."""
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: str = "",
              executor_factory: Callable[[], Any] = SingleThreadedExecutor,
              params: Sequence[Param] | None = None, errors: tuple[type[BaseException], ...] = (),
              usage: Callable[[], str] | None = None, ros_args_hint: str = "") -> int:
     """The one ``main()`` of every node: init -> construct -> spin -> shutdown.
 
-    SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs before the node is destroyed, also after an
-    error. Returns ``node.exit_code`` (when set), the code of a ``SystemExit`` raised in a callback, or 0. A
-    ConfigError (or one of ``errors``) while constructing or spinning exits 2 with its one-line message, never a
-    traceback. ``--help`` prints ``usage()`` or :func:`help_text` (``params``, default: every Param tuple of the
-    factory's module) and exits 0; any other argument before ``--ros-args`` is refused (exit 2); a bad
+    The objects of the constructed node are frozen out of the garbage collector (:func:`freeze_startup_objects`)
+    before the spin. SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs before the node is
+    destroyed, also after an error. Returns ``node.exit_code`` (when set), the code of a ``SystemExit`` raised in a
+    callback, or 0. A ConfigError (or one of ``errors``) while constructing or spinning exits 2 with its one-line
+    message, never a traceback. ``--help`` prints ``usage()`` or :func:`help_text` (``params``, default: every
+    Param tuple of the factory's module) and exits 0; any other argument before ``--ros-args`` is refused (exit 2);
+    a bad
     ``--ros-args`` value exits 2 with ``ros_args_hint``."""
     argv = sys.argv if args is None else [name or "node", *args]
     own = own_arguments(argv)
@@ -231,6 +243,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: s
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
+        freeze_startup_objects()
         signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
         try:
             executor.spin()

@@ -60,6 +60,10 @@ from .telemetry import TimingStats, TrackingStats, pose_error
 NODE = diag.NODE
 EXIT_CORE_DIED = 3
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: setpoints: only the newest matters (depth 1: a queue would hand the cycle stale ones after a hiccup), and best
+#: effort: a reliable reader holds every newer sample back until a lost one is repaired, so one lost sample stopped
+#: the stream for ~0.1 s, the stall timeout (docs/controller.md, "Setpoint QoS"); the next sample replaces a lost one
+SETPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 def _type_name(msg_type: Any) -> str:
@@ -115,11 +119,10 @@ class ControllerNode(Node):
             raise ConfigError(f"the real-time core did not start (exit {code})")
         self._auto = ["home"] * bool(self.p["auto_home"] or self.p["auto_arm"]) + ["arm"] * bool(self.p["auto_arm"])
 
-        # depth 1: only the newest setpoint matters; a queue would only hand the cycle stale ones after a hiccup
         self._setpoint_topics = {}
         for msg_type, topic, cb in ((MultiDOFJointTrajectory, names.SETPOINT_TRAJECTORY, self._on_trajectory),
                                     (PoseStamped, names.SETPOINT_POSE, self._on_pose)):
-            sub = self.create_subscription(msg_type, topic, cb, 1)
+            sub = self.create_subscription(msg_type, topic, cb, SETPOINT_QOS)
             self._setpoint_topics[sub.topic_name] = _type_name(msg_type)
         self._foreign: dict[str, str] = {}          # publisher (node) -> what is wrong with it
         self._strangers: list[str] = []             # nodes publishing setpoints that are not allowed to
