@@ -95,12 +95,12 @@ def moving_transforms(robot: RobotModel, lam: np.ndarray, pose: np.ndarray, pref
     d = B - (robot.a + lam[:, None] * robot.u)                       # U-joint centre A_i0 -> platform joint B_i
     legs = np.asarray(robot.rail_frame, dtype=float) @ _z_to(d / np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None])
     q = rot.matrix_to_quat(np.concatenate((legs, R[None]), axis=0))   # one batch: legs in their slider, platform
-    identity, zero = np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
     out = []
     for i in range(robot.n):
         slider = prefix + SLIDER.format(i + 1)
-        out.append(Transform(prefix + RAIL.format(i + 1), slider, np.array([lam[i], 0.0, 0.0]), identity))
-        out.append(Transform(slider, prefix + LEG.format(i + 1), zero, q[i]))
+        out.append(Transform(prefix + RAIL.format(i + 1), slider, np.array([lam[i], 0.0, 0.0]),
+                             np.array([0.0, 0.0, 0.0, 1.0])))
+        out.append(Transform(slider, prefix + LEG.format(i + 1), np.zeros(3), q[i]))
     out.append(Transform(prefix + names.BASE_FRAME, prefix + names.PLATFORM_FRAME, pose[:3].copy(), q[-1]))
     return out
 
