@@ -56,6 +56,9 @@ def test_redrive_reproduces_the_commanded_trajectory_within_the_tracking_error(r
     assert how_a.startswith("sea clock") and how_b.startswith("sea clock"), m["sea_time"]
     assert b.sea_description.startswith("re-drive of " + bag_a.name)
 
+    # the reference bag holds the sea from before its t = 0 (hil_session starts the sea once the recorder listens)
+    from hexaglide_hil.recording.report_metrics import sea_time
+    assert a.setpoint[0][0] - sea_time(a).offset < 0.0, "the bag lost the beginning of the sea"
     sp = m["setpoint"]
     assert sp["overlap_s"] > DURATION
     d = sp["rms_diff"][1]

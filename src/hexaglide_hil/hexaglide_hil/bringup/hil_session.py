@@ -171,6 +171,23 @@ class Session:
             node.destroy_node()
             rclpy.try_shutdown()
 
+    def _start_when_recorded(self, node, spin_for, call, topic: str, timeout: float) -> None:
+        """Wait (bounded) until the recorder subscribes ``topic``, then start the sea state's motion clock
+        (``sea_state/start``; it holds the start pose until then). The recorder finds a new topic by polling the
+        graph, up to a second after it appears: started at once, the sea lost up to 2 s of its beginning in the
+        bag (docs/recording.md)."""
+        t_end = time.monotonic() + timeout
+        # the recorder subscribes from its node "recorder_subscriptions" (recording.recorder)
+        while not any(i.node_name.startswith("recorder") for i in node.get_subscriptions_info_by_topic(topic)):
+            self.check_alive()
+            if time.monotonic() > t_end:
+                raise RuntimeError(f"the recorder did not subscribe {topic} within {timeout} s")
+            spin_for(0.05)
+        ok, msg = call("start", max(t_end - time.monotonic(), 5.0), f"{self.ns}/sea_state/start")
+        if not ok:
+            raise RuntimeError(f"sea_state/start: {msg}")
+        self.say(f"sea state started with the recorder listening ({msg})")
+
     def _drive(self, node) -> int:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
@@ -206,14 +223,15 @@ class Session:
             while time.monotonic() < t_end:
                 rclpy.spin_once(node, timeout_sec=min(0.05, max(t_end - time.monotonic(), 0.0)))
 
-        def call(name: str, timeout: float) -> tuple[bool, str]:
-            cli = node.create_client(Trigger, f"{self.ctl_services}/{name}")
+        def call(name: str, timeout: float, service: str = "") -> tuple[bool, str]:
+            service = service or f"{self.ctl_services}/{name}"
+            cli = node.create_client(Trigger, service)
             try:
                 t_end = time.monotonic() + timeout
                 while not cli.wait_for_service(timeout_sec=0.2):
                     self.check_alive()
                     if time.monotonic() > t_end:
-                        return False, f"service {self.ctl_services}/{name} not available"
+                        return False, f"service {service} not available"
                 fut = cli.call_async(Trigger.Request())
                 while not fut.done():
                     rclpy.spin_once(node, timeout_sec=0.05)
@@ -251,7 +269,11 @@ class Session:
             if c["sea_state_config"]:
                 src["preset"] = c["sea_state_config"]
             src.update(c["sea_state_params"])
+            if self.bag is not None:        # the sea's clock starts once the recorder listens: none of it is lost
+                src["autostart"] = False
             self.source = self.start("hexaglide_hil", "sea_state", ros_params(src, self.ns))
+            if self.bag is not None:
+                self._start_when_recorded(node, spin_for, call, f"{self.ns}/setpoint/trajectory", startup)
             what = "sea state"
         self.say(f"soft start, then {a.duration:.0f} s of {what}")
         spin_for(settle)
