@@ -44,7 +44,11 @@ class IdealRobot:
         self.spm = spm
         self.robot = robot
         self.aero = aero
-        self.sps = rt.subscribe_collect("/hexaglide/setpoint/trajectory", MultiDOFJointTrajectory)
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        # best effort, as the controller subscribes them (docs/controller.md, "Setpoint QoS"): a reliable reader
+        # held the stream back ~0.1 s after a lost sample, the stand-in froze, and the loop opened and diverged
+        self.sps = rt.subscribe_collect("/hexaglide/setpoint/trajectory", MultiDOFJointTrajectory,
+                                        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.pub_cmd = rt.publisher("/hexaglide/platform/command", MultiDOFJointTrajectory)
         self.pub_pose = rt.publisher("/hexaglide/platform/pose", PoseStamped)
         self.pub_w = rt.publisher("/hexaglide/balance/wrench", WrenchStamped)
