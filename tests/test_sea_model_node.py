@@ -8,6 +8,7 @@ with the real controller, CAN and mock drives is tests/test_sea_model_loop.py.
 """
 from __future__ import annotations
 
+import gc
 import math
 import threading
 import time
@@ -57,6 +58,12 @@ class IdealRobot:
         self.alive = True
         self.nan_burst = 0
         self.true_aero: list = []
+        # the stand-in is the loop's real-time part, in pytest's process: a full garbage collection of that heap
+        # paused the process 116-179 ms (measured 2026-12-25; 0.25 s without a wrench opens the loop), so the
+        # collector is off while it runs, with everything alive frozen out of the collection that follows
+        gc.collect()
+        gc.freeze()
+        gc.disable()
         self.th = threading.Thread(target=self._loop, daemon=True)
         self.th.start()
 
@@ -89,6 +96,8 @@ class IdealRobot:
     def stop(self):
         self.alive = False
         self.th.join(2)
+        gc.unfreeze()
+        gc.enable()
 
 
 def test_sea_model_node_closed_through_ideal_robot(proc_manager):
