@@ -90,8 +90,13 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_bus):
                     return spm.make_trajectory(int((now - 1.0) * 1e9), BASE, offs, p, tw, ac)
                 return spm.make_trajectory(int(now * 1e9), BASE, offs, p, tw, ac)
             n0 = len(cmds)
+            rejected = lambda: int(diag(rt, "controller: setpoints").get("setpoints_rejected", "0"))  # noqa: E731
+            r0 = rejected()
             stream.fuzz = fuzz
-            time.sleep(5.0)
+            # until the adapter has taken (and refused) 100 bad ones: with depth 1 it takes only the newest, so on a
+            # loaded machine fewer than the 100 Hz sent (33 refused in 5 s once)
+            wait_for(lambda: rejected() > r0 + 100, 90, message="fewer than 100 fuzzed setpoints refused")
+            time.sleep(1.0)
             stream.fuzz = None
             lim_v = robot.v_max * (1 + 1e-6)
             got = list(cmds)[n0:]

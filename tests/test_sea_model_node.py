@@ -46,8 +46,7 @@ class IdealRobot:
         self.robot = robot
         self.aero = aero
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        # best effort, as the controller subscribes them (docs/controller.md, "Setpoint QoS"): a reliable reader
-        # held the stream back ~0.1 s after a lost sample, the stand-in froze, and the loop opened and diverged
+        # best effort and the newest only, as the controller subscribes them (docs/controller.md, "Setpoint QoS")
         self.sps = rt.subscribe_collect("/hexaglide/setpoint/trajectory", MultiDOFJointTrajectory,
                                         QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.pub_cmd = rt.publisher("/hexaglide/platform/command", MultiDOFJointTrajectory)

@@ -196,9 +196,9 @@ def own_arguments(argv: Sequence[str]) -> list[str]:
 
 def freeze_startup_objects() -> None:
     """Put every object alive after start-up (rclpy, numpy, numba's compiled kernels, the robot model, the node)
-    out of the cyclic garbage collector's reach (``gc.freeze``): a full collection walked them all and took
-    86-110 ms in the controller adapter, longer than the setpoint stall timeout, so the rig stopped on a healthy
-    stream (docs/controller.md, "Garbage collection"). The short-lived messages of the spin are collected as before."""
+    out of the cyclic garbage collector's reach (``gc.freeze``). A full collection walked them all: 61-199 ms in
+    the controller adapter, longer than its setpoint stall timeout (docs/controller.md, "Garbage collection").
+    The short-lived messages of the spin are collected as before."""
     gc.collect()
     gc.freeze()
 
@@ -215,8 +215,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: s
     callback, or 0. A ConfigError (or one of ``errors``) while constructing or spinning exits 2 with its one-line
     message, never a traceback. ``--help`` prints ``usage()`` or :func:`help_text` (``params``, default: every
     Param tuple of the factory's module) and exits 0; any other argument before ``--ros-args`` is refused (exit 2);
-    a bad
-    ``--ros-args`` value exits 2 with ``ros_args_hint``."""
+    a bad ``--ros-args`` value exits 2 with ``ros_args_hint``."""
     argv = sys.argv if args is None else [name or "node", *args]
     own = own_arguments(argv)
     prog = name or "node"

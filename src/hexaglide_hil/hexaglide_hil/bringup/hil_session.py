@@ -174,7 +174,7 @@ class Session:
     def _start_when_recorded(self, node, spin_for, call, topic: str, timeout: float) -> None:
         """Wait (bounded) until the recorder subscribes ``topic``, then start the sea state's motion clock
         (``sea_state/start``; it holds the start pose until then). The recorder finds a new topic by polling the
-        graph, up to a second after it appears: started at once, the sea lost up to 2 s of its beginning in the
+        graph, up to a second after it appears: started at once, the sea lost up to 2.2 s of its beginning in the
         bag (docs/recording.md)."""
         t_end = time.monotonic() + timeout
         # the recorder subscribes from its node "recorder_subscriptions" (recording.recorder)

@@ -61,8 +61,8 @@ NODE = diag.NODE
 EXIT_CORE_DIED = 3
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: setpoints: only the newest matters (depth 1: a queue would hand the cycle stale ones after a hiccup), and best
-#: effort: a reliable reader holds every newer sample back until a lost one is repaired, so one lost sample stopped
-#: the stream for ~0.1 s, the stall timeout (docs/controller.md, "Setpoint QoS"); the next sample replaces a lost one
+#: effort: with a reliable reader the adapter saw no trajectory for 80-110 ms on a loaded machine while others
+#: received every one, and the stall timeout stopped the rig (docs/controller.md, "Setpoint QoS")
 SETPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 

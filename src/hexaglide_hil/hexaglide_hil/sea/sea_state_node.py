@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from std_srvs.srv import Trigger
@@ -316,6 +317,10 @@ class SeaStateNode(Node):
                                    f"{self.late_ticks} late ticks)")
             self._publish_diagnostics()
             if self.cfg["exit_when_done"]:
+                # the last (at rest) setpoint reaches every reliable subscriber before the process goes (bounded)
+                for pub in (self.traj_pub, self.pose_pub, self.diag_pub):
+                    if pub is not None:
+                        pub.wait_for_all_acked(Duration(seconds=1.0))
                 self.exit_code = 0
                 raise SystemExit(0)
             return
