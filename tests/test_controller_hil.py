@@ -90,7 +90,8 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_bus):
                     return spm.make_trajectory(int((now - 1.0) * 1e9), BASE, offs, p, tw, ac)
                 return spm.make_trajectory(int(now * 1e9), BASE, offs, p, tw, ac)
             n0 = len(cmds)
-            rejected = lambda: int(diag(rt, "controller: setpoints").get("setpoints_rejected", "0"))  # noqa: E731
+            def rejected() -> int:
+                return int(diag(rt, "controller: setpoints").get("setpoints_rejected", "0"))
             r0 = rejected()
             stream.fuzz = fuzz
             # until the adapter has taken (and refused) 100 bad ones: with depth 1 it takes only the newest, so on a
@@ -105,7 +106,7 @@ def test_law1_tracking_feedforward_stall_estop_and_fuzz(proc_manager, can_bus):
                 pos, vel = np.array(m.position), np.array(m.velocity)
                 assert np.all(np.isfinite(pos)) and np.all(pos >= robot.lam_min) and np.all(pos <= robot.lam_max)
                 assert np.all(np.abs(vel) <= lim_v)
-            assert int(diag(rt, "controller: setpoints").get("setpoints_rejected", "0")) > 100
+            assert rejected() > 100
             assert diag(rt, "controller: state").get("command_backstop_hits") == "0"
 
             # e-stop topic -> quick stop of all drives; no arming until recovered
