@@ -80,26 +80,48 @@ def check_frames(first_messages: Mapping[str, Any], frame: str = BASE_FRAME) -> 
 
 
 class Restamper:
-    """Deserializes a setpoint, checks its frame and moves header.stamp by ``shift_ns``."""
+    """Checks a setpoint's frame and moves header.stamp by ``shift_ns``.
+
+    A message whose first field is its ``std_msgs/Header`` (every stamped message) is re-stamped without
+    deserializing the rest: its Header is read from the front of the CDR data, moved, serialized again and put in
+    place of the same bytes. The stamp has a fixed size and frame_id is unchanged, so every later field keeps its
+    offset and alignment. A full deserialize + serialize of a 21-point MultiDOFJointTrajectory took most of the
+    replay's CPU, and a replay starved of CPU fell 0.57 s behind its schedule and the controller refused the stale
+    setpoints (docs/recording.md, "Re-drive"). Any other message, or one whose front bytes are not its Header's
+    CDR, goes the full way."""
 
     def __init__(self, classes: Mapping[str, Any], frame: Optional[str] = BASE_FRAME):
         from rclpy.serialization import deserialize_message, serialize_message
+        from std_msgs.msg import Header
         self.classes = classes
         self.frame = frame
         self._deser: Callable[[bytes, Any], Any] = deserialize_message
         self._ser: Callable[[Any], bytes] = serialize_message
+        self._header_cls = Header
+        self._header_first = {topic for topic, cls in classes.items()
+                              if next(iter(cls.get_fields_and_field_types().items()), None)
+                              == ('header', 'std_msgs/Header')}
 
     def __call__(self, topic: str, raw: bytes, shift_ns: int) -> bytes:
+        if topic in self._header_first:
+            header = self._deser(raw, self._header_cls)       # the Header at the front of the message
+            front = self._ser(header)
+            if raw[:len(front)] == front:
+                self._move(topic, header, shift_ns)
+                return self._ser(header) + raw[len(front):]
         msg = self._deser(raw, self.classes[topic])
         header = getattr(msg, 'header', None)
         if header is None:
             return raw
+        self._move(topic, header, shift_ns)
+        return self._ser(msg)
+
+    def _move(self, topic: str, header: Any, shift_ns: int) -> None:
         if self.frame is not None and header.frame_id != self.frame:
             raise RedriveRefused(f'{topic}: a setpoint in frame {header.frame_id!r} (expected {self.frame!r}); '
                                  're-drive stopped')
         ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec + shift_ns
         header.stamp.sec, header.stamp.nanosec = divmod(max(0, ns), 1_000_000_000)
-        return self._ser(msg)
 
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
