@@ -38,6 +38,18 @@ def redriven(tmp_path_factory, request):
     return bag_a, bag_b, p_b, tmp
 
 
+def _controller_states(s) -> str:
+    """The controller's state changes in session ``s`` on the sea's time: why two runs differ, when they do."""
+    from hexaglide_hil.recording.report_metrics import sea_time
+    t, _ = s.error
+    offset, seen, out = sea_time(s).offset, None, []
+    for ti, state in zip(t, s.error_states):
+        if state != seen:
+            out.append(f"{ti - offset:.2f} s {state}")
+            seen = state
+    return ", ".join(out)
+
+
 def test_redrive_session_ends_with_the_recorded_sea(redriven):
     _, _, p_b, _ = redriven
     log = p_b.log_text()
@@ -49,7 +61,7 @@ def test_redrive_session_ends_with_the_recorded_sea(redriven):
 def test_redrive_reproduces_the_commanded_trajectory_within_the_tracking_error(redriven):
     from hexaglide_hil.recording.report_compare import compare_metrics
     from hexaglide_hil.recording.session_data import load_limits, load_session
-    bag_a, bag_b, _, _ = redriven
+    bag_a, bag_b, p_b, _ = redriven
     a, b = load_session(bag_a, progress=False), load_session(bag_b, progress=False)
     m = compare_metrics([a, b], load_limits())
     (_, how_a), (_, how_b) = m["sea_time"]
@@ -67,10 +79,12 @@ def test_redrive_reproduces_the_commanded_trajectory_within_the_tracking_error(r
 
     e_a, e_b = m["tracking"]
     pose = m["pose"]["rms_diff"][1]
+    why = (f"controller A: {_controller_states(a)}; controller B: {_controller_states(b)}; "
+           + " ".join(ln for ln in p_b.log_text().splitlines() if "replay: " in ln and "lateness" in ln))
     for k, dof in enumerate(("x", "y", "z")):
         bound = e_a["rms"][dof] + e_b["rms"][dof] + 5e-5
-        assert pose[k] <= bound, (dof, pose[k], bound)
-        assert pose[k] < 1e-3, (dof, pose[k])
+        assert pose[k] <= bound, (dof, pose[k], bound, why)
+        assert pose[k] < 1e-3, (dof, pose[k], why)
 
 
 def test_report_compares_the_two_runs(redriven):
