@@ -27,6 +27,8 @@ controller:
                                      # which `identify` must find): on the rig this comes from `identify`.
     feedforward_midpoint: true       # velocity/force offsets taken at the middle of the interpolated SYNC period
     transition_dynamics_every: 1     # off the setpoint (soft start, stop, park): FK + dynamics every N cycles
+    process_nice: -5                 # nice value of the adapter process: the setpoint path runs ahead of observers
+                                     # (recorder, viewers) on a busy machine; needs CAP_SYS_NICE (docs/controller.md)
     publish_rate: 50.0               # [Hz] state, command, feedforward, tracking error, platform pose/command,
                                      # joint_states (the core's records arrive every cycle; these are decimated)
     cycle_topics: false              # true: sliders/state and sliders/command carry every cycle's record (250 Hz,

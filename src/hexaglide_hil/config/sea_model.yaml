@@ -16,6 +16,7 @@ sea_model:
     workspace_check: true       # validate the clamp box with robot.check at start (3^6 grid, shrunk until all pass)
     workspace_check_every: 5    # and robot.check (batched) of the published points every N-th message + on box clamp
     diagnostics_period: 1.0     # [s]
+    process_nice: -5            # nice value of the process: the setpoint path runs ahead of observers (docs/controller.md)
     waves:
       kind: jonswap             # none | regular | jonswap
       height: 4.0               # regular H [m] full scale

@@ -29,6 +29,7 @@ sea_state:
     slider_acceleration_limit: 0.0  # [m/s^2] override (0: robot model)
     controller_config: controller.yaml  # limits as the controller commands them (limit_scale, overrides); "": robot model
     diagnostics_period: 1.0    # [s]
+    process_nice: -5           # nice value of the process: the setpoint path runs ahead of observers (docs/controller.md)
     refusal_linger_s: 3.0      # [s] keep publishing the ERROR diagnostic this long before exiting (code 2)
     # --- waves (regular, jonswap)
     scale: 75.0                # Froude length scale 1:scale (full -> model); 1:75 maps Tp 10 s to 1.15 s

@@ -13,3 +13,5 @@ session:
   controller_params: {}              # extra controller parameters (key: value)
   mock_params: {realtime_priority: 30}   # extra mock_drives parameters (SCHED_FIFO for the drives' firmware thread)
   sea_state_params: {}               # extra sea_state / sea_model parameters
+  replay_nice: -5                    # nice value of the re-drive's replay (--replay): on the setpoint path, as the
+                                     # controller's and sea_state's process_nice (docs/controller.md)

@@ -10,6 +10,7 @@ prints the node's purpose and parameter table (name, default, range, read-only, 
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import sys
 import types
@@ -203,12 +204,50 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
+#: parameter of the nodes on the setpoint path (controller adapter, sea_state, sea_model): the nice value of their
+#: process (docs/controller.md, "Process priority")
+PROCESS_NICE = "process_nice"
+PROCESS_NICE_PARAM_DOC = ("nice value of the whole process (every thread): negative runs the setpoint path ahead of "
+                          "observers such as the recorder; needs CAP_SYS_NICE, else a warning and no change")
+
+
+def set_process_nice(nice: int, warn: Callable[[str], Any], info: Callable[[str], Any]) -> bool:
+    """Give every thread of this process the nice value ``nice`` (Linux keeps one per thread, and the middleware's
+    threads exist by now). Not permitted (no CAP_SYS_NICE, RLIMIT_NICE): ``warn`` once and keep the priority.
+    Returns whether it was applied."""
+    nice = int(nice)
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:                          # not Linux: the calling thread is the process
+        tids = [0]
+    try:
+        for tid in tids:
+            os.setpriority(os.PRIO_PROCESS, tid, nice)
+    except PermissionError as exc:
+        warn(f"{PROCESS_NICE} {nice} not applied ({exc.strerror}; it needs CAP_SYS_NICE or an RLIMIT_NICE): "
+             "normal priority, so a busy machine can delay the setpoint path")
+        return False
+    except ProcessLookupError:               # a thread ended meanwhile
+        pass
+    info(f"{PROCESS_NICE} {nice}: {len(tids)} threads")
+    return True
+
+
+def _apply_process_nice(node: Node) -> None:
+    if node.has_parameter(PROCESS_NICE):
+        nice = int(node.get_parameter(PROCESS_NICE).value)
+        if nice != os.getpriority(os.PRIO_PROCESS, 0):
+            log = node.get_logger()
+            set_process_nice(nice, log.warning, log.info)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: str = "",
              executor_factory: Callable[[], Any] = SingleThreadedExecutor,
              params: Sequence[Param] | None = None, errors: tuple[type[BaseException], ...] = (),
              usage: Callable[[], str] | None = None, ros_args_hint: str = "") -> int:
     """The one ``main()`` of every node: init -> construct -> spin -> shutdown.
 
+    A node that declares ``process_nice`` gets that nice value for its whole process (:func:`set_process_nice`).
     The objects of the constructed node are frozen out of the garbage collector (:func:`freeze_startup_objects`)
     before the spin. SIGINT/SIGTERM end the spin; ``node.shutdown()`` (if defined) runs before the node is
     destroyed, also after an error. Returns ``node.exit_code`` (when set), the code of a ``SystemExit`` raised in a
@@ -240,6 +279,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, name: s
     code = 0
     try:
         node = factory()
+        _apply_process_nice(node)
         executor = executor_factory()
         executor.add_node(node)
         freeze_startup_objects()

@@ -259,7 +259,8 @@ class Session:
         if a.replay:
             remap = [] if self.ns == "/hexaglide" else ["--remap", f"{SETPOINT_TOPIC}:={self.ns}/setpoint/trajectory"]
             self.source = self.start("hexaglide_hil", "replay", [a.replay, "--redrive", "--wait-subscribers", "10",
-                                                                  *remap, "--ros-args", "-r", f"__ns:={self.ns}"])
+                                                                  "--nice", str(c["replay_nice"]), *remap,
+                                                                  "--ros-args", "-r", f"__ns:={self.ns}"])
             what = f"the setpoints recorded in {a.replay}"
         elif a.mode == "closed_loop":
             self.source = self.start("hexaglide_hil", "sea_model", ros_params(dict(c["sea_state_params"]), self.ns))
@@ -342,6 +343,7 @@ def load_session_config(path: str = "session.yaml") -> dict:
         "controller_params": dict(sec.raw("controller_params", {}) or {}),
         "mock_params": dict(sec.raw("mock_params", {}) or {}),
         "sea_state_params": dict(sec.raw("sea_state_params", {}) or {}),
+        "replay_nice": sec.integer("replay_nice", -5, min=-20, max=19),
     }
 
 

@@ -5,7 +5,7 @@ adapter. Only ``feedforward`` can change at runtime; everything else is read-onl
 """
 from __future__ import annotations
 
-from hexaglide_kinematics.ros_node import Param
+from hexaglide_kinematics.ros_node import PROCESS_NICE, PROCESS_NICE_PARAM_DOC, Param
 
 from .controller_config import ControllerConfig
 from .setpoints import FEEDFORWARD_MODES
@@ -70,6 +70,7 @@ CONTROLLER_PARAMS = (
 CONTROLLER_KEYS = tuple(p.name for p in CONTROLLER_PARAMS)
 
 NODE_PARAMS = (
+    Param(PROCESS_NICE, -5, PROCESS_NICE_PARAM_DOC, (-20, 19)),
     Param("drive_config", "drives.yaml", "CANopen bus, drives, SYNC period (cycle.period)"),
     Param("drive_overrides", "", "YAML mapping deep-merged over drives.yaml, e.g. '{cycle: {period: 0.01}}'"),
     Param("bus_interface", "", "CAN interface override: socketcan | udp_multicast | remote ('' = drives.yaml)"),

@@ -301,6 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument('--clock', nargs='?', type=float, const=DEFAULT_CLOCK_HZ, default=0.0, metavar='HZ',
                    help=f'publish /clock (rosgraph_msgs/Clock) at HZ (default {DEFAULT_CLOCK_HZ:g}) with the bag time')
     t.add_argument('--disable-keyboard-controls', action='store_true', help='no keyboard control on a terminal')
+    t.add_argument('--nice', type=int, default=0, metavar='N',
+                   help='nice value of the replay process (e.g. -5 when it drives a live controller; needs '
+                        'CAP_SYS_NICE, else a warning)')
     s = ap.add_argument_group('topics and QoS')
     s.add_argument('--topics', nargs='+', default=[], metavar='TOPIC', help='play these topics (exact names)')
     s.add_argument('--regex', '-e', '--include', dest='include', action='append', default=[], metavar='RE',
@@ -350,6 +353,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     from rclpy.executors import SingleThreadedExecutor
     rclpy.init(args=[args_all[0], *args_all[ros_at:]])
     node = rclpy.create_node('replay')
+    if args.nice:
+        from hexaglide_kinematics.ros_node import set_process_nice
+        set_process_nice(args.nice, node.get_logger().warning, node.get_logger().info)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinning = threading.Event()

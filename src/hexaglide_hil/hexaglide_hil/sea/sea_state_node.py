@@ -38,8 +38,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from hexaglide_kinematics import names
 from hexaglide_kinematics.clock_offset import ClockOffset
 from hexaglide_kinematics.configio import ConfigError, deep_merge
-from hexaglide_kinematics.ros_node import (Param, declare_params, flatten, reject_unless, run_node, unflatten,
-                                          yaml_defaults)
+from hexaglide_kinematics.ros_node import (PROCESS_NICE, PROCESS_NICE_PARAM_DOC, Param, declare_params, flatten,
+                                          reject_unless, run_node, unflatten, yaml_defaults)
 
 from ..setpoint_msgs import BASE_FRAME, make_pose_stamped, make_trajectory
 from .feasibility import MotionRefused, controller_limits, ensure_feasible
@@ -56,7 +56,7 @@ DEFAULTS: dict[str, Any] = {
     "offset": [0.0] * 6, "autostart": True, "wait_for_subscribers": True, "start_delay": 0.0,
     "exit_when_done": False, "robot_config": "", "check_dt": 0.01, "limit_fraction": 0.9,
     "slider_velocity_limit": 0.0, "slider_acceleration_limit": 0.0, "controller_config": "controller.yaml",
-    "diagnostics_period": 1.0,
+    "diagnostics_period": 1.0, "process_nice": -5,
     "refusal_linger_s": 3.0,
     "scale": 75.0, "rao": "raos/spar_oc3_illustrative.yaml", "reference_point_offset": [0.0, 0.0, 10.0],
     "motion_law": {"name": "law1", "frequency": 0.7, "amplitude": 0.0},
@@ -90,6 +90,7 @@ _DOC: dict[str, tuple[str, tuple[float, float] | None]] = {
     "slider_acceleration_limit": ("[m/s^2] override (0 = robot model)", (0.0, 1000.0)),
     "controller_config": ("limits as the controller commands them ('' = robot model)", None),
     "diagnostics_period": ("[s] between sea_state: setpoints statuses", (0.1, 3600.0)),
+    PROCESS_NICE: (PROCESS_NICE_PARAM_DOC, (-20, 19)),
     "refusal_linger_s": ("[s] keep publishing the ERROR status this long before exiting", (0.0, 600.0)),
     "scale": ("Froude length scale 1:scale (full -> model)", (1.0, 1000.0)),
     "rao": ("RAO table (config/raos/...)", None),
