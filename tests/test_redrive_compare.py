@@ -83,8 +83,8 @@ def test_redrive_reproduces_the_commanded_trajectory_within_the_tracking_error(r
            + " ".join(ln for ln in p_b.log_text().splitlines() if "replay: " in ln and "lateness" in ln))
     for k, dof in enumerate(("x", "y", "z")):
         bound = e_a["rms"][dof] + e_b["rms"][dof] + 5e-5
-        assert pose[k] <= bound, (dof, pose[k], bound, why)
-        assert pose[k] < 1e-3, (dof, pose[k], why)
+        assert pose[k] <= bound, f"{dof}: {pose[k]:.3e} m > {bound:.3e} m; {why}"
+        assert pose[k] < 1e-3, f"{dof}: {pose[k]:.3e} m; {why}"
 
 
 def test_report_compares_the_two_runs(redriven):

@@ -60,8 +60,8 @@ STATE_TOPIC = "/hexaglide/sea_model/floater_state"
 # node-only parameters (not part of SeaModelConfig) and their defaults
 _NODE_DEFAULTS: dict[str, Any] = {
     "publish_rate": 100.0, "frame_id": "hexaglide_base", "robot_config": "", "workspace_check": True,
-    "workspace_check_every": 5, "diagnostics_period": 1.0, "process_nice": -5, "aero.max_force": 30.0, "aero.max_moment": 60.0,
-    "aero.max_step_force": 5.0, "aero.max_step_moment": 8.0,
+    "workspace_check_every": 5, "diagnostics_period": 1.0, "process_nice": -5,
+    "aero.max_force": 30.0, "aero.max_moment": 60.0, "aero.max_step_force": 5.0, "aero.max_step_moment": 8.0,
     "aero.wrench_topic": "/hexaglide/balance/wrench",
     "compensation.inertial": True, "compensation.command_topic": "/hexaglide/platform/command",
     "compensation.command_timeout": 0.2, "compensation.match_timeout": 0.03,
