@@ -2,7 +2,7 @@
 
     replay BAG [--rate R] [--start-offset S] [--playback-duration S] [--loop [--max-loops N]]
                [--topics T ...] [--regex RE] [--exclude-regex RE] [--exclude-topics T ...] [--remap FROM:=TO]
-               [--clock [HZ]] [--start-paused] [--qos-profile-overrides-path FILE] [--delay S]
+               [--clock [HZ]] [--start-paused] [--qos-profile-overrides-path FILE] [--delay S] [--nice N]
                [--redrive [--robot-config FILE] [--frame F] [--allow-unknown-config]] [--restamp]
 
 Timing follows logTime (receive time), as ``ros2 bag play`` does: message k is due at
