@@ -46,7 +46,8 @@ class IdealRobot:
         self.robot = robot
         self.aero = aero
         from rclpy.qos import QoSProfile, ReliabilityPolicy
-        # best effort and the newest only, as the controller subscribes them (docs/controller.md, "Setpoint QoS")
+        from hexaglide_kinematics.ros_node import freeze_startup_objects
+        # best effort, as the controller subscribes them (docs/controller.md, "Setpoint QoS")
         self.sps = rt.subscribe_collect("/hexaglide/setpoint/trajectory", MultiDOFJointTrajectory,
                                         QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.pub_cmd = rt.publisher("/hexaglide/platform/command", MultiDOFJointTrajectory)
@@ -60,8 +61,7 @@ class IdealRobot:
         # the stand-in is the loop's real-time part, in pytest's process: a full garbage collection of that heap
         # paused the process 116-179 ms (measured 2026-12-25; 0.25 s without a wrench opens the loop), so the
         # collector is off while it runs, with everything alive frozen out of the collection that follows
-        gc.collect()
-        gc.freeze()
+        freeze_startup_objects()
         gc.disable()
         self.th = threading.Thread(target=self._loop, daemon=True)
         self.th.start()

@@ -220,15 +220,15 @@ def set_process_nice(nice: int, warn: Callable[[str], Any], info: Callable[[str]
         tids = [int(t) for t in os.listdir("/proc/self/task")]
     except OSError:                          # not Linux: the calling thread is the process
         tids = [0]
-    try:
-        for tid in tids:
+    for tid in tids:
+        try:
             os.setpriority(os.PRIO_PROCESS, tid, nice)
-    except PermissionError as exc:
-        warn(f"{PROCESS_NICE} {nice} not applied ({exc.strerror}; it needs CAP_SYS_NICE or an RLIMIT_NICE): "
-             "normal priority, so a busy machine can delay the setpoint path")
-        return False
-    except ProcessLookupError:               # a thread ended meanwhile
-        pass
+        except ProcessLookupError:           # this thread ended meanwhile: the others still get it
+            continue
+        except PermissionError as exc:
+            warn(f"{PROCESS_NICE} {nice} not applied ({exc.strerror}; it needs CAP_SYS_NICE or an RLIMIT_NICE): "
+                 "normal priority, so a busy machine can delay the setpoint path")
+            return False
     info(f"{PROCESS_NICE} {nice}: {len(tids)} threads")
     return True
 

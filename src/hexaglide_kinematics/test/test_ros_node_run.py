@@ -85,3 +85,20 @@ def test_process_nice_not_permitted_warns_once_and_changes_nothing(monkeypatch):
     warned, told = [], []
     assert not ros_node.set_process_nice(-5, warned.append, told.append)
     assert len(warned) == 1 and "process_nice -5 not applied (Permission denied" in warned[0] and not told
+
+
+def test_process_nice_skips_a_thread_that_ended_and_sets_the_others(monkeypatch):
+    import os
+
+    from hexaglide_kinematics import ros_node
+    done = []
+
+    def setpriority(_which, tid, nice):
+        if tid == 2:
+            raise ProcessLookupError(3, "No such process")
+        done.append((tid, nice))
+    monkeypatch.setattr(os, "listdir", lambda path: ["1", "2", "3"] if path == "/proc/self/task" else [])
+    monkeypatch.setattr(os, "setpriority", setpriority)
+    warned, told = [], []
+    assert ros_node.set_process_nice(-5, warned.append, told.append)
+    assert done == [(1, -5), (3, -5)] and not warned and told == ["process_nice -5: 3 threads"]
